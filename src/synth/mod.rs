@@ -1,0 +1,1 @@
+//! Synthetic particle images and exact flows (in progress).
