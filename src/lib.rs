@@ -32,6 +32,7 @@
 
 pub mod cli;
 pub mod correlate;
+pub mod derivatives;
 pub mod enhance;
 pub mod error;
 pub mod field;
@@ -42,7 +43,10 @@ pub mod image;
 pub mod image_io;
 pub mod kernels_cpu;
 pub mod output;
+pub mod replace;
+pub mod smooth;
 pub mod synth;
+pub mod validate;
 
 pub use error::{Error, Result};
 
