@@ -43,6 +43,7 @@ pub mod image;
 pub mod image_io;
 pub mod kernels_cpu;
 pub mod output;
+pub mod plan;
 pub mod replace;
 pub mod smooth;
 pub mod synth;
