@@ -1,0 +1,349 @@
+//! Analytic displacement fields of the standard test cases (DESIGN §5).
+//!
+//! A [`Flow`] is a displacement *map* per frame pair: a particle at p in frame A sits at
+//! p + d(p) in frame B (so B(x + d(x)) = A(x), the project convention), and in a series the same
+//! map is applied frame after frame, p_{k+1} = p_k + d(p_k). That step is exact by definition,
+//! not an approximation of a velocity field, so the exact field of every pair of a series is
+//! d at the positions of the pair's first frame. Coordinates are pixels, y down.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// erfinv(0.95): a shear zone of width w holds 95 % of the velocity change when the erf
+/// scale is w / (2 · this).
+const ERFINV_095: f64 = 1.385_903_824_349_677_7;
+
+/// Which coordinate a shear zone varies across.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// v(x): a vertical zone, displacement along y (the paper's case).
+    #[default]
+    X,
+    /// u(y): a horizontal zone, displacement along x.
+    Y,
+}
+
+/// A displacement field, pixels per frame pair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Flow {
+    /// The same displacement everywhere.
+    Uniform { u: f64, v: f64 },
+    /// Rankine vortex: tangential displacement of magnitude `max_displacement · r / radius`
+    /// inside the core and `max_displacement · radius / r` outside. A positive
+    /// `max_displacement` turns counter-clockwise as the image is seen on screen (y down);
+    /// a negative one clockwise.
+    Rankine {
+        cx: f64,
+        cy: f64,
+        radius: f64,
+        max_displacement: f64,
+    },
+    /// Shear zone with an erf profile: with `axis = x`, u = 0 and
+    /// v(x) = v_left + (v_right − v_left) · (1 + erf((x − centre) / s)) / 2, where
+    /// s = width / (2 · erfinv(0.95)), so that 95 % of the change happens within
+    /// `centre ± width / 2`. With `axis = y` the roles of x/u and y/v swap (u(y), v = 0;
+    /// "left" is the side of smaller y).
+    ShearZone {
+        centre: f64,
+        width: f64,
+        v_left: f64,
+        v_right: f64,
+        #[serde(default)]
+        axis: Axis,
+    },
+    /// Rigid rotation by `angle_rad` about (cx, cy), counter-clockwise on screen for a
+    /// positive angle. The displacement is the exact chord of the rotation, so repeated
+    /// steps keep particles on their circles.
+    SolidRotation { cx: f64, cy: f64, angle_rad: f64 },
+}
+
+/// The displacement gradient tensor at a point (pixels per pixel, i.e. dimensionless).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gradient {
+    pub du_dx: f64,
+    pub du_dy: f64,
+    pub dv_dx: f64,
+    pub dv_dy: f64,
+}
+
+impl Gradient {
+    /// Engineering shear strain γ_xy = du/dy + dv/dx (twice the tensor shear strain).
+    pub fn engineering_shear(&self) -> f64 {
+        self.du_dy + self.dv_dx
+    }
+
+    /// Vorticity (rotation) dv/dx − du/dy in the image frame (y down).
+    pub fn vorticity(&self) -> f64 {
+        self.dv_dx - self.du_dy
+    }
+
+    /// Divergence du/dx + dv/dy.
+    pub fn divergence(&self) -> f64 {
+        self.du_dx + self.dv_dy
+    }
+}
+
+impl Flow {
+    /// Checks that the parameters describe a field (finite numbers, positive sizes).
+    pub fn validate(&self) -> Result<()> {
+        let finite = |name: &str, x: f64| {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err(Error::Settings(format!(
+                    "flow parameter {name} = {x} is not finite"
+                )))
+            }
+        };
+        match *self {
+            Flow::Uniform { u, v } => {
+                finite("u", u)?;
+                finite("v", v)
+            }
+            Flow::Rankine {
+                cx,
+                cy,
+                radius,
+                max_displacement,
+            } => {
+                finite("cx", cx)?;
+                finite("cy", cy)?;
+                finite("max_displacement", max_displacement)?;
+                if radius.is_finite() && radius > 0.0 {
+                    Ok(())
+                } else {
+                    Err(Error::Settings(format!(
+                        "Rankine vortex radius {radius} must be a positive number of pixels"
+                    )))
+                }
+            }
+            Flow::ShearZone {
+                centre,
+                width,
+                v_left,
+                v_right,
+                ..
+            } => {
+                finite("centre", centre)?;
+                finite("v_left", v_left)?;
+                finite("v_right", v_right)?;
+                if width.is_finite() && width > 0.0 {
+                    Ok(())
+                } else {
+                    Err(Error::Settings(format!(
+                        "shear zone width {width} must be a positive number of pixels"
+                    )))
+                }
+            }
+            Flow::SolidRotation { cx, cy, angle_rad } => {
+                finite("cx", cx)?;
+                finite("cy", cy)?;
+                finite("angle_rad", angle_rad)
+            }
+        }
+    }
+
+    /// Displacement (u, v) of a particle at (x, y) in the first frame of a pair.
+    pub fn displacement(&self, x: f64, y: f64) -> (f64, f64) {
+        match *self {
+            Flow::Uniform { u, v } => (u, v),
+            Flow::Rankine {
+                cx,
+                cy,
+                radius,
+                max_displacement,
+            } => {
+                let (dx, dy) = (x - cx, y - cy);
+                let r2 = dx * dx + dy * dy;
+                // Speed over r: constant inside the core, radius²/r² outside.
+                let k = if r2 <= radius * radius {
+                    max_displacement / radius
+                } else {
+                    max_displacement * radius / r2
+                };
+                (k * dy, -k * dx)
+            }
+            Flow::ShearZone {
+                centre,
+                width,
+                v_left,
+                v_right,
+                axis,
+            } => {
+                let s = width / (2.0 * ERFINV_095);
+                let across = match axis {
+                    Axis::X => x,
+                    Axis::Y => y,
+                };
+                let along =
+                    v_left + (v_right - v_left) * 0.5 * (1.0 + libm::erf((across - centre) / s));
+                match axis {
+                    Axis::X => (0.0, along),
+                    Axis::Y => (along, 0.0),
+                }
+            }
+            Flow::SolidRotation { cx, cy, angle_rad } => {
+                let (dx, dy) = (x - cx, y - cy);
+                let (s, c) = angle_rad.sin_cos();
+                (dx * (c - 1.0) + dy * s, -dx * s + dy * (c - 1.0))
+            }
+        }
+    }
+
+    /// The analytic displacement gradient at (x, y).
+    pub fn gradient(&self, x: f64, y: f64) -> Gradient {
+        match *self {
+            Flow::Uniform { .. } => Gradient::default(),
+            Flow::Rankine {
+                cx,
+                cy,
+                radius,
+                max_displacement,
+            } => {
+                let (dx, dy) = (x - cx, y - cy);
+                let r2 = dx * dx + dy * dy;
+                if r2 <= radius * radius {
+                    let k = max_displacement / radius;
+                    Gradient {
+                        du_dx: 0.0,
+                        du_dy: k,
+                        dv_dx: -k,
+                        dv_dy: 0.0,
+                    }
+                } else {
+                    // d = S·R·(dy, −dx) / r²
+                    let k = max_displacement * radius / (r2 * r2);
+                    Gradient {
+                        du_dx: -2.0 * k * dx * dy,
+                        du_dy: k * (dx * dx - dy * dy),
+                        dv_dx: k * (dx * dx - dy * dy),
+                        dv_dy: 2.0 * k * dx * dy,
+                    }
+                }
+            }
+            Flow::ShearZone {
+                centre,
+                width,
+                v_left,
+                v_right,
+                axis,
+            } => {
+                let s = width / (2.0 * ERFINV_095);
+                let across = match axis {
+                    Axis::X => x,
+                    Axis::Y => y,
+                };
+                let t = (across - centre) / s;
+                let slope = (v_right - v_left) * (-t * t).exp() / (s * std::f64::consts::PI.sqrt());
+                match axis {
+                    Axis::X => Gradient {
+                        dv_dx: slope,
+                        ..Gradient::default()
+                    },
+                    Axis::Y => Gradient {
+                        du_dy: slope,
+                        ..Gradient::default()
+                    },
+                }
+            }
+            Flow::SolidRotation { angle_rad, .. } => {
+                let (s, c) = angle_rad.sin_cos();
+                Gradient {
+                    du_dx: c - 1.0,
+                    du_dy: s,
+                    dv_dx: -s,
+                    dv_dy: c - 1.0,
+                }
+            }
+        }
+    }
+
+    /// Engineering shear strain du/dy + dv/dx at (x, y); for a shear zone across x this is
+    /// the Gaussian dv/dx = (v_right − v_left) · exp(−((x − centre)/s)²) / (s·√π).
+    pub fn shear_strain(&self, x: f64, y: f64) -> f64 {
+        self.gradient(x, y).engineering_shear()
+    }
+
+    /// Where a particle starting at (x, y) is after `steps` frame pairs.
+    pub fn advect(&self, mut x: f64, mut y: f64, steps: usize) -> (f64, f64) {
+        for _ in 0..steps {
+            let (u, v) = self.displacement(x, y);
+            x += u;
+            y += v;
+        }
+        (x, y)
+    }
+
+    /// An upper bound of |d| over the rectangle [x0, x1] × [y0, y1].
+    pub fn max_displacement_in(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+        match *self {
+            Flow::Uniform { u, v } => u.hypot(v),
+            Flow::Rankine {
+                max_displacement, ..
+            } => max_displacement.abs(),
+            Flow::ShearZone {
+                v_left, v_right, ..
+            } => v_left.abs().max(v_right.abs()),
+            Flow::SolidRotation { cx, cy, angle_rad } => {
+                let far_x = (x0 - cx).abs().max((x1 - cx).abs());
+                let far_y = (y0 - cy).abs().max((y1 - cy).abs());
+                2.0 * (angle_rad / 2.0).sin().abs() * far_x.hypot(far_y)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rankine_turns_counter_clockwise_on_screen() {
+        let f = Flow::Rankine {
+            cx: 0.0,
+            cy: 0.0,
+            radius: 10.0,
+            max_displacement: 2.0,
+        };
+        // Right of the centre: moves up on screen (−y).
+        let (u, v) = f.displacement(5.0, 0.0);
+        assert!(u.abs() < 1e-15 && (v + 1.0).abs() < 1e-12);
+        // Above the centre on screen (y < 0): moves left.
+        let (u, v) = f.displacement(0.0, -20.0);
+        assert!((u + 1.0).abs() < 1e-12 && v.abs() < 1e-15);
+    }
+
+    #[test]
+    fn rotation_keeps_the_radius() {
+        let f = Flow::SolidRotation {
+            cx: 3.0,
+            cy: 4.0,
+            angle_rad: 0.3,
+        };
+        let (x, y) = f.advect(13.0, 4.0, 5);
+        assert!(((x - 3.0).hypot(y - 4.0) - 10.0).abs() < 1e-12);
+        // Five steps of 0.3 rad counter-clockwise on screen (y down).
+        assert!((x - (3.0 + 10.0 * 1.5f64.cos())).abs() < 1e-12);
+        assert!((y - (4.0 - 10.0 * 1.5f64.sin())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_parameters_are_errors() {
+        let f = Flow::ShearZone {
+            centre: 0.0,
+            width: 0.0,
+            v_left: 0.0,
+            v_right: 1.0,
+            axis: Axis::X,
+        };
+        assert!(f.validate().unwrap_err().to_string().contains("width"));
+        assert!(Flow::Uniform {
+            u: f64::NAN,
+            v: 0.0
+        }
+        .validate()
+        .is_err());
+    }
+}
