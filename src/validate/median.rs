@@ -1,0 +1,212 @@
+//! Normalised median test (Westerweel & Scarano 2005, TecPIV eq. 6).
+//!
+//! For each component, with D̃ the median of the valid neighbours (centre excluded) and r̃ the
+//! median of their absolute deviations from D̃, the normalised residual is
+//! r = |D − D̃| / (r̃ + ε). The residual is normalised by the local spread, so one threshold
+//! works in calm and in strongly deforming regions alike.
+
+use crate::field::{Status, VectorField};
+use serde::{Deserialize, Serialize};
+
+/// How the residuals of u and v decide.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum MedianCombine {
+    /// Reject when either component's residual exceeds the threshold (Westerweel & Scarano).
+    #[default]
+    Either,
+    /// Reject when √(r_u² + r_v²) exceeds the threshold (as PIVlab does); slightly stricter.
+    Norm,
+}
+
+/// Fewer valid neighbours than this and a vector is left untested: a median of one or two
+/// values says nothing about an outlier.
+const MIN_NEIGHBOURS: usize = 3;
+
+pub(super) struct MedianTest {
+    pub radius: usize,
+    pub epsilon: f64,
+    pub threshold: f64,
+    pub combine: MedianCombine,
+}
+
+/// Runs up to `iterations` passes; returns (vectors rejected, passes run).
+pub(super) fn apply(
+    field: &mut VectorField,
+    test: &MedianTest,
+    iterations: usize,
+) -> (usize, usize) {
+    let mut total = 0;
+    let mut passes = 0;
+    for _ in 0..iterations {
+        passes += 1;
+        let rejected = one_pass(field, test);
+        if rejected.is_empty() {
+            break;
+        }
+        total += rejected.len();
+        for k in rejected {
+            field.status[k] = Status::Median;
+        }
+    }
+    (total, passes)
+}
+
+/// Tests every valid vector against the state at the start of the pass, so the result does
+/// not depend on the order of the sweep.
+fn one_pass(field: &VectorField, test: &MedianTest) -> Vec<usize> {
+    let (nx, ny) = (field.grid.nx, field.grid.ny);
+    let r = test.radius;
+    let mut nu = Vec::with_capacity((2 * r + 1).pow(2));
+    let mut nv = Vec::with_capacity((2 * r + 1).pow(2));
+    let mut scratch = Vec::with_capacity((2 * r + 1).pow(2));
+    let mut rejected = Vec::new();
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let k = iy * nx + ix;
+            if field.status[k] != Status::Valid {
+                continue;
+            }
+            nu.clear();
+            nv.clear();
+            for jy in iy.saturating_sub(r)..(iy + r + 1).min(ny) {
+                for jx in ix.saturating_sub(r)..(ix + r + 1).min(nx) {
+                    let j = jy * nx + jx;
+                    if j != k && field.status[j] == Status::Valid {
+                        nu.push(f64::from(field.u[j]));
+                        nv.push(f64::from(field.v[j]));
+                    }
+                }
+            }
+            if nu.len() < MIN_NEIGHBOURS {
+                continue;
+            }
+            let ru = residual(f64::from(field.u[k]), &mut nu, &mut scratch, test.epsilon);
+            let rv = residual(f64::from(field.v[k]), &mut nv, &mut scratch, test.epsilon);
+            let outlier = match test.combine {
+                MedianCombine::Either => ru > test.threshold || rv > test.threshold,
+                MedianCombine::Norm => ru.hypot(rv) > test.threshold,
+            };
+            if outlier {
+                rejected.push(k);
+            }
+        }
+    }
+    rejected
+}
+
+/// |x − median| / (median absolute deviation of the neighbours + ε).
+fn residual(x: f64, neighbours: &mut [f64], scratch: &mut Vec<f64>, epsilon: f64) -> f64 {
+    let med = median_in_place(neighbours);
+    scratch.clear();
+    scratch.extend(neighbours.iter().map(|n| (n - med).abs()));
+    let spread = median_in_place(scratch);
+    (x - med).abs() / (spread + epsilon)
+}
+
+/// Median of finite values (mean of the two middle ones for an even count); reorders `values`.
+/// Panics on an empty slice: callers guarantee at least one value.
+pub(crate) fn median_in_place(values: &mut [f64]) -> f64 {
+    let n = values.len();
+    assert!(n > 0, "median of no values");
+    let mid = n / 2;
+    let (low, m, _) = values.select_nth_unstable_by(mid, f64::total_cmp);
+    let upper = *m;
+    if n % 2 == 1 {
+        upper
+    } else {
+        let lower = low.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridSpec};
+
+    fn test_default() -> MedianTest {
+        MedianTest {
+            radius: 1,
+            epsilon: 0.1,
+            threshold: 2.0,
+            combine: MedianCombine::Either,
+        }
+    }
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median_in_place(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median_in_place(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median_in_place(&mut [7.0]), 7.0);
+    }
+
+    #[test]
+    fn residual_matches_hand_computation() {
+        // Neighbours 1,2,3,4,5,6,7,8: median 4.5, deviations 3.5,2.5,1.5,0.5,0.5,1.5,2.5,3.5
+        // → median deviation 2.0; x = 10 gives 5.5 / 2.1.
+        let mut n: Vec<f64> = (1..=8).map(f64::from).collect();
+        let r = residual(10.0, &mut n, &mut Vec::new(), 0.1);
+        assert!((r - 5.5 / 2.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn single_outlier_in_linear_field_is_rejected_alone() {
+        let grid = Grid::new(&GridSpec::square(16, 8), 160, 160).unwrap();
+        let mut f = VectorField::zeros(grid);
+        for iy in 0..grid.ny {
+            for ix in 0..grid.nx {
+                let k = f.index(ix, iy);
+                f.u[k] = 0.05 * ix as f32;
+                f.v[k] = -0.03 * iy as f32;
+            }
+        }
+        let k = f.index(7, 9);
+        f.v[k] += 1.0;
+        let (n, passes) = apply(&mut f, &test_default(), 3);
+        assert_eq!(n, 1);
+        assert_eq!(passes, 2);
+        assert_eq!(f.status[k], Status::Median);
+    }
+
+    #[test]
+    fn rejected_and_masked_vectors_are_not_neighbours() {
+        let grid = Grid::new(&GridSpec::square(16, 16), 48, 48).unwrap();
+        let mut f = VectorField::zeros(grid);
+        // Centre is fine; five of its neighbours carry wild values but are not valid.
+        for (j, s) in [(0, Status::Masked), (1, Status::MinMax), (2, Status::Snr)] {
+            f.u[j] = 50.0;
+            f.status[j] = s;
+        }
+        for j in [3, 5] {
+            f.u[j] = 50.0;
+            f.status[j] = Status::NoCorrelation;
+        }
+        let (n, _) = apply(&mut f, &test_default(), 1);
+        assert_eq!(n, 0);
+    }
+
+    #[test]
+    fn too_few_neighbours_leaves_vector_untested() {
+        let grid = Grid::new(&GridSpec::square(16, 16), 32, 16).unwrap();
+        let mut f = VectorField::zeros(grid);
+        f.u[0] = 30.0;
+        assert_eq!(apply(&mut f, &test_default(), 3).0, 0);
+    }
+
+    #[test]
+    fn norm_combination_is_stricter_than_either() {
+        let grid = Grid::new(&GridSpec::square(16, 16), 48, 48).unwrap();
+        let mut f = VectorField::zeros(grid);
+        // Neighbour spread 0 → residual = |Δ| / ε. Δ = 0.15 on both: 1.5 each, norm 2.12.
+        f.u[4] = 0.15;
+        f.v[4] = 0.15;
+        let mut g = f.clone();
+        assert_eq!(apply(&mut f, &test_default(), 1).0, 0);
+        let norm = MedianTest {
+            combine: MedianCombine::Norm,
+            ..test_default()
+        };
+        assert_eq!(apply(&mut g, &norm, 1).0, 1);
+    }
+}
