@@ -1,1 +1,253 @@
-//! (in progress)
+//! Spatial derivatives of a displacement field and the strain quantities built from them
+//! (TecPIV §3.5, eqs. 7–9), stored as extra fields of the [`VectorField`].
+//!
+//! Derivatives are taken on the vector grid in image axes (x right, y down): central
+//! differences where both neighbours are usable (valid or interpolated), second-order
+//! one-sided differences at the edges and beside unusable vectors, first-order one-sided
+//! where only one neighbour is usable, NaN where the vector itself is unusable or it has no
+//! usable neighbour along that axis. Gradients of a displacement in pixels over a spacing in
+//! pixels are the same numbers in any length unit, so the pixel scale changes only the
+//! magnitude; a time step turns strains per image pair into strain rates.
+
+mod gradient;
+mod tensor;
+
+pub use gradient::gradient;
+pub use tensor::{Gradient, StrainQuantities};
+
+use crate::error::{Error, Result};
+use crate::field::{Status, VectorField};
+
+/// Names of the extra fields [`compute`] adds, in order.
+pub const NAMES: [&str; 17] = [
+    "du_dx", "du_dy", "dv_dx", "dv_dy", "exx", "eyy", "exy", "omega", "div", "gmax", "e1", "e2",
+    "theta_p", "i1", "i2", "mag", "azimuth",
+];
+
+/// Axis along which a derivative is taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    X,
+    Y,
+}
+
+/// Computes the derivative fields of `field` and stores them with units and descriptions.
+///
+/// `scale_px_per_mm` puts the magnitude in mm; `dt` (seconds) turns every quantity into a rate
+/// per second. Without `dt`, `field.delta_t` is used when set; without either, strains are per
+/// image pair.
+pub fn compute(
+    field: &mut VectorField,
+    scale_px_per_mm: Option<f64>,
+    dt: Option<f64>,
+) -> Result<()> {
+    for (name, value) in [("scale", scale_px_per_mm), ("dt", dt)] {
+        if let Some(x) = value {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(Error::Settings(format!(
+                    "derivatives: {name} = {x} must be a positive number"
+                )));
+            }
+        }
+    }
+    let dt = dt.or(field.delta_t.filter(|t| t.is_finite() && *t > 0.0));
+    let n = field.len();
+    let (nx, ny) = (field.grid.nx, field.grid.ny);
+    let usable: Vec<bool> = (0..n)
+        .map(|k| {
+            (field.status[k] == Status::Valid || field.interpolated[k])
+                && field.u[k].is_finite()
+                && field.v[k].is_finite()
+        })
+        .collect();
+    let u: Vec<f64> = field.u.iter().map(|&x| f64::from(x)).collect();
+    let v: Vec<f64> = field.v.iter().map(|&x| f64::from(x)).collect();
+    let (hx, hy) = (field.grid.step_x as f64, field.grid.step_y as f64);
+    let rate = dt.map_or(1.0, |t| 1.0 / t);
+    let d = |values: &[f64], axis, h| -> Vec<f64> {
+        gradient(values, &usable, nx, ny, axis, h)
+            .into_iter()
+            .map(|g| g * rate)
+            .collect()
+    };
+    let (dudx, dudy) = (d(&u, Axis::X, hx), d(&u, Axis::Y, hy));
+    let (dvdx, dvdy) = (d(&v, Axis::X, hx), d(&v, Axis::Y, hy));
+
+    let length_scale = scale_px_per_mm.map_or(1.0, |s| 1.0 / s);
+    let mut columns: Vec<Vec<f32>> = vec![Vec::with_capacity(n); NAMES.len()];
+    for k in 0..n {
+        let q = Gradient {
+            du_dx: dudx[k],
+            du_dy: dudy[k],
+            dv_dx: dvdx[k],
+            dv_dy: dvdy[k],
+        }
+        .quantities();
+        let (mag, azimuth) = if usable[k] {
+            (
+                u[k].hypot(v[k]) * length_scale * rate,
+                v[k].atan2(u[k]).to_degrees(),
+            )
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        let row = [
+            dudx[k], dudy[k], dvdx[k], dvdy[k], q.exx, q.eyy, q.exy, q.omega, q.div, q.gmax, q.e1,
+            q.e2, q.theta_p, q.i1, q.i2, mag, azimuth,
+        ];
+        for (col, x) in columns.iter_mut().zip(row) {
+            col.push(x as f32);
+        }
+    }
+
+    let per = if dt.is_some() { "1/s" } else { "1/pair" };
+    let per2 = if dt.is_some() { "1/s^2" } else { "1/pair^2" };
+    let length = if scale_px_per_mm.is_some() {
+        "mm"
+    } else {
+        "px"
+    };
+    let mag_units = match dt {
+        Some(_) => format!("{length}/s"),
+        None => length.to_string(),
+    };
+    let what = if dt.is_some() {
+        "rate"
+    } else {
+        "per image pair"
+    };
+    let describe: [(&str, String); 17] = [
+        (per, "du/dx, gradient of x displacement along x".into()),
+        (per, "du/dy, gradient of x displacement along y (image axes, y down)".into()),
+        (per, "dv/dx, gradient of y displacement along x (image axes, y down)".into()),
+        (per, "dv/dy, gradient of y displacement along y".into()),
+        (per, format!("normal strain {what} exx = du/dx")),
+        (per, format!("normal strain {what} eyy = dv/dy")),
+        (per, format!("shear strain {what} exy = (du/dy + dv/dx)/2 (tensor component)")),
+        (
+            per,
+            "vorticity dv/dx - du/dy in image axes (y down): positive is clockwise as seen on the image".into(),
+        ),
+        (per, "divergence du/dx + dv/dy".into()),
+        (
+            per,
+            format!("maximum (engineering) shear strain {what} e1 - e2 = 2 sqrt(((exx-eyy)/2)^2 + exy^2)"),
+        ),
+        (per, format!("most extensional principal strain {what} e1")),
+        (per, format!("least extensional principal strain {what} e2")),
+        (
+            "degree",
+            "azimuth of e1 from +x, positive towards +y (clockwise on the image), in (-90, 90]".into(),
+        ),
+        (per, "first strain invariant exx + eyy".into()),
+        (per2, "second strain invariant exx*eyy - exy^2".into()),
+        (&mag_units, "displacement magnitude sqrt(u^2 + v^2)".into()),
+        (
+            "degree",
+            "displacement azimuth atan2(v, u) from +x, positive towards +y (clockwise on the image)".into(),
+        ),
+    ];
+    for ((name, values), (units, long_name)) in NAMES.iter().zip(columns).zip(describe) {
+        field.set_extra(name, units, &long_name, values);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridSpec};
+
+    /// A linear field u = a + b·x + c·y, v = d + e·x + f·y in pixel coordinates.
+    fn linear(grad: [f64; 4], nx: usize, ny: usize, step: usize) -> VectorField {
+        let grid = Grid::new(
+            &GridSpec::square(32, step),
+            32 + step * (nx - 1),
+            32 + step * (ny - 1),
+        )
+        .unwrap();
+        let mut f = VectorField::zeros(grid);
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let (x, y) = (grid.x(ix), grid.y(iy));
+                let k = f.index(ix, iy);
+                f.u[k] = (0.3 + grad[0] * x + grad[1] * y) as f32;
+                f.v[k] = (-0.2 + grad[2] * x + grad[3] * y) as f32;
+            }
+        }
+        f
+    }
+
+    fn extra(f: &VectorField, name: &str) -> Vec<f32> {
+        f.extra(name).unwrap().values.clone()
+    }
+
+    #[test]
+    fn linear_field_gives_exact_gradients_everywhere_including_edges_and_holes() {
+        let g = [0.004, -0.002, 0.003, 0.001];
+        let mut f = linear(g, 9, 7, 16);
+        // Unusable vectors force one-sided differences beside them.
+        let (h1, h2) = (f.index(4, 3), f.index(0, 3));
+        f.status[h1] = Status::Median;
+        f.status[h2] = Status::NoCorrelation;
+        compute(&mut f, None, None).unwrap();
+        for k in 0..f.len() {
+            let hole = k == h1 || k == h2;
+            for (name, want) in ["du_dx", "du_dy", "dv_dx", "dv_dy"].iter().zip(g) {
+                let got = extra(&f, name)[k];
+                if hole {
+                    assert!(got.is_nan());
+                } else {
+                    assert!((f64::from(got) - want).abs() < 2e-6, "{name} at {k}: {got}");
+                }
+            }
+        }
+        let e = f.extra("omega").unwrap();
+        assert!(e.units == "1/pair" && e.long_name.contains("clockwise"));
+        let k = f.index(8, 6);
+        assert!((extra(&f, "omega")[k] - 0.005).abs() < 2e-6);
+        assert!((extra(&f, "div")[k] - 0.005).abs() < 2e-6);
+        assert!((extra(&f, "exy")[k] - 0.0005).abs() < 2e-6);
+    }
+
+    #[test]
+    fn dt_scales_rates_and_scale_changes_only_magnitude_units() {
+        let mut f = linear([0.01, 0.0, 0.0, 0.0], 4, 4, 8);
+        compute(&mut f, Some(10.0), Some(2.0)).unwrap();
+        assert!((extra(&f, "exx")[5] - 0.005).abs() < 1e-7);
+        assert_eq!(f.extra("exx").unwrap().units, "1/s");
+        assert_eq!(f.extra("i2").unwrap().units, "1/s^2");
+        let mag = f.extra("mag").unwrap();
+        assert_eq!(mag.units, "mm/s");
+        let want = f64::from(f.u[5]).hypot(f64::from(f.v[5])) / 10.0 / 2.0;
+        assert!((f64::from(mag.values[5]) - want).abs() < 1e-6);
+        assert!(compute(&mut f, Some(0.0), None).is_err());
+        assert!(compute(&mut f, None, Some(-1.0)).is_err());
+    }
+
+    #[test]
+    fn isolated_and_single_vectors_give_nan_derivatives_but_a_magnitude() {
+        let mut f = linear([0.01, 0.0, 0.0, 0.0], 1, 1, 8);
+        compute(&mut f, None, None).unwrap();
+        assert!(extra(&f, "du_dx")[0].is_nan() && extra(&f, "exx")[0].is_nan());
+        assert!(extra(&f, "mag")[0].is_finite());
+        assert_eq!(f.extra.len(), NAMES.len());
+    }
+
+    #[test]
+    fn all_invalid_field_gives_all_nan() {
+        let mut f = linear([0.01, 0.0, 0.0, 0.0], 3, 3, 8);
+        f.status.iter_mut().for_each(|s| *s = Status::Median);
+        compute(&mut f, None, None).unwrap();
+        assert!(f.extra.iter().all(|e| e.values.iter().all(|x| x.is_nan())));
+    }
+
+    #[test]
+    fn interpolated_vectors_are_usable() {
+        let mut f = linear([0.0, 0.0, 0.02, 0.0], 3, 1, 8);
+        f.status[1] = Status::Median;
+        f.interpolated[1] = true;
+        compute(&mut f, None, None).unwrap();
+        assert!((extra(&f, "dv_dx")[1] - 0.02).abs() < 1e-6);
+    }
+}
