@@ -30,6 +30,7 @@
 //! assert!((field.u[5] - 1.3).abs() < 0.1 && (field.v[5] + 0.7).abs() < 0.1);
 //! ```
 
+pub mod accuracy;
 pub mod cli;
 pub mod correlate;
 pub mod derivatives;

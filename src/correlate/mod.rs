@@ -24,6 +24,10 @@ pub struct CorrelationSettings {
     pub subpixel: SubPixel,
     /// Half-size of the square around the highest peak in which the second peak is not sought.
     pub peak_exclusion: usize,
+    /// Correlate twice, shifting frame B's windows by the first estimate (rounded) in the
+    /// second pass: removes the loss of pairs that limits a single pass at large displacements.
+    #[serde(default)]
+    pub window_offset: bool,
 }
 
 impl Default for CorrelationSettings {
@@ -31,6 +35,7 @@ impl Default for CorrelationSettings {
         CorrelationSettings {
             subpixel: SubPixel::Gauss3,
             peak_exclusion: 2,
+            window_offset: false,
         }
     }
 }
@@ -56,5 +61,92 @@ pub trait Engine: Send + Sync {
         b: &Image,
         grid: &Grid,
         settings: &CorrelationSettings,
+    ) -> Result<VectorField> {
+        self.correlate_shifted(a, b, grid, settings, &[])
+    }
+
+    /// As [`Engine::correlate`], with frame B's window `k` shifted by `offsets[k]` pixels
+    /// (x, y) and the shift added to the result; an empty slice means no shift. Every shifted
+    /// window must lie inside the frame (see [`offset::integer_offsets`]).
+    fn correlate_shifted(
+        &self,
+        a: &Image,
+        b: &Image,
+        grid: &Grid,
+        settings: &CorrelationSettings,
+        offsets: &[[i32; 2]],
     ) -> Result<VectorField>;
+}
+
+/// One PIV pass as the settings ask: a single correlation, or with `window_offset` a first
+/// pass followed by a second one whose B windows follow the first estimate.
+pub fn run(
+    engine: &dyn Engine,
+    a: &Image,
+    b: &Image,
+    grid: &Grid,
+    settings: &CorrelationSettings,
+) -> Result<VectorField> {
+    let first = engine.correlate(a, b, grid, settings)?;
+    if !settings.window_offset {
+        return Ok(first);
+    }
+    let offsets = offset::integer_offsets(&first);
+    engine.correlate_shifted(a, b, grid, settings, &offsets)
+}
+
+pub mod cpu;
+pub mod fft2d;
+pub mod offset;
+pub mod params;
+pub mod reference;
+
+/// Both frames must have the grid's size.
+pub fn check_pair(a: &Image, b: &Image, grid: &Grid) -> Result<()> {
+    if (a.width, a.height) != (b.width, b.height) {
+        return Err(crate::Error::Mismatch(format!(
+            "frame A is {}×{} but frame B is {}×{}",
+            a.width, a.height, b.width, b.height
+        )));
+    }
+    if a.data.len() != a.width * a.height || b.data.len() != b.width * b.height {
+        return Err(crate::Error::Mismatch(
+            "image buffer does not match its size".into(),
+        ));
+    }
+    if (a.width, a.height) != (grid.image_width, grid.image_height) {
+        return Err(crate::Error::Mismatch(format!(
+            "frames are {}×{} but the grid was laid on {}×{}",
+            a.width, a.height, grid.image_width, grid.image_height
+        )));
+    }
+    Ok(())
+}
+
+/// Offsets must be empty or one per window, each keeping the window inside the frame.
+pub fn check_offsets(grid: &Grid, offsets: &[[i32; 2]]) -> Result<()> {
+    if offsets.is_empty() {
+        return Ok(());
+    }
+    if offsets.len() != grid.len() {
+        return Err(crate::Error::Mismatch(format!(
+            "{} window offsets for {} windows",
+            offsets.len(),
+            grid.len()
+        )));
+    }
+    for (k, o) in offsets.iter().enumerate() {
+        let (c0, r0) = grid.window_origin(k);
+        let (x, y) = (c0 as i64 + o[0] as i64, r0 as i64 + o[1] as i64);
+        if x < 0
+            || y < 0
+            || x as usize + grid.window_x > grid.image_width
+            || y as usize + grid.window_y > grid.image_height
+        {
+            return Err(crate::Error::Mismatch(format!(
+                "offset {o:?} moves window {k} outside the frame"
+            )));
+        }
+    }
+    Ok(())
 }

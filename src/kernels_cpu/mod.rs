@@ -1,1 +1,12 @@
-//! (in progress)
+//! Rust twins of the WGSL kernels in `shaders/`: one file per kernel, same file stem, same
+//! bindings and output layout, written to be read side by side with the shader.
+//!
+//! The CPU engine runs these twins directly (with rustfft in place of the FFT kernel), so the
+//! CPU path and the reference the GPU is tested against are the same code.
+
+pub mod cross_spectrum;
+pub mod extract_windows;
+pub mod fft;
+pub mod peak_fit;
+
+pub use num_complex::Complex32;

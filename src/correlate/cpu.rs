@@ -1,0 +1,184 @@
+//! The CPU engine: rayon over pairs of windows, rustfft for the transforms, the kernel twins for
+//! everything else. Each thread owns its scratch buffers, so nothing is allocated per window and
+//! the memory used beyond the two frames is a few window planes per thread.
+
+use super::fft2d::Fft2dPlan;
+use super::params::{extract_params, field_from_peaks, peak_params};
+use super::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
+use crate::error::{Error, Result};
+use crate::field::VectorField;
+use crate::grid::Grid;
+use crate::image::Image;
+use crate::kernels_cpu::cross_spectrum::{self, SpectrumParams};
+use crate::kernels_cpu::extract_windows::{self, ExtractParams};
+use crate::kernels_cpu::peak_fit::{self, PeakParams, PeakResult};
+use crate::kernels_cpu::Complex32;
+use rayon::prelude::*;
+
+/// FFT cross-correlation on the CPU.
+#[derive(Clone, Debug, Default)]
+pub struct CpuEngine {
+    /// Worker threads; `None` uses rayon's global pool (one per core).
+    pub threads: Option<usize>,
+}
+
+impl CpuEngine {
+    pub fn new() -> Self {
+        CpuEngine { threads: None }
+    }
+
+    pub fn with_threads(threads: usize) -> Self {
+        CpuEngine {
+            threads: Some(threads.max(1)),
+        }
+    }
+
+    fn thread_count(&self) -> usize {
+        self.threads.unwrap_or_else(rayon::current_num_threads)
+    }
+}
+
+impl Engine for CpuEngine {
+    fn info(&self) -> EngineInfo {
+        EngineInfo {
+            engine: "cpu".into(),
+            adapter: format!("rayon + rustfft, {} threads", self.thread_count()),
+        }
+    }
+
+    fn correlate_shifted(
+        &self,
+        a: &Image,
+        b: &Image,
+        grid: &Grid,
+        settings: &CorrelationSettings,
+        offsets: &[[i32; 2]],
+    ) -> Result<VectorField> {
+        check_pair(a, b, grid)?;
+        check_offsets(grid, offsets)?;
+        let peaks = match self.threads {
+            None => correlate_all(a, b, grid, settings, offsets),
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::Settings(format!("cannot start {n} threads: {e}")))?
+                .install(|| correlate_all(a, b, grid, settings, offsets)),
+        };
+        Ok(field_from_peaks(grid, &peaks, offsets, &self.info()))
+    }
+}
+
+/// Per-thread buffers for one pair of windows.
+struct Scratch {
+    z: [Vec<Complex32>; 2],
+    spectra: Vec<Complex32>,
+    packed: Vec<Complex32>,
+    plane: Vec<Complex32>,
+    fft: Vec<Complex32>,
+}
+
+impl Scratch {
+    fn new(plan: &Fft2dPlan) -> Self {
+        let n = plan.nx * plan.ny;
+        let zero = Complex32::new(0.0, 0.0);
+        Scratch {
+            z: [vec![zero; n], vec![zero; n]],
+            spectra: vec![zero; 2 * n],
+            packed: vec![zero; n],
+            plane: vec![zero; n],
+            fft: vec![zero; plan.scratch_len()],
+        }
+    }
+}
+
+fn correlate_all(
+    a: &Image,
+    b: &Image,
+    grid: &Grid,
+    settings: &CorrelationSettings,
+    offsets: &[[i32; 2]],
+) -> Vec<PeakResult> {
+    let n = grid.len();
+    let plan = Fft2dPlan::new(grid.window_x, grid.window_y);
+    let mut ep = extract_params(grid, 0, n, 0);
+    ep.use_offsets = u32::from(!offsets.is_empty());
+    let pp = peak_params(grid, settings, n);
+    let mut peaks: Vec<PeakResult> = (0..n.div_ceil(2))
+        .into_par_iter()
+        .with_min_len(4)
+        .map_init(
+            || Scratch::new(&plan),
+            |s, pair| correlate_pair(&plan, &ep, &pp, (&a.data, &b.data), offsets, pair, s),
+        )
+        .flat_map_iter(|r| r.into_iter())
+        .collect();
+    peaks.truncate(n);
+    peaks
+}
+
+/// Windows 2·pair and 2·pair + 1 (the second may be past the end of the chunk).
+fn correlate_pair(
+    plan: &Fft2dPlan,
+    ep: &ExtractParams,
+    pp: &PeakParams,
+    (image_a, image_b): (&[f32], &[f32]),
+    offsets: &[[i32; 2]],
+    pair: usize,
+    s: &mut Scratch,
+) -> [PeakResult; 2] {
+    let n = plan.nx * plan.ny;
+    let first = 2 * pair;
+    let count = (ep.n_windows as usize - first).min(2);
+    let mut stats = [extract_windows::WindowStats::default(); 2];
+    for j in 0..count {
+        let offset = extract_windows::offset_of(ep, offsets, first + j);
+        stats[j] =
+            extract_windows::extract_window(ep, image_a, image_b, first + j, offset, &mut s.z[j]);
+        plan.forward_transposed(&mut s.z[j], &mut s.spectra[j * n..(j + 1) * n], &mut s.fft);
+    }
+    // Transposed spectra: the cross spectrum sees an nx × ny plane with the axes swapped.
+    let sp = SpectrumParams {
+        nx: plan.ny as u32,
+        ny: plan.nx as u32,
+        n_windows: count as u32,
+        _pad: 0,
+    };
+    let (s0, s1) = s.spectra.split_at(n);
+    cross_spectrum::pack_pair(&sp, s0, (count == 2).then_some(&s1[..n]), &mut s.packed);
+    plan.inverse_from_transposed(&mut s.packed, &mut s.plane, &mut s.fft);
+    let mut out = [PeakResult::default(); 2];
+    for j in 0..count {
+        out[j] = peak_fit::fit_window(pp, &s.plane, &stats[j], j);
+    }
+    out
+}
+
+/// Circular cross-correlation plane of one window pair (row-major, zero shift at index 0) as the
+/// engine computes it: mean-subtracted, packed complex FFT, cross spectrum, inverse FFT. The
+/// engine leaves the plane scaled by nx·ny (unnormalised inverse); this divides it out.
+pub fn correlation_plane(a: &[f32], b: &[f32], nx: usize, ny: usize) -> Vec<f32> {
+    let plan = Fft2dPlan::new(nx, ny);
+    let mut s = Scratch::new(&plan);
+    let ep = ExtractParams {
+        image_width: nx as u32,
+        window_x: nx as u32,
+        window_y: ny as u32,
+        step_x: 1,
+        step_y: 1,
+        grid_nx: 1,
+        n_windows: 1,
+        ..ExtractParams::default()
+    };
+    extract_windows::extract_window(&ep, a, b, 0, [0, 0], &mut s.z[0]);
+    plan.forward_transposed(&mut s.z[0], &mut s.spectra[..nx * ny], &mut s.fft);
+    let sp = SpectrumParams {
+        nx: ny as u32,
+        ny: nx as u32,
+        n_windows: 1,
+        _pad: 0,
+    };
+    cross_spectrum::pack_pair(&sp, &s.spectra[..nx * ny], None, &mut s.packed);
+    plan.inverse_from_transposed(&mut s.packed, &mut s.plane, &mut s.fft);
+    let scale = 1.0 / (nx * ny) as f32;
+    s.plane.iter().map(|c| c.re * scale).collect()
+}

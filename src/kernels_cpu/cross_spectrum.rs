@@ -1,0 +1,69 @@
+//! Twin of `shaders/cross_spectrum.wgsl`: separates the spectra of windows A and B from the
+//! spectrum Z of z = a + i·b by conjugate symmetry, forms the cross spectrum S = conj(FA)·FB
+//! (whose inverse is the circular correlation Σ a(x)·b(x + s)), and packs the cross spectra of
+//! two windows into one plane P = S₀ + i·S₁: both correlations are real, so one inverse FFT
+//! returns window 2p in the real part and window 2p + 1 in the imaginary part.
+//!
+//! Bindings: 0 `params` (uniform [`SpectrumParams`]), 1 `spectra` (storage, `n_windows`
+//! planes), 2 `packed` (storage, `ceil(n_windows / 2)` planes). Planes are `ny × nx`, row-major.
+
+use super::Complex32;
+use bytemuck::{Pod, Zeroable};
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct SpectrumParams {
+    pub nx: u32,
+    pub ny: u32,
+    pub n_windows: u32,
+    pub _pad: u32,
+}
+
+/// S[k] = conj(FA[k])·FB[k] with FA = (Z[k] + conj Z[−k]) / 2 and FB = (Z[k] − conj Z[−k]) / 2i.
+#[inline]
+pub fn cross_term(zk: Complex32, zneg: Complex32) -> Complex32 {
+    let zc = zneg.conj();
+    let fa = (zk + zc) * 0.5;
+    let d = zk - zc;
+    // d / 2i = −i·d / 2
+    let fb = Complex32::new(d.im * 0.5, -d.re * 0.5);
+    fa.conj() * fb
+}
+
+/// One invocation per frequency of pair `pair`: writes packed plane `out` from the spectra of
+/// windows 2·pair and 2·pair + 1 (`second` is `None` when the chunk has an odd window count).
+pub fn pack_pair(
+    p: &SpectrumParams,
+    first: &[Complex32],
+    second: Option<&[Complex32]>,
+    out: &mut [Complex32],
+) {
+    let (nx, ny) = (p.nx as usize, p.ny as usize);
+    for ky in 0..ny {
+        let nky = (ny - ky) % ny;
+        for kx in 0..nx {
+            let nkx = (nx - kx) % nx;
+            let (k, neg) = (ky * nx + kx, nky * nx + nkx);
+            let s0 = cross_term(first[k], first[neg]);
+            let s1 = second.map_or(Complex32::new(0.0, 0.0), |z| cross_term(z[k], z[neg]));
+            // s0 + i·s1
+            out[k] = Complex32::new(s0.re - s1.im, s0.im + s1.re);
+        }
+    }
+}
+
+/// The whole dispatch.
+pub fn run(p: &SpectrumParams, spectra: &[Complex32], packed: &mut [Complex32]) {
+    let size = (p.nx * p.ny) as usize;
+    let n = p.n_windows as usize;
+    for (pair, out) in packed
+        .chunks_exact_mut(size)
+        .take(n.div_ceil(2))
+        .enumerate()
+    {
+        let first = &spectra[2 * pair * size..(2 * pair + 1) * size];
+        let second =
+            (2 * pair + 1 < n).then(|| &spectra[(2 * pair + 1) * size..(2 * pair + 2) * size]);
+        pack_pair(p, first, second, out);
+    }
+}

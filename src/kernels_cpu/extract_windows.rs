@@ -1,0 +1,155 @@
+//! Twin of `shaders/extract_windows.wgsl`: cuts window pairs out of frames A and B, subtracts
+//! each window's mean and packs them as one complex plane z = a + i·b, so that one complex FFT
+//! transforms both windows.
+//!
+//! Bindings: 0 `params` (uniform [`ExtractParams`]), 1 `image_a` and 2 `image_b` (storage,
+//! f32 rows `band_row0 ..` of the frames), 3 `windows` (storage, `n_windows × window_y ×
+//! window_x` complex, row-major), 4 `stats` (storage, one [`WindowStats`] per window),
+//! 5 `offsets` (storage, one `vec2<i32>` per window of the chunk: how far frame B's window is
+//! shifted from frame A's, in pixels; read only when `use_offsets` is 1).
+//!
+//! The caller guarantees that every shifted window lies inside the frame (see
+//! `correlate::offset`), so the kernel needs no bounds logic.
+
+use super::Complex32;
+use bytemuck::{Pod, Zeroable};
+
+/// Uniform parameters; field order and types match the WGSL struct.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct ExtractParams {
+    /// Width of the frames in pixels (row stride of the image buffers).
+    pub image_width: u32,
+    /// First frame row held in the image buffers (they may hold a band only).
+    pub band_row0: u32,
+    pub window_x: u32,
+    pub window_y: u32,
+    pub step_x: u32,
+    pub step_y: u32,
+    /// Top-left pixel of grid window 0.
+    pub origin_x: u32,
+    pub origin_y: u32,
+    /// Windows per grid row.
+    pub grid_nx: u32,
+    /// Grid index of the first window of this chunk.
+    pub first_window: u32,
+    /// Windows in this chunk.
+    pub n_windows: u32,
+    /// 1 when binding 5 holds per-window offsets of frame B's windows, 0 for none.
+    pub use_offsets: u32,
+}
+
+/// Per-window means and variances (population) of A and B; a zero variance marks a blank window.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct WindowStats {
+    pub mean_a: f32,
+    pub mean_b: f32,
+    pub var_a: f32,
+    pub var_b: f32,
+}
+
+impl WindowStats {
+    /// A window with no texture in either frame cannot be correlated. The relative threshold
+    /// absorbs f32 rounding of the mean of a constant float window.
+    pub fn is_blank(&self) -> bool {
+        let blank = |var: f32, mean: f32| var <= 1e-12 * mean * mean || var <= f32::MIN_POSITIVE;
+        blank(self.var_a, self.mean_a) || blank(self.var_b, self.mean_b)
+    }
+}
+
+/// Top-left pixel (column, row in the full frame) of the chunk's `local`-th window.
+#[inline]
+pub fn window_origin(p: &ExtractParams, local: usize) -> (usize, usize) {
+    let k = p.first_window as usize + local;
+    let ix = k % p.grid_nx as usize;
+    let iy = k / p.grid_nx as usize;
+    (
+        p.origin_x as usize + ix * p.step_x as usize,
+        p.origin_y as usize + iy * p.step_y as usize,
+    )
+}
+
+/// One workgroup's work: window `local` of the chunk into `out` (`window_y × window_x`).
+/// `offset` is frame B's window shift (`offsets[local]`, or zero when `use_offsets` is 0).
+pub fn extract_window(
+    p: &ExtractParams,
+    image_a: &[f32],
+    image_b: &[f32],
+    local: usize,
+    offset: [i32; 2],
+    out: &mut [Complex32],
+) -> WindowStats {
+    let (wx, wy) = (p.window_x as usize, p.window_y as usize);
+    let (c0, r0) = window_origin(p, local);
+    let stride = p.image_width as usize;
+    let row_start = |r: usize| (r0 + r - p.band_row0 as usize) * stride + c0;
+    let shift = offset[1] as isize * stride as isize + offset[0] as isize;
+    let row_start_b = |r: usize| (row_start(r) as isize + shift) as usize;
+    let (mut sum_a, mut sum_b) = (0.0f64, 0.0f64);
+    for r in 0..wy {
+        let (s, t) = (row_start(r), row_start_b(r));
+        sum_a += image_a[s..s + wx].iter().map(|&x| x as f64).sum::<f64>();
+        sum_b += image_b[t..t + wx].iter().map(|&x| x as f64).sum::<f64>();
+    }
+    let n = (wx * wy) as f64;
+    let (mean_a, mean_b) = ((sum_a / n) as f32, (sum_b / n) as f32);
+    let (mut ss_a, mut ss_b) = (0.0f64, 0.0f64);
+    for r in 0..wy {
+        let (s, t) = (row_start(r), row_start_b(r));
+        let dst = &mut out[r * wx..(r + 1) * wx];
+        for ((d, &a), &b) in dst
+            .iter_mut()
+            .zip(&image_a[s..s + wx])
+            .zip(&image_b[t..t + wx])
+        {
+            let (da, db) = (a - mean_a, b - mean_b);
+            ss_a += (da * da) as f64;
+            ss_b += (db * db) as f64;
+            *d = Complex32::new(da, db);
+        }
+    }
+    WindowStats {
+        mean_a,
+        mean_b,
+        var_a: (ss_a / n) as f32,
+        var_b: (ss_b / n) as f32,
+    }
+}
+
+/// The whole dispatch: every window of the chunk.
+pub fn run(
+    p: &ExtractParams,
+    image_a: &[f32],
+    image_b: &[f32],
+    windows: &mut [Complex32],
+    stats: &mut [WindowStats],
+    offsets: &[[i32; 2]],
+) {
+    let size = (p.window_x * p.window_y) as usize;
+    for (local, (out, st)) in windows
+        .chunks_exact_mut(size)
+        .zip(stats.iter_mut())
+        .take(p.n_windows as usize)
+        .enumerate()
+    {
+        *st = extract_window(
+            p,
+            image_a,
+            image_b,
+            local,
+            offset_of(p, offsets, local),
+            out,
+        );
+    }
+}
+
+/// Frame B's shift for window `local`: `offsets[local]` when offsets are in use, else zero.
+#[inline]
+pub fn offset_of(p: &ExtractParams, offsets: &[[i32; 2]], local: usize) -> [i32; 2] {
+    if p.use_offsets == 1 {
+        offsets[local]
+    } else {
+        [0, 0]
+    }
+}

@@ -1,0 +1,320 @@
+//! Twin of `shaders/peak_fit.wgsl`: for each window, finds the correlation peak, its quality
+//! (SNR, peak ratio) and its sub-pixel position.
+//!
+//! The correlation planes come packed two per complex plane (see `cross_spectrum`): window k is
+//! the real part of plane k / 2 when k is even, the imaginary part when k is odd. Zero shift is
+//! at index 0; indices wrap circularly, so shift s along an axis of n samples sits at index
+//! s mod n and the shifts represented are −n/2 … n/2 − 1.
+//!
+//! Bindings: 0 `params` (uniform [`PeakParams`]), 1 `planes` (storage, packed complex planes),
+//! 2 `stats` (storage, `WindowStats` per window, from `extract_windows`), 3 `results`
+//! (storage, one [`PeakResult`] per window).
+
+use super::extract_windows::WindowStats;
+use super::Complex32;
+use bytemuck::{Pod, Zeroable};
+
+/// `subpixel` codes.
+pub const SUBPIXEL_GAUSS3: u32 = 0;
+pub const SUBPIXEL_GAUSS2D: u32 = 1;
+
+/// `status` codes (the same numbers as `field::Status`).
+pub const STATUS_VALID: u32 = 0;
+pub const STATUS_NO_CORRELATION: u32 = 6;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct PeakParams {
+    pub nx: u32,
+    pub ny: u32,
+    pub n_windows: u32,
+    pub subpixel: u32,
+    /// Half-size of the square around the highest peak where the second peak is not sought.
+    pub exclusion: u32,
+    /// Largest |shift| searched per axis, in pixels; 0 searches the whole plane.
+    pub max_shift: u32,
+    pub _pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct PeakResult {
+    /// Displacement of B relative to A, pixels (NaN when there is no correlation).
+    pub dx: f32,
+    pub dy: f32,
+    pub snr: f32,
+    /// Highest over second-highest peak; +∞ when no second peak exists.
+    pub peak_ratio: f32,
+    pub status: u32,
+    /// Height of the correlation maximum.
+    pub peak: f32,
+    pub _pad: [u32; 2],
+}
+
+impl PeakResult {
+    fn no_correlation() -> Self {
+        PeakResult {
+            dx: f32::NAN,
+            dy: f32::NAN,
+            snr: 0.0,
+            peak_ratio: 0.0,
+            status: STATUS_NO_CORRELATION,
+            peak: 0.0,
+            _pad: [0; 2],
+        }
+    }
+}
+
+/// Signed shift represented by index `i` of an axis of `n` samples.
+#[inline]
+pub fn shift_of(i: usize, n: usize) -> i32 {
+    ((i + n / 2) % n) as i32 - (n / 2) as i32
+}
+
+/// Circular distance between two indices on an axis of `n` samples.
+#[inline]
+fn circular_distance(a: usize, b: usize, n: usize) -> usize {
+    let d = a.abs_diff(b);
+    d.min(n - d)
+}
+
+/// One workgroup's work: window `k` of the chunk. `plane` is the packed plane `k / 2`.
+pub fn fit_window(
+    p: &PeakParams,
+    plane: &[Complex32],
+    stats: &WindowStats,
+    k: usize,
+) -> PeakResult {
+    if stats.is_blank() {
+        return PeakResult::no_correlation();
+    }
+    let (nx, ny) = (p.nx as usize, p.ny as usize);
+    let value = |i: usize| if k % 2 == 0 { plane[i].re } else { plane[i].im };
+    let at = |x: usize, y: usize| value(y * nx + x);
+    let max_shift = p.max_shift as i32;
+    let searched = |x: usize, y: usize| {
+        max_shift == 0 || (shift_of(x, nx).abs() <= max_shift && shift_of(y, ny).abs() <= max_shift)
+    };
+
+    // Highest value (first index on ties), plane mean and variance.
+    let (mut best, mut best_i) = (f32::NEG_INFINITY, 0usize);
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    for i in 0..nx * ny {
+        let c = value(i);
+        sum += c as f64;
+        sum2 += (c as f64) * (c as f64);
+        if c > best && searched(i % nx, i / nx) {
+            best = c;
+            best_i = i;
+        }
+    }
+    let n = (nx * ny) as f64;
+    let mean = sum / n;
+    let std = (sum2 / n - mean * mean).max(0.0).sqrt();
+    if !(best > 0.0) || !best.is_finite() || std <= 0.0 {
+        return PeakResult::no_correlation();
+    }
+    let (px, py) = (best_i % nx, best_i / nx);
+
+    // Second peak: the highest 3×3 local maximum outside the exclusion square.
+    let excl = p.exclusion as usize;
+    let mut second = f32::NEG_INFINITY;
+    for y in 0..ny {
+        for x in 0..nx {
+            if circular_distance(x, px, nx) <= excl && circular_distance(y, py, ny) <= excl {
+                continue;
+            }
+            let c = at(x, y);
+            if c <= second {
+                continue;
+            }
+            let is_local_max = (0..3)
+                .all(|j| (0..3).all(|i| at((x + nx + i - 1) % nx, (y + ny + j - 1) % ny) <= c));
+            if is_local_max {
+                second = c;
+            }
+        }
+    }
+    let peak_ratio = if second > 0.0 {
+        best / second
+    } else {
+        f32::INFINITY
+    };
+
+    // 3×3 neighbourhood of the peak, wrapping circularly.
+    let mut nb = [[0.0f32; 3]; 3];
+    for (j, row) in nb.iter_mut().enumerate() {
+        for (i, v) in row.iter_mut().enumerate() {
+            *v = at((px + nx + i - 1) % nx, (py + ny + j - 1) % ny);
+        }
+    }
+    unbias(&mut nb, shift_of(px, nx), shift_of(py, ny), nx, ny);
+    let (sx, sy) = match p.subpixel {
+        SUBPIXEL_GAUSS2D => gauss2d(&nb).unwrap_or_else(|| gauss3(&nb)),
+        _ => gauss3(&nb),
+    };
+    PeakResult {
+        dx: shift_of(px, nx) as f32 + sx,
+        dy: shift_of(py, ny) as f32 + sy,
+        snr: ((best as f64 - mean) / std) as f32,
+        peak_ratio,
+        status: STATUS_VALID,
+        peak: best,
+        _pad: [0; 2],
+    }
+}
+
+/// Divides the peak neighbourhood by the expected overlap of the two windows at each shift,
+/// (1 − |sx|/nx)(1 − |sy|/ny): fewer pixel pairs overlap at larger shifts, which tilts the peak
+/// toward zero and biases the sub-pixel estimate by about −σ²/(w − |d|) otherwise
+/// (Raffel et al., Particle Image Velocimetry, §5.4).
+pub fn unbias(nb: &mut [[f32; 3]; 3], sx: i32, sy: i32, nx: usize, ny: usize) {
+    let weight = |s: i32, n: usize| 1.0 - (s.unsigned_abs() as f32) / n as f32;
+    for (j, row) in nb.iter_mut().enumerate() {
+        let wy = weight(sy + j as i32 - 1, ny);
+        for (i, v) in row.iter_mut().enumerate() {
+            *v /= wy * weight(sx + i as i32 - 1, nx);
+        }
+    }
+}
+
+/// Three-point fit through (−1, l), (0, c), (+1, r) around a maximum: Gaussian when all three
+/// are positive, parabolic otherwise (the logarithm needs positive values).
+#[inline]
+pub fn three_point(l: f32, c: f32, r: f32) -> f32 {
+    if l > 0.0 && c > 0.0 && r > 0.0 {
+        let (ll, lc, lr) = (l.ln(), c.ln(), r.ln());
+        let den = ll - 2.0 * lc + lr;
+        if den < 0.0 {
+            return (ll - lr) / (2.0 * den);
+        }
+    }
+    let den = l - 2.0 * c + r;
+    if den < 0.0 {
+        (l - r) / (2.0 * den)
+    } else {
+        0.0
+    }
+}
+
+/// Separable three-point Gaussian on the 3×3 neighbourhood `nb[row][col]`.
+pub fn gauss3(nb: &[[f32; 3]; 3]) -> (f32, f32) {
+    (
+        three_point(nb[1][0], nb[1][1], nb[1][2]),
+        three_point(nb[0][1], nb[1][1], nb[2][1]),
+    )
+}
+
+/// Least-squares fit of ln C = a0 + a1·x + a2·y + a3·x² + a4·xy + a5·y² over the 3×3
+/// neighbourhood (Nobach & Honkanen 2005). On this stencil the basis (1, x, y, x² − ⅔, xy,
+/// y² − ⅔) is orthogonal, so each coefficient is one weighted sum. `None` when a value is not
+/// positive or the fitted surface has no maximum within one pixel.
+pub fn gauss2d(nb: &[[f32; 3]; 3]) -> Option<(f32, f32)> {
+    let (mut a1, mut a2, mut a3, mut a4, mut a5) = (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    for (j, row) in nb.iter().enumerate() {
+        for (i, &c) in row.iter().enumerate() {
+            if c <= 0.0 {
+                return None;
+            }
+            let l = c.ln();
+            let (x, y) = (i as f32 - 1.0, j as f32 - 1.0);
+            a1 += x * l;
+            a2 += y * l;
+            a3 += (x * x - 2.0 / 3.0) * l;
+            a4 += x * y * l;
+            a5 += (y * y - 2.0 / 3.0) * l;
+        }
+    }
+    let (a1, a2, a3, a4, a5) = (a1 / 6.0, a2 / 6.0, a3 / 2.0, a4 / 4.0, a5 / 2.0);
+    let det = 4.0 * a3 * a5 - a4 * a4;
+    if !(a3 < 0.0 && a5 < 0.0 && det > 0.0) {
+        return None;
+    }
+    let dx = (a4 * a2 - 2.0 * a5 * a1) / det;
+    let dy = (a4 * a1 - 2.0 * a3 * a2) / det;
+    (dx.abs() <= 1.0 && dy.abs() <= 1.0).then_some((dx, dy))
+}
+
+/// The whole dispatch.
+pub fn run(
+    p: &PeakParams,
+    planes: &[Complex32],
+    stats: &[WindowStats],
+    results: &mut [PeakResult],
+) {
+    let size = (p.nx * p.ny) as usize;
+    for (k, out) in results.iter_mut().take(p.n_windows as usize).enumerate() {
+        let plane = &planes[(k / 2) * size..(k / 2 + 1) * size];
+        *out = fit_window(p, plane, &stats[k], k);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gaussian_nb(x0: f32, y0: f32, s: f32, amp: f32) -> [[f32; 3]; 3] {
+        let mut nb = [[0.0; 3]; 3];
+        for (j, row) in nb.iter_mut().enumerate() {
+            for (i, v) in row.iter_mut().enumerate() {
+                let (x, y) = (i as f32 - 1.0 - x0, j as f32 - 1.0 - y0);
+                *v = amp * (-(x * x + y * y) / (2.0 * s * s)).exp();
+            }
+        }
+        nb
+    }
+
+    #[test]
+    fn both_fits_recover_a_sampled_gaussian_exactly() {
+        for &(x0, y0) in &[(0.31f32, -0.27f32), (-0.45, 0.12), (0.0, 0.49)] {
+            let nb = gaussian_nb(x0, y0, 1.3, 50.0);
+            let (gx, gy) = gauss3(&nb);
+            assert!(
+                (gx - x0).abs() < 1e-4 && (gy - y0).abs() < 1e-4,
+                "{gx} {gy}"
+            );
+            let (hx, hy) = gauss2d(&nb).unwrap();
+            assert!(
+                (hx - x0).abs() < 1e-4 && (hy - y0).abs() < 1e-4,
+                "{hx} {hy}"
+            );
+        }
+    }
+
+    #[test]
+    fn gauss2d_handles_an_elliptic_tilted_peak() {
+        // ln C = −(x'² / 2σ1² + y'² / 2σ2²) in axes rotated by 30°, centred at (0.2, −0.3).
+        let (x0, y0, t) = (0.2f32, -0.3f32, 0.5236f32);
+        let mut nb = [[0.0; 3]; 3];
+        for (j, row) in nb.iter_mut().enumerate() {
+            for (i, v) in row.iter_mut().enumerate() {
+                let (x, y) = (i as f32 - 1.0 - x0, j as f32 - 1.0 - y0);
+                let (xr, yr) = (x * t.cos() + y * t.sin(), -x * t.sin() + y * t.cos());
+                *v = (-(xr * xr) / 2.0 - (yr * yr) / 0.8).exp();
+            }
+        }
+        let (hx, hy) = gauss2d(&nb).unwrap();
+        assert!(
+            (hx - x0).abs() < 1e-4 && (hy - y0).abs() < 1e-4,
+            "{hx} {hy}"
+        );
+    }
+
+    #[test]
+    fn non_positive_values_fall_back_without_nan() {
+        let nb = [[-1.0, 0.0, -2.0], [-0.5, 4.0, 1.0], [0.0, 2.0, 0.0]];
+        assert!(gauss2d(&nb).is_none());
+        let (x, y) = gauss3(&nb);
+        assert!(x.is_finite() && y.is_finite() && x.abs() <= 0.5 && y.abs() <= 0.5);
+    }
+
+    #[test]
+    fn shifts_wrap_circularly() {
+        assert_eq!(shift_of(0, 32), 0);
+        assert_eq!(shift_of(15, 32), 15);
+        assert_eq!(shift_of(16, 32), -16);
+        assert_eq!(shift_of(31, 32), -1);
+        assert_eq!(shift_of(2, 5), 2);
+        assert_eq!(shift_of(3, 5), -2);
+    }
+}

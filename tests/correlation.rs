@@ -1,0 +1,304 @@
+//! The CPU correlation engine against truths it did not produce: the naive direct correlation,
+//! exact synthetic flows, and statistics of sub-pixel estimates.
+
+use tecpiv::accuracy::{compare, one_window_border};
+use tecpiv::correlate::cpu::{correlation_plane, CpuEngine};
+use tecpiv::correlate::reference::{direct_correlation, ReferenceEngine};
+use tecpiv::correlate::{CorrelationSettings, Engine, SubPixel};
+use tecpiv::field::Status;
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::image::Image;
+use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
+
+/// A small deterministic generator, independent of the crate's own.
+fn lcg(seed: &mut u64) -> f32 {
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*seed >> 40) as f32) / (1u64 << 24) as f32
+}
+
+fn settings(subpixel: SubPixel) -> CorrelationSettings {
+    CorrelationSettings {
+        subpixel,
+        ..CorrelationSettings::default()
+    }
+}
+
+#[test]
+fn fft_plane_equals_direct_correlation_on_random_windows() {
+    let mut seed = 42;
+    for &(nx, ny) in &[(16usize, 16usize), (32, 16), (8, 24), (17, 12)] {
+        for _ in 0..3 {
+            let a: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
+            let b: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
+            let fft = correlation_plane(&a, &b, nx, ny);
+            let direct = direct_correlation(&a, &b, nx, ny);
+            let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = fft
+                .iter()
+                .zip(&direct)
+                .map(|(&f, &d)| (f as f64 - d).abs() / scale)
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-4, "{nx}×{ny}: relative difference {worst}");
+            let argmax = |v: &[f64]| (0..v.len()).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
+            let fft64: Vec<f64> = fft.iter().map(|&v| v as f64).collect();
+            assert_eq!(argmax(&fft64), argmax(&direct), "{nx}×{ny}: peaks differ");
+        }
+    }
+}
+
+#[test]
+fn fft_engine_equals_reference_engine_on_a_synthetic_pair() {
+    let flow = Flow::Uniform { u: 2.37, v: -1.61 };
+    let (a, b) = render_pair(112, 96, &ParticleSettings::default(), &flow, 3);
+    for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
+        let grid = Grid::new(&GridSpec::square(16, 16), a.width, a.height).unwrap();
+        let s = settings(subpixel);
+        let fast = CpuEngine::new().correlate(&a, &b, &grid, &s).unwrap();
+        let slow = ReferenceEngine.correlate(&a, &b, &grid, &s).unwrap();
+        assert_eq!(fast.status, slow.status);
+        for k in 0..fast.len() {
+            assert!(
+                (fast.u[k] - slow.u[k]).abs() < 1e-3,
+                "u[{k}]: {} vs {}",
+                fast.u[k],
+                slow.u[k]
+            );
+            assert!(
+                (fast.v[k] - slow.v[k]).abs() < 1e-3,
+                "v[{k}]: {} vs {}",
+                fast.v[k],
+                slow.v[k]
+            );
+            assert!((fast.snr[k] - slow.snr[k]).abs() < 1e-3 * slow.snr[k]);
+        }
+    }
+}
+
+/// Bias and RMS of a uniform shift over a 512² pair at w = 32, s = 16.
+fn uniform_error(
+    u: f64,
+    v: f64,
+    settings: &CorrelationSettings,
+    seed: u64,
+) -> (f64, f64, f64, f64) {
+    let flow = Flow::Uniform { u, v };
+    let (a, b) = render_pair(512, 512, &ParticleSettings::default(), &flow, seed);
+    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+    let field = tecpiv::correlate::run(&CpuEngine::new(), &a, &b, &grid, settings).unwrap();
+    let e = compare(&field, &exact_field(&flow, &grid), 0);
+    assert_eq!(e.invalid, 0);
+    (e.mean_u, e.mean_v, e.rms_u, e.rms_v)
+}
+
+/// |bias| ≤ 0.02 px and RMS ≤ 0.05 px for every case, with both sub-pixel fits.
+fn assert_uniform_accuracy(cases: &[(f64, f64)], window_offset: bool) {
+    let mut bad = vec![];
+    for (i, &(u, v)) in cases.iter().enumerate() {
+        for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
+            let s = CorrelationSettings {
+                window_offset,
+                ..settings(subpixel)
+            };
+            let (bu, bv, ru, rv) = uniform_error(u, v, &s, 100 + i as u64);
+            println!("u={u} v={v} {subpixel:?} offset={window_offset}: bias {bu:+.4} {bv:+.4}, rms {ru:.4} {rv:.4}");
+            if !(bu.abs() <= 0.02 && bv.abs() <= 0.02 && ru <= 0.05 && rv <= 0.05) {
+                bad.push((u, v, subpixel, bu, bv, ru, rv));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "outside |bias| ≤ 0.02, RMS ≤ 0.05: {bad:?}");
+}
+
+#[test]
+fn small_non_integer_shifts_are_unbiased_and_precise_in_one_pass() {
+    assert_uniform_accuracy(
+        &[(2.37, -1.61), (0.23, -0.41), (-0.37, 0.18), (-0.08, 0.46)],
+        false,
+    );
+}
+
+#[test]
+fn shifts_up_to_a_quarter_window_are_precise_with_window_offset() {
+    // A single pass loses up to 40 % of the particle pairs at d ≈ w/4 (RMS ≈ 0.09 px here);
+    // the offset pass follows the particles and recovers the small-shift precision.
+    assert_uniform_accuracy(
+        &[(7.6, -6.3), (-5.45, 3.7), (2.37, -1.61), (0.23, -0.41)],
+        true,
+    );
+}
+
+#[test]
+fn shifted_windows_match_the_reference_engine() {
+    let flow = Flow::Uniform { u: 5.3, v: -3.8 };
+    let (a, b) = render_pair(96, 96, &ParticleSettings::default(), &flow, 21);
+    let grid = Grid::new(&GridSpec::square(16, 16), a.width, a.height).unwrap();
+    let s = CorrelationSettings::default();
+    let first = CpuEngine::new().correlate(&a, &b, &grid, &s).unwrap();
+    let offsets = tecpiv::correlate::offset::integer_offsets(&first);
+    assert!(offsets.iter().any(|o| o[0] != 0 && o[1] != 0));
+    let fast = CpuEngine::new()
+        .correlate_shifted(&a, &b, &grid, &s, &offsets)
+        .unwrap();
+    let slow = ReferenceEngine
+        .correlate_shifted(&a, &b, &grid, &s, &offsets)
+        .unwrap();
+    assert_eq!(fast.status, slow.status);
+    for k in 0..fast.len() {
+        assert!((fast.u[k] - slow.u[k]).abs() < 1e-3 && (fast.v[k] - slow.v[k]).abs() < 1e-3);
+    }
+    let bad = vec![[40, 0]; grid.len()];
+    assert!(CpuEngine::new()
+        .correlate_shifted(&a, &b, &grid, &s, &bad)
+        .is_err());
+}
+
+#[test]
+fn no_peak_locking_in_the_fractional_displacements() {
+    // Forty shifts whose fractional parts sweep [0, 1): a locked estimator piles them up near
+    // integers. The histogram of measured fractional parts must stay flat.
+    const BINS: usize = 10;
+    let mut hist = [0usize; BINS];
+    let mut total = 0;
+    for k in 0..40 {
+        let u = 1.0 + k as f64 / 40.0 + 0.0125;
+        let v = -0.5 - 0.9 * k as f64 / 40.0;
+        let flow = Flow::Uniform { u, v };
+        let (a, b) = render_pair(256, 256, &ParticleSettings::default(), &flow, 500 + k);
+        let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+        let field = CpuEngine::new()
+            .correlate(&a, &b, &grid, &CorrelationSettings::default())
+            .unwrap();
+        for &m in &field.u {
+            let frac = (m as f64).rem_euclid(1.0);
+            hist[((frac * BINS as f64) as usize).min(BINS - 1)] += 1;
+            total += 1;
+        }
+    }
+    let expected = total as f64 / BINS as f64;
+    println!("fractional-part histogram {hist:?}, expected {expected} per bin");
+    for (i, &h) in hist.iter().enumerate() {
+        assert!(
+            (h as f64) > 0.75 * expected && (h as f64) < 1.25 * expected,
+            "bin {i}: {h} of {expected}"
+        );
+    }
+}
+
+#[test]
+fn rankine_vortex_error_is_bounded() {
+    // DESIGN §5 scaled by 1/4: 1024², radius 256, maximum displacement 5 px.
+    let flow = Flow::Rankine {
+        cx: 512.0,
+        cy: 512.0,
+        radius: 256.0,
+        max_displacement: 5.0,
+    };
+    let (a, b) = render_pair(1024, 1024, &ParticleSettings::default(), &flow, 11);
+    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+    let field = CpuEngine::new()
+        .correlate(&a, &b, &grid, &CorrelationSettings::default())
+        .unwrap();
+    let e = compare(
+        &field,
+        &exact_field(&flow, &grid),
+        one_window_border(&field),
+    );
+    println!("Rankine 1024², w=32 s=16: {e}");
+    assert!(e.count > 3000);
+    assert!(e.rms < 0.1, "{e}");
+    assert!(e.mean_u.abs() < 0.02 && e.mean_v.abs() < 0.02, "{e}");
+}
+
+#[test]
+fn shear_zone_error_is_bounded() {
+    // A 128 px wide zone with V_r = 5 px: w = 32 smooths the erf profile a little.
+    let flow = Flow::ShearZone {
+        centre: 256.0,
+        width: 128.0,
+        v_left: 0.0,
+        v_right: 5.0,
+        axis: Default::default(),
+    };
+    let (a, b) = render_pair(512, 512, &ParticleSettings::default(), &flow, 12);
+    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+    let field = CpuEngine::new()
+        .correlate(&a, &b, &grid, &CorrelationSettings::default())
+        .unwrap();
+    let e = compare(
+        &field,
+        &exact_field(&flow, &grid),
+        one_window_border(&field),
+    );
+    println!("shear zone 512², width 128, w=32 s=16: {e}");
+    assert!(e.rms < 0.1, "{e}");
+}
+
+#[test]
+fn blank_and_half_blank_frames_are_flagged_not_nan() {
+    let blank = Image::from_vec(128, 128, vec![17.0; 128 * 128]).unwrap();
+    let grid = Grid::new(&GridSpec::square(32, 16), 128, 128).unwrap();
+    let field = CpuEngine::new()
+        .correlate(&blank, &blank, &grid, &CorrelationSettings::default())
+        .unwrap();
+    assert!(field.status.iter().all(|&s| s == Status::NoCorrelation));
+    assert!(field.snr.iter().all(|v| v.is_finite()));
+
+    // Left half textured, right half blank: only windows entirely on the right are flagged.
+    let (a, b) = render_pair(
+        128,
+        128,
+        &ParticleSettings::default(),
+        &Flow::Uniform { u: 1.2, v: 0.4 },
+        9,
+    );
+    let cut = |img: &Image| {
+        let mut img = img.clone();
+        for y in 0..128 {
+            for x in 64..128 {
+                img.data[y * 128 + x] = 0.0;
+            }
+        }
+        img
+    };
+    let field = CpuEngine::new()
+        .correlate(&cut(&a), &cut(&b), &grid, &CorrelationSettings::default())
+        .unwrap();
+    for k in 0..field.len() {
+        let (c0, _) = grid.window_origin(k);
+        let expect_blank = c0 >= 64;
+        assert_eq!(
+            field.status[k] == Status::NoCorrelation,
+            expect_blank,
+            "window {k} at column {c0}"
+        );
+    }
+}
+
+#[test]
+fn mismatched_frames_are_an_error() {
+    let a = Image::zeros(64, 64);
+    let b = Image::zeros(64, 48);
+    let grid = Grid::new(&GridSpec::square(32, 16), 64, 64).unwrap();
+    let e = CpuEngine::new()
+        .correlate(&a, &b, &grid, &CorrelationSettings::default())
+        .unwrap_err();
+    assert!(e.to_string().contains("64×48"), "{e}");
+}
+
+#[test]
+fn thread_count_does_not_change_results() {
+    let flow = Flow::Uniform { u: 0.8, v: 1.9 };
+    let (a, b) = render_pair(160, 128, &ParticleSettings::default(), &flow, 5);
+    let grid = Grid::new(&GridSpec::square(32, 8), a.width, a.height).unwrap();
+    let s = CorrelationSettings::default();
+    let one = CpuEngine::with_threads(1)
+        .correlate(&a, &b, &grid, &s)
+        .unwrap();
+    let two = CpuEngine::with_threads(2)
+        .correlate(&a, &b, &grid, &s)
+        .unwrap();
+    assert_eq!(one.u, two.u);
+    assert_eq!(one.v, two.v);
+}
