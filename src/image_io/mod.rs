@@ -1,1 +1,96 @@
-//! (in progress)
+//! Reading images into grey [`Image`] planes and writing them back.
+//!
+//! - Formats are recognised from the file's first bytes, not its extension: TIFF (8/16/32-bit
+//!   integer, 16/32/64-bit float; grey, grey + alpha, RGB, RGBA; strips or tiles; none, LZW,
+//!   Deflate, PackBits, JPEG compression), PNG, JPEG, BMP and PGM/PPM/PBM/PAM.
+//! - Values keep the file's native scale (0–255, 0–65535, floats as stored). Colour becomes grey
+//!   with the Rec. 709 weights of [`luma`]; alpha is ignored.
+//! - A missing, empty, corrupt, truncated or unsupported file gives an [`Error`] naming the file
+//!   and the reason; a decoder that panics on garbage is caught and reported the same way.
+//! - [`write_image`] writes 8- or 16-bit grey TIFF or PNG atomically (see [`atomic`]).
+
+pub mod atomic;
+pub mod format;
+pub mod luma;
+mod pnm;
+mod raster;
+mod tiff_read;
+mod write;
+
+pub use write::{write_image, write_image_described, BitDepth};
+
+use crate::error::{Error, Result};
+use crate::image::Image;
+use format::{detect, Detected, Format};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+/// Reads an image file into a grey plane in its native scale.
+pub fn read_image(path: &Path) -> Result<Image> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_bytes(path, &bytes)
+}
+
+/// Decodes an image held in memory; `path` names it in errors.
+pub fn decode_bytes(path: &Path, bytes: &[u8]) -> Result<Image> {
+    if bytes.is_empty() {
+        return Err(Error::bad_image(path, "empty file"));
+    }
+    let format = match detect(bytes) {
+        Detected::Known(f) => f,
+        Detected::Unsupported(name) => {
+            return Err(Error::Unsupported {
+                path: path.into(),
+                reason: format!("{name} images are not read by tecpiv"),
+            })
+        }
+        Detected::Unknown => {
+            return Err(Error::Unsupported {
+                path: path.into(),
+                reason: "not a recognised image (expected TIFF, PNG, JPEG, BMP or PGM)".into(),
+            })
+        }
+    };
+    let img = guarded(path, || match format {
+        Format::Tiff => tiff_read::decode(path, bytes),
+        other => raster::decode(path, bytes, other),
+    })?;
+    if img.width == 0 || img.height == 0 {
+        return Err(Error::bad_image(path, "image has no pixels"));
+    }
+    Ok(img)
+}
+
+/// Runs a decoder, turning a panic inside it (third-party decoders on hostile input) into an
+/// error naming the file.
+pub(crate) fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|panic| {
+        let why = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown cause".into());
+        Err(Error::bad_image(
+            path,
+            format!("corrupt image: the decoder failed ({why})"),
+        ))
+    })
+}
+
+/// Reads the two frames of a PIV pair (in parallel) and checks that their sizes agree.
+pub fn read_pair(a: &Path, b: &Path) -> Result<(Image, Image)> {
+    let (ia, ib) = rayon::join(|| read_image(a), || read_image(b));
+    let (ia, ib) = (ia?, ib?);
+    if (ia.width, ia.height) != (ib.width, ib.height) {
+        return Err(Error::Mismatch(format!(
+            "frame sizes differ: {} is {}×{} px, {} is {}×{} px",
+            a.display(),
+            ia.width,
+            ia.height,
+            b.display(),
+            ib.width,
+            ib.height
+        )));
+    }
+    Ok((ia, ib))
+}

@@ -1,0 +1,116 @@
+//! TIFF to grey plane with the `tiff` crate: 8/16/32-bit integer and 16/32/64-bit float samples,
+//! grey, grey + alpha, RGB, RGBA (chunky or planar), strips or tiles, any compression the crate
+//! decodes (none, LZW, Deflate, PackBits, JPEG, CCITT).
+
+use super::luma;
+use crate::error::{Error, Result};
+use crate::image::Image;
+use std::io::Cursor;
+use std::path::Path;
+use tiff::decoder::{Decoder, DecodingResult, Limits};
+use tiff::tags::Tag;
+use tiff::{ColorType, TiffError};
+
+/// Largest decoded buffer accepted: a 100-Mpixel 16-bit RGB frame, with room to spare.
+const MAX_DECODED_BYTES: usize = 1 << 31;
+
+/// A `tiff` error as a typed error naming the file.
+pub(crate) fn tiff_error(path: &Path, e: TiffError) -> Error {
+    match e {
+        TiffError::UnsupportedError(u) => Error::Unsupported {
+            path: path.into(),
+            reason: format!("TIFF variant: {u}"),
+        },
+        TiffError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Error::bad_image(path, "truncated TIFF: the file ends before its image data")
+        }
+        TiffError::LimitsExceeded => Error::bad_image(
+            path,
+            "TIFF image larger than the decoder accepts (corrupt size tags?)",
+        ),
+        other => Error::bad_image(path, format!("corrupt TIFF: {other}")),
+    }
+}
+
+/// Opens a TIFF held in memory, with generous but finite limits.
+pub(crate) fn open<'a>(path: &Path, bytes: &'a [u8]) -> Result<Decoder<Cursor<&'a [u8]>>> {
+    let mut limits = Limits::default();
+    limits.decoding_buffer_size = MAX_DECODED_BYTES;
+    limits.intermediate_buffer_size = MAX_DECODED_BYTES;
+    limits.ifd_value_size = 64 << 20;
+    Decoder::new(Cursor::new(bytes))
+        .map(|d| d.with_limits(limits))
+        .map_err(|e| tiff_error(path, e))
+}
+
+/// All samples as `f32`, in the native scale of the file.
+fn samples_f32(buf: DecodingResult) -> Vec<f32> {
+    match buf {
+        DecodingResult::U8(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::U16(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::U32(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::U64(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::F16(v) => v.into_iter().map(|x| x.to_f32()).collect(),
+        DecodingResult::F32(v) => v,
+        DecodingResult::F64(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::I8(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::I16(v) => v.into_iter().map(f32::from).collect(),
+        DecodingResult::I32(v) => v.into_iter().map(|x| x as f32).collect(),
+        DecodingResult::I64(v) => v.into_iter().map(|x| x as f32).collect(),
+    }
+}
+
+/// Decodes the first image of a TIFF file into a grey plane.
+pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
+    let mut dec = open(path, bytes)?;
+    let err = |e| tiff_error(path, e);
+    let (w, h) = dec.dimensions().map_err(err)?;
+    let (w, h) = (w as usize, h as usize);
+    let colour = dec.colortype().map_err(err)?;
+    let unsupported = |what: String| Error::Unsupported {
+        path: path.into(),
+        reason: what,
+    };
+    let (channels, rgb) = match colour {
+        ColorType::Gray(_) => (1, false),
+        ColorType::GrayA(_) => (2, false),
+        ColorType::RGB(_) => (3, true),
+        ColorType::RGBA(_) => (4, true),
+        ColorType::Multiband { num_samples, .. } => (num_samples as usize, false),
+        other => return Err(unsupported(format!("TIFF colour type {other:?}"))),
+    };
+    let bits = colour.bit_depth();
+    if ![8, 16, 32, 64].contains(&bits) {
+        return Err(unsupported(format!("TIFF with {bits}-bit samples")));
+    }
+    let planar = dec
+        .find_tag_unsigned::<u16>(Tag::PlanarConfiguration)
+        .map_err(err)?
+        == Some(2);
+    let mut buf = DecodingResult::U8(Vec::new());
+    dec.read_image_to_buffer(&mut buf).map_err(err)?;
+    let samples = samples_f32(buf);
+    let n = w * h;
+    if samples.len() < n * channels {
+        return Err(Error::bad_image(
+            path,
+            format!(
+                "TIFF decoded to {} samples, expected {} for {w}×{h}×{channels}",
+                samples.len(),
+                n * channels
+            ),
+        ));
+    }
+    let data = if planar && channels > 1 {
+        let plane = |k: usize| &samples[k * n..(k + 1) * n];
+        if rgb {
+            let (r, g, b) = (plane(0), plane(1), plane(2));
+            (0..n).map(|i| luma::luminance(r[i], g[i], b[i])).collect()
+        } else {
+            plane(0).to_vec()
+        }
+    } else {
+        luma::interleaved_to_grey(&samples[..n * channels], channels, rgb)
+    };
+    Image::from_vec(w, h, data)
+}

@@ -1,0 +1,150 @@
+//! Writing grey planes as 8- or 16-bit TIFF (Deflate, horizontal predictor: lossless, small,
+//! read by ImageJ, MATLAB, Python and libtiff) or PNG, chosen by the extension.
+
+use super::atomic::write_atomically;
+use crate::error::{Error, Result};
+use crate::image::Image;
+use image::ImageEncoder;
+use std::path::Path;
+use tiff::encoder::{colortype, Compression, DeflateLevel, Predictor, TiffEncoder};
+use tiff::tags::Tag;
+
+/// Sample depth of a written image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum BitDepth {
+    /// 0–255.
+    U8,
+    /// 0–65535.
+    #[default]
+    U16,
+}
+
+impl BitDepth {
+    /// The largest value a sample can hold.
+    pub fn max_value(self) -> f32 {
+        match self {
+            BitDepth::U8 => 255.0,
+            BitDepth::U16 => 65535.0,
+        }
+    }
+}
+
+/// Output container, from the extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Container {
+    Tiff,
+    Png,
+}
+
+fn container(path: &Path) -> Result<Container> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("tif") | Some("tiff") => Ok(Container::Tiff),
+        Some("png") => Ok(Container::Png),
+        other => Err(Error::Unsupported {
+            path: path.into(),
+            reason: format!(
+                "cannot write images with extension {:?}; use .tif, .tiff or .png",
+                other.unwrap_or("")
+            ),
+        }),
+    }
+}
+
+/// Values clamped to the depth's range and rounded to the nearest integer; NaN becomes 0.
+fn quantise<T: TryFrom<u32>>(img: &Image, depth: BitDepth) -> Vec<T> {
+    let max = depth.max_value();
+    img.data
+        .iter()
+        .map(|&v| {
+            let q = if v.is_nan() {
+                0.0
+            } else {
+                v.clamp(0.0, max).round()
+            };
+            T::try_from(q as u32).unwrap_or_else(|_| unreachable!("clamped to the depth's range"))
+        })
+        .collect()
+}
+
+/// Writes `img` as a grey 8- or 16-bit TIFF or PNG (by the extension of `path`), atomically.
+pub fn write_image(path: &Path, img: &Image, depth: BitDepth) -> Result<()> {
+    write_image_described(path, img, depth, None)
+}
+
+/// As [`write_image`], with a TIFF ImageDescription (ignored for PNG) that keeps provenance
+/// inside the file.
+pub fn write_image_described(
+    path: &Path,
+    img: &Image,
+    depth: BitDepth,
+    description: Option<&str>,
+) -> Result<()> {
+    let kind = container(path)?;
+    if img.width == 0 || img.height == 0 || img.data.len() != img.width * img.height {
+        return Err(Error::Output {
+            path: path.into(),
+            reason: format!(
+                "image of {}×{} pixels cannot be written",
+                img.width, img.height
+            ),
+        });
+    }
+    let (w, h) = (img.width as u32, img.height as u32);
+    let out_err = |reason: String| Error::Output {
+        path: path.into(),
+        reason,
+    };
+    write_atomically(path, |file| match kind {
+        Container::Tiff => {
+            let mut enc = TiffEncoder::new(file)
+                .map_err(|e| out_err(e.to_string()))?
+                .with_compression(Compression::Deflate(DeflateLevel::Fast))
+                .with_predictor(Predictor::Horizontal);
+            let result = match depth {
+                BitDepth::U8 => {
+                    let data: Vec<u8> = quantise(img, depth);
+                    let mut im = enc
+                        .new_image::<colortype::Gray8>(w, h)
+                        .map_err(|e| out_err(e.to_string()))?;
+                    if let Some(d) = description {
+                        im.encoder()
+                            .write_tag(Tag::ImageDescription, d)
+                            .map_err(|e| out_err(e.to_string()))?;
+                    }
+                    im.write_data(&data)
+                }
+                BitDepth::U16 => {
+                    let data: Vec<u16> = quantise(img, depth);
+                    let mut im = enc
+                        .new_image::<colortype::Gray16>(w, h)
+                        .map_err(|e| out_err(e.to_string()))?;
+                    if let Some(d) = description {
+                        im.encoder()
+                            .write_tag(Tag::ImageDescription, d)
+                            .map_err(|e| out_err(e.to_string()))?;
+                    }
+                    im.write_data(&data)
+                }
+            };
+            result.map_err(|e| out_err(e.to_string()))
+        }
+        Container::Png => {
+            let enc = image::codecs::png::PngEncoder::new(file);
+            let result = match depth {
+                BitDepth::U8 => {
+                    let data: Vec<u8> = quantise(img, depth);
+                    enc.write_image(&data, w, h, image::ExtendedColorType::L8)
+                }
+                BitDepth::U16 => {
+                    let data: Vec<u16> = quantise(img, depth);
+                    let bytes: &[u8] = bytemuck::cast_slice(&data);
+                    enc.write_image(bytes, w, h, image::ExtendedColorType::L16)
+                }
+            };
+            result.map_err(|e| out_err(e.to_string()))
+        }
+    })
+}
