@@ -1,10 +1,64 @@
 //! Command line: clap definitions and their conversion into library calls.
+//!
+//! Exit codes: 0 success, 1 some of the work failed (e.g. frames of a batch), 2 usage or fatal
+//! error.
+
+mod demo;
+pub mod piv;
+pub mod post;
+pub mod synth;
+
+use clap::{Parser, Subcommand};
+
+/// Particle Image Velocimetry for analogue tectonic experiments.
+#[derive(Parser, Debug)]
+#[command(name = "tecpiv", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Correlate an image pair and write its displacement field (CSV, NetCDF, peer formats).
+    Piv(Box<piv::PivArgs>),
+    /// Synthesise a Rankine-vortex pair on built-in defaults, correlate it and print the error
+    /// against the exact field.
+    Demo(demo::DemoArgs),
+    /// Render synthetic particle images (a pair or a series) with their exact displacement.
+    Synth(Box<synth::SynthArgs>),
+}
+
+/// Exit code for success.
+pub const EXIT_OK: i32 = 0;
+/// Exit code when part of the work failed and the rest completed.
+pub const EXIT_PARTIAL: i32 = 1;
+/// Exit code for a usage error or a failure that stopped the run.
+pub const EXIT_FATAL: i32 = 2;
 
 /// Runs the command line and returns the process exit code.
-pub fn main_with_args<I, T>(_args: I) -> i32
+pub fn main_with_args<I, T>(args: I) -> i32
 where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    2
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_FATAL } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match &cli.command {
+        Command::Piv(args) => piv::run(args),
+        Command::Demo(args) => demo::run(args),
+        Command::Synth(args) => synth::run(args),
+    }
+}
+
+/// Prints a fatal error and returns [`EXIT_FATAL`].
+pub(crate) fn fatal(e: &dyn std::fmt::Display) -> i32 {
+    eprintln!("tecpiv: error: {e}");
+    EXIT_FATAL
 }

@@ -1,0 +1,255 @@
+//! `tecpiv piv A B -o OUT`: one pair, from files to a written field.
+
+use super::post::PostArgs;
+use super::{fatal, EXIT_OK};
+use crate::correlate::{self, cpu::CpuEngine, CorrelationSettings, Engine, SubPixel};
+use crate::enhance::{self, Background, EnhanceSettings};
+use crate::error::{Error, Result};
+use crate::field::VectorField;
+use crate::grid::{Grid, GridSpec, Roi};
+use crate::image::Image;
+use crate::output::{self, Format};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Correlation of one image pair.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PivArgs {
+    /// Frame A (TIFF, PNG, JPEG, BMP, PGM).
+    pub frame_a: PathBuf,
+    /// Frame B, taken after A.
+    pub frame_b: PathBuf,
+    /// Output file; the format follows the extension (.csv, .nc, …) unless --format is given.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Output format, overriding the extension.
+    #[arg(long, value_enum)]
+    pub format: Option<Format>,
+    #[command(flatten)]
+    pub window: WindowArgs,
+    #[command(flatten)]
+    pub correlation: CorrelationArgs,
+    #[command(flatten)]
+    pub enhance: EnhanceArgs,
+    /// Worker threads of the CPU engine [default: one per core].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub post: PostArgs,
+}
+
+/// Interrogation grid.
+#[derive(clap::Args, Debug, Clone)]
+#[command(next_help_heading = "Interrogation grid")]
+pub struct WindowArgs {
+    /// Window size in pixels: `128`, or `WxH` such as `64x32`.
+    #[arg(long, default_value = "128", value_parser = parse_size)]
+    pub window: (usize, usize),
+    /// Distance between windows in pixels: `32` or `XxY` [default: a quarter of the window].
+    #[arg(long, value_parser = parse_size, conflicts_with = "overlap")]
+    pub step: Option<(usize, usize)>,
+    /// Overlap of neighbouring windows in percent (0 ≤ overlap < 100), instead of --step.
+    #[arg(long)]
+    pub overlap: Option<f64>,
+    /// Region of interest in pixels, half-open: x0,y0,x1,y1 [default: the whole image].
+    #[arg(long, value_parser = parse_roi)]
+    pub roi: Option<Roi>,
+}
+
+/// Correlation and peak fitting.
+#[derive(clap::Args, Debug, Clone)]
+#[command(next_help_heading = "Correlation")]
+pub struct CorrelationArgs {
+    /// Sub-pixel peak fit.
+    #[arg(long, value_enum, default_value = "gauss3")]
+    pub subpixel: SubPixel,
+    /// Half-size (px) of the square around the highest peak where the second peak of the
+    /// peak ratio is not sought.
+    #[arg(long, default_value_t = 2)]
+    pub peak_exclusion: usize,
+    /// Correlate a second time with frame B's windows shifted by the first estimate: needed for
+    /// displacements beyond about a tenth of the window.
+    #[arg(long)]
+    pub window_offset: bool,
+}
+
+/// Enhancement of both frames before correlation (off by default, never stored).
+#[derive(clap::Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Enhancement")]
+pub struct EnhanceArgs {
+    /// Invert grey levels (dark particles on a bright model).
+    #[arg(long)]
+    pub invert: bool,
+    /// Subtract a Gaussian background: WINDOW,SIGMA in pixels (TecPIV used 100,10).
+    #[arg(long, value_name = "WINDOW,SIGMA", value_parser = parse_background)]
+    pub background: Option<Background>,
+    /// Stretch each frame's grey levels to [0, 1].
+    #[arg(long)]
+    pub normalize: bool,
+}
+
+impl WindowArgs {
+    pub fn spec(&self) -> Result<GridSpec> {
+        let (wx, wy) = self.window;
+        let (sx, sy) = match (self.step, self.overlap) {
+            (Some(s), _) => s,
+            (None, Some(o)) => (
+                GridSpec::step_from_overlap(wx, o)?,
+                GridSpec::step_from_overlap(wy, o)?,
+            ),
+            (None, None) => ((wx / 4).max(1), (wy / 4).max(1)),
+        };
+        Ok(GridSpec {
+            window_x: wx,
+            window_y: wy,
+            step_x: sx,
+            step_y: sy,
+            roi: self.roi,
+        })
+    }
+}
+
+impl CorrelationArgs {
+    pub fn settings(&self) -> CorrelationSettings {
+        CorrelationSettings {
+            subpixel: self.subpixel,
+            peak_exclusion: self.peak_exclusion,
+            window_offset: self.window_offset,
+        }
+    }
+}
+
+impl EnhanceArgs {
+    pub fn settings(&self) -> EnhanceSettings {
+        EnhanceSettings {
+            invert: self.invert,
+            background: self.background,
+            normalize: self.normalize,
+        }
+    }
+}
+
+fn parse_size(text: &str) -> std::result::Result<(usize, usize), String> {
+    let parse = |t: &str| {
+        t.trim()
+            .parse::<usize>()
+            .ok()
+            .filter(|&v| v > 0)
+            .ok_or_else(|| format!("'{text}': expected a positive size like 64 or 64x32"))
+    };
+    match text.split_once(['x', 'X']) {
+        Some((x, y)) => Ok((parse(x)?, parse(y)?)),
+        None => parse(text).map(|v| (v, v)),
+    }
+}
+
+fn parse_roi(text: &str) -> std::result::Result<Roi, String> {
+    Roi::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_background(text: &str) -> std::result::Result<Background, String> {
+    let err = || format!("'{text}': expected WINDOW,SIGMA such as 100,10");
+    let (w, s) = text.split_once(',').ok_or_else(err)?;
+    Ok(Background {
+        window: w.trim().parse().map_err(|_| err())?,
+        sigma: s.trim().parse().map_err(|_| err())?,
+    })
+}
+
+/// Everything that decided a result, written into its provenance as TOML.
+#[derive(Serialize)]
+struct RunRecord<'a> {
+    grid: &'a GridSpec,
+    correlation: &'a CorrelationSettings,
+    enhance: &'a EnhanceSettings,
+    post: &'a super::post::PostSettings,
+}
+
+/// Enhances both frames, lays the grid, correlates and post-processes: one pair, in memory.
+pub fn process_pair(
+    engine: &dyn Engine,
+    (a, b): (&Image, &Image),
+    spec: &GridSpec,
+    correlation: &CorrelationSettings,
+    enhancement: &EnhanceSettings,
+    post: &PostArgs,
+) -> Result<VectorField> {
+    let grid = Grid::new(spec, a.width, a.height)?;
+    let (ea, eb);
+    let (a, b) = if enhancement.is_identity() {
+        (a, b)
+    } else {
+        ea = enhance::apply(a, enhancement)?;
+        eb = enhance::apply(b, enhancement)?;
+        (&ea, &eb)
+    };
+    let mut field = correlate::run(engine, a, b, &grid, correlation)?;
+    super::post::apply(post, &mut field)?;
+    let record = RunRecord {
+        grid: spec,
+        correlation,
+        enhance: enhancement,
+        post: &post.settings()?,
+    };
+    field.provenance.settings = toml::to_string(&record).unwrap_or_default();
+    Ok(field)
+}
+
+pub fn run(args: &PivArgs) -> i32 {
+    match run_inner(args) {
+        Ok(()) => EXIT_OK,
+        Err(e) => fatal(&e),
+    }
+}
+
+fn run_inner(args: &PivArgs) -> Result<()> {
+    let format = match args.format {
+        Some(f) => f,
+        None => Format::from_path(&args.output)?,
+    };
+    let spec = args.window.spec()?;
+    let enhancement = args.enhance.settings();
+    enhancement.check()?;
+    args.post.settings()?;
+    let (a, b) = crate::image_io::read_pair(&args.frame_a, &args.frame_b)?;
+    if spec.window_x > a.width || spec.window_y > a.height {
+        return Err(Error::Settings(format!(
+            "window {}×{} is larger than the {}×{} image {}",
+            spec.window_x,
+            spec.window_y,
+            a.width,
+            a.height,
+            args.frame_a.display()
+        )));
+    }
+    let engine = match args.threads {
+        Some(n) => CpuEngine::with_threads(n),
+        None => CpuEngine::new(),
+    };
+    let start = Instant::now();
+    let mut field = process_pair(
+        &engine,
+        (&a, &b),
+        &spec,
+        &args.correlation.settings(),
+        &enhancement,
+        &args.post,
+    )?;
+    let seconds = start.elapsed().as_secs_f64();
+    field.provenance.input_files = vec![
+        args.frame_a.display().to_string(),
+        args.frame_b.display().to_string(),
+    ];
+    output::write_field_as(&args.output, &field, format)?;
+    eprintln!(
+        "{}: {} × {} vectors ({} valid) in {seconds:.3} s on {} ({})",
+        args.output.display(),
+        field.grid.nx,
+        field.grid.ny,
+        field.valid_count(),
+        field.provenance.engine,
+        field.provenance.adapter
+    );
+    Ok(())
+}
