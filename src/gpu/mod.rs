@@ -1,1 +1,20 @@
-//! (in progress)
+//! The GPU backend: WGSL compute kernels (`shaders/`) driven through wgpu.
+//!
+//! - [`context`]: adapter choice (hardware only, any, or by name; never GL) and a device opened
+//!   with the limits the chunk plan needs.
+//! - [`kernels`]: the shader registry and its compute pipelines.
+//! - [`buffers`]: typed upload, storage and read-back helpers.
+//! - [`fft`]: the batched 2-D FFT as a sequence of dispatches.
+//! - [`engine`]: [`GpuEngine`], a [`crate::correlate::Engine`] that runs one chain of dispatches
+//!   per chunk of windows and reads back only the per-window results.
+//!
+//! Every kernel has a Rust twin of the same file stem in [`crate::kernels_cpu`].
+
+pub mod buffers;
+pub mod context;
+pub mod engine;
+pub mod fft;
+pub mod kernels;
+
+pub use context::{list_adapters, AdapterRequest, AdapterSummary, GpuContext};
+pub use engine::GpuEngine;

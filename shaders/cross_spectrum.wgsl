@@ -1,0 +1,63 @@
+// Separates the spectra FA, FB of two real windows from the spectrum Z of z = a + i·b, forms
+// the cross spectrum S = conj(FA)·FB and packs two windows' cross spectra into one plane
+// P = S₀ + i·S₁ (twin: src/kernels_cpu/cross_spectrum.rs).
+//
+// One invocation per frequency of each pair of windows; planes are ny × nx, row-major.
+
+struct SpectrumParams {
+    nx: u32,
+    ny: u32,
+    n_windows: u32,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: SpectrumParams;
+@group(0) @binding(1) var<storage, read> spectra: array<vec2<f32>>;
+@group(0) @binding(2) var<storage, read_write> packed: array<vec2<f32>>;
+
+fn conj(a: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x, -a.y);
+}
+
+fn cmul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}
+
+// S[k] = conj(FA[k])·FB[k] with FA = (Z[k] + conj Z[−k]) / 2 and FB = (Z[k] − conj Z[−k]) / 2i.
+fn cross_term(zk: vec2<f32>, zneg: vec2<f32>) -> vec2<f32> {
+    let zc = conj(zneg);
+    let fa = (zk + zc) * 0.5;
+    let d = zk - zc;
+    let fb = vec2<f32>(d.y * 0.5, -d.x * 0.5);
+    return cmul(conj(fa), fb);
+}
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let nx = params.nx;
+    let ny = params.ny;
+    let size = nx * ny;
+    let pairs = (params.n_windows + 1u) / 2u;
+    let id = (wid.x + wid.y * nwg.x) * 256u + t;
+    if (id >= pairs * size) {
+        return;
+    }
+    let pair = id / size;
+    let k = id % size;
+    let ky = k / nx;
+    let kx = k % nx;
+    let neg = ((ny - ky) % ny) * nx + (nx - kx) % nx;
+
+    let first = 2u * pair * size;
+    let s0 = cross_term(spectra[first + k], spectra[first + neg]);
+    var s1 = vec2<f32>(0.0, 0.0);
+    if (2u * pair + 1u < params.n_windows) {
+        let second = first + size;
+        s1 = cross_term(spectra[second + k], spectra[second + neg]);
+    }
+    packed[pair * size + k] = vec2<f32>(s0.x - s1.y, s0.y + s1.x);
+}

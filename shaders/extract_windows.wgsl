@@ -1,0 +1,97 @@
+// Cuts window pairs out of frames A and B, subtracts each window's mean and packs them as one
+// complex plane z = a + i·b (twin: src/kernels_cpu/extract_windows.rs). With `use_offsets`,
+// frame B's window `local` is shifted by `offsets[local]` pixels; the host guarantees every
+// shifted window lies inside the band.
+//
+// One workgroup per window: the sums are reduced in workgroup memory, first for the means, then
+// for the variances about them (two passes, so f32 keeps its precision).
+
+struct ExtractParams {
+    image_width: u32,
+    band_row0: u32,
+    window_x: u32,
+    window_y: u32,
+    step_x: u32,
+    step_y: u32,
+    origin_x: u32,
+    origin_y: u32,
+    grid_nx: u32,
+    first_window: u32,
+    n_windows: u32,
+    use_offsets: u32,
+}
+
+struct WindowStats {
+    mean_a: f32,
+    mean_b: f32,
+    var_a: f32,
+    var_b: f32,
+}
+
+@group(0) @binding(0) var<uniform> params: ExtractParams;
+@group(0) @binding(1) var<storage, read> image_a: array<f32>;
+@group(0) @binding(2) var<storage, read> image_b: array<f32>;
+@group(0) @binding(3) var<storage, read_write> windows: array<vec2<f32>>;
+@group(0) @binding(4) var<storage, read_write> stats: array<WindowStats>;
+@group(0) @binding(5) var<storage, read> offsets: array<vec2<i32>>;
+
+const THREADS: u32 = 256u;
+var<workgroup> partial: array<vec2<f32>, 256>;
+
+// Sum over the workgroup of each invocation's `v`; every invocation gets the total.
+fn reduce(t: u32, v: vec2<f32>) -> vec2<f32> {
+    partial[t] = v;
+    workgroupBarrier();
+    for (var s = THREADS / 2u; s > 0u; s = s / 2u) {
+        if (t < s) {
+            partial[t] = partial[t] + partial[t + s];
+        }
+        workgroupBarrier();
+    }
+    let total = partial[0];
+    workgroupBarrier();
+    return total;
+}
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let local = wid.x + wid.y * nwg.x;
+    if (local >= params.n_windows) {
+        return;
+    }
+    let k = params.first_window + local;
+    let c0 = params.origin_x + (k % params.grid_nx) * params.step_x;
+    let r0 = params.origin_y + (k / params.grid_nx) * params.step_y;
+    let wx = params.window_x;
+    let size = wx * params.window_y;
+    let top = (r0 - params.band_row0) * params.image_width + c0;
+    var shift = 0i;
+    if (params.use_offsets == 1u) {
+        let o = offsets[local];
+        shift = o.y * i32(params.image_width) + o.x;
+    }
+
+    var sum = vec2<f32>(0.0, 0.0);
+    for (var i = t; i < size; i += THREADS) {
+        let p = top + (i / wx) * params.image_width + i % wx;
+        sum += vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]);
+    }
+    let mean = reduce(t, sum) / f32(size);
+
+    let out = local * size;
+    var ss = vec2<f32>(0.0, 0.0);
+    for (var i = t; i < size; i += THREADS) {
+        let p = top + (i / wx) * params.image_width + i % wx;
+        let d = vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]) - mean;
+        ss += d * d;
+        windows[out + i] = d;
+    }
+    let var_ab = reduce(t, ss) / f32(size);
+    if (t == 0u) {
+        stats[local] = WindowStats(mean.x, mean.y, var_ab.x, var_ab.y);
+    }
+}

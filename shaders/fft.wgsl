@@ -1,0 +1,106 @@
+// Batched 1-D FFT along the rows or the columns of many windows (twin: src/kernels_cpu/fft.rs).
+//
+// Radix-2 Stockham autosort in workgroup memory: one workgroup transforms 512 complex values,
+// i.e. 512 / n lines of length n (n a power of two, 16..=256), with one butterfly per
+// invocation and stage. Two passes (rows, then columns) make a 2-D transform. Unnormalised in
+// both directions. Twiddles W_n^q = exp(-2πi q / n), q < n/2, come from the host (f64-exact);
+// the inverse conjugates them.
+//
+// Line g of the batch starts at (g / lines_per_window) * window_len + (g % lines_per_window) *
+// line_step and its elements are elem_stride apart: rows have (ny, nx, 1), columns (nx, 1, nx).
+
+struct Params {
+    n: u32,
+    log2n: u32,
+    lines: u32,
+    lines_per_window: u32,
+    line_step: u32,
+    elem_stride: u32,
+    window_len: u32,
+    inverse: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> data: array<vec2<f32>>;
+@group(0) @binding(2) var<storage, read> twiddles: array<vec2<f32>>;
+
+const GROUP_VALUES: u32 = 512u;
+// Two halves of 512 values each: stage s reads one half and writes the other.
+var<workgroup> buf: array<vec2<f32>, 1024>;
+
+fn cmul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}
+
+fn line_base(g: u32) -> u32 {
+    return (g / params.lines_per_window) * params.window_len
+        + (g % params.lines_per_window) * params.line_step;
+}
+
+// Line within the group and position within the line of the e-th value a group moves.
+// Along rows consecutive invocations walk along a line; along columns they walk across lines,
+// so that neighbouring invocations touch neighbouring addresses either way.
+fn slot(e: u32, n: u32, lines_per_group: u32) -> vec2<u32> {
+    if (params.elem_stride == 1u) {
+        return vec2<u32>(e / n, e % n);
+    }
+    return vec2<u32>(e % lines_per_group, e / lines_per_group);
+}
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let n = params.n;
+    let half = n / 2u;
+    let lines_per_group = GROUP_VALUES / n;
+    let group = wid.x + wid.y * nwg.x;
+    let first_line = group * lines_per_group;
+    if (first_line >= params.lines) {
+        return;
+    }
+
+    for (var i = 0u; i < 2u; i++) {
+        let e = t + i * 256u;
+        let s = slot(e, n, lines_per_group);
+        let g = first_line + s.x;
+        var v = vec2<f32>(0.0, 0.0);
+        if (g < params.lines) {
+            v = data[line_base(g) + s.y * params.elem_stride];
+        }
+        buf[s.x * n + s.y] = v;
+    }
+    workgroupBarrier();
+
+    let lg = t / half;
+    let j = t % half;
+    let row = lg * n;
+    var src = 0u;
+    for (var st = 0u; st < params.log2n; st++) {
+        let dst = GROUP_VALUES - src;
+        let ns = 1u << st;
+        let k = j & (ns - 1u);
+        var w = twiddles[k << (params.log2n - 1u - st)];
+        if (params.inverse != 0u) {
+            w.y = -w.y;
+        }
+        let v0 = buf[src + row + j];
+        let v1 = cmul(buf[src + row + j + half], w);
+        let d = ((j >> st) << (st + 1u)) + k;
+        buf[dst + row + d] = v0 + v1;
+        buf[dst + row + d + ns] = v0 - v1;
+        src = dst;
+        workgroupBarrier();
+    }
+
+    for (var i = 0u; i < 2u; i++) {
+        let e = t + i * 256u;
+        let s = slot(e, n, lines_per_group);
+        let g = first_line + s.x;
+        if (g < params.lines) {
+            data[line_base(g) + s.y * params.elem_stride] = buf[src + s.x * n + s.y];
+        }
+    }
+}

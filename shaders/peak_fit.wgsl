@@ -1,0 +1,314 @@
+// Finds each window's correlation peak, its quality (SNR, peak ratio) and its sub-pixel
+// position (twin: src/kernels_cpu/peak_fit.rs).
+//
+// Planes come packed two per complex plane: window k is the real part of plane k / 2 when k is
+// even, the imaginary part when k is odd. Zero shift sits at index 0 and indices wrap, so index
+// i of an axis of n samples is the shift ((i + n/2) mod n) − n/2. One workgroup per window:
+// the maximum (first index on ties), the mean, the variance about the mean and the second peak
+// are reduced in workgroup memory; invocation 0 fits the peak.
+
+struct PeakParams {
+    nx: u32,
+    ny: u32,
+    n_windows: u32,
+    subpixel: u32,
+    exclusion: u32,
+    max_shift: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+struct WindowStats {
+    mean_a: f32,
+    mean_b: f32,
+    var_a: f32,
+    var_b: f32,
+}
+
+struct PeakResult {
+    dx: f32,
+    dy: f32,
+    snr: f32,
+    peak_ratio: f32,
+    status: u32,
+    peak: f32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: PeakParams;
+@group(0) @binding(1) var<storage, read> planes: array<vec2<f32>>;
+@group(0) @binding(2) var<storage, read> stats: array<WindowStats>;
+@group(0) @binding(3) var<storage, read_write> results: array<PeakResult>;
+
+const THREADS: u32 = 256u;
+const SUBPIXEL_GAUSS2D: u32 = 1u;
+const STATUS_VALID: u32 = 0u;
+const STATUS_NO_CORRELATION: u32 = 6u;
+const LOWEST: f32 = -3.40282347e38;
+const F32_MIN_POSITIVE: f32 = 1.17549435e-38;
+
+var<workgroup> red_value: array<f32, 256>;
+var<workgroup> red_index: array<u32, 256>;
+var<workgroup> red_sum: array<f32, 256>;
+
+var<private> plane_base: u32;
+var<private> imaginary: bool;
+
+fn value(i: u32) -> f32 {
+    let c = planes[plane_base + i];
+    return select(c.x, c.y, imaginary);
+}
+
+fn at(x: u32, y: u32) -> f32 {
+    return value(y * params.nx + x);
+}
+
+fn shift_of(i: u32, n: u32) -> i32 {
+    return i32((i + n / 2u) % n) - i32(n / 2u);
+}
+
+fn circular_distance(a: u32, b: u32, n: u32) -> u32 {
+    let d = max(a, b) - min(a, b);
+    return min(d, n - d);
+}
+
+fn searched(x: u32, y: u32) -> bool {
+    let m = i32(params.max_shift);
+    return m == 0 || (abs(shift_of(x, params.nx)) <= m && abs(shift_of(y, params.ny)) <= m);
+}
+
+fn is_finite(v: f32) -> bool {
+    return (bitcast<u32>(v) & 0x7f800000u) != 0x7f800000u;
+}
+
+fn infinity() -> f32 {
+    return bitcast<f32>(0x7f800000u);
+}
+
+fn not_a_number() -> f32 {
+    return bitcast<f32>(0x7fc00000u);
+}
+
+// Larger value wins; on equal values the smaller index.
+fn reduce_max(t: u32, v: f32, i: u32) {
+    red_value[t] = v;
+    red_index[t] = i;
+    workgroupBarrier();
+    for (var s = THREADS / 2u; s > 0u; s = s / 2u) {
+        if (t < s) {
+            let ov = red_value[t + s];
+            let oi = red_index[t + s];
+            if (ov > red_value[t] || (ov == red_value[t] && oi < red_index[t])) {
+                red_value[t] = ov;
+                red_index[t] = oi;
+            }
+        }
+        workgroupBarrier();
+    }
+}
+
+fn reduce_sum(t: u32, v: f32) -> f32 {
+    red_sum[t] = v;
+    workgroupBarrier();
+    for (var s = THREADS / 2u; s > 0u; s = s / 2u) {
+        if (t < s) {
+            red_sum[t] = red_sum[t] + red_sum[t + s];
+        }
+        workgroupBarrier();
+    }
+    let total = red_sum[0];
+    workgroupBarrier();
+    return total;
+}
+
+fn is_blank(var_w: f32, mean: f32) -> bool {
+    return var_w <= 1e-12 * mean * mean || var_w <= F32_MIN_POSITIVE;
+}
+
+// Three-point fit through (−1, l), (0, c), (+1, r): Gaussian when all are positive, parabolic
+// otherwise.
+fn three_point(l: f32, c: f32, r: f32) -> f32 {
+    if (l > 0.0 && c > 0.0 && r > 0.0) {
+        let ll = log(l);
+        let lc = log(c);
+        let lr = log(r);
+        let den = ll - 2.0 * lc + lr;
+        if (den < 0.0) {
+            return (ll - lr) / (2.0 * den);
+        }
+    }
+    let den = l - 2.0 * c + r;
+    if (den < 0.0) {
+        return (l - r) / (2.0 * den);
+    }
+    return 0.0;
+}
+
+fn gauss3(nb: array<array<f32, 3>, 3>) -> vec2<f32> {
+    return vec2<f32>(
+        three_point(nb[1][0], nb[1][1], nb[1][2]),
+        three_point(nb[0][1], nb[1][1], nb[2][1]),
+    );
+}
+
+// Least-squares fit of ln C over the 3×3 neighbourhood in the orthogonal basis
+// (1, x, y, x² − ⅔, xy, y² − ⅔); z = 1 when the fit is usable.
+fn gauss2d(nb: array<array<f32, 3>, 3>) -> vec3<f32> {
+    var a1 = 0.0;
+    var a2 = 0.0;
+    var a3 = 0.0;
+    var a4 = 0.0;
+    var a5 = 0.0;
+    for (var j = 0u; j < 3u; j++) {
+        for (var i = 0u; i < 3u; i++) {
+            let c = nb[j][i];
+            if (c <= 0.0) {
+                return vec3<f32>(0.0, 0.0, 0.0);
+            }
+            let l = log(c);
+            let x = f32(i) - 1.0;
+            let y = f32(j) - 1.0;
+            a1 += x * l;
+            a2 += y * l;
+            a3 += (x * x - 2.0 / 3.0) * l;
+            a4 += x * y * l;
+            a5 += (y * y - 2.0 / 3.0) * l;
+        }
+    }
+    a1 = a1 / 6.0;
+    a2 = a2 / 6.0;
+    a3 = a3 / 2.0;
+    a4 = a4 / 4.0;
+    a5 = a5 / 2.0;
+    let det = 4.0 * a3 * a5 - a4 * a4;
+    if (!(a3 < 0.0 && a5 < 0.0 && det > 0.0)) {
+        return vec3<f32>(0.0, 0.0, 0.0);
+    }
+    let dx = (a4 * a2 - 2.0 * a5 * a1) / det;
+    let dy = (a4 * a1 - 2.0 * a3 * a2) / det;
+    if (abs(dx) <= 1.0 && abs(dy) <= 1.0) {
+        return vec3<f32>(dx, dy, 1.0);
+    }
+    return vec3<f32>(0.0, 0.0, 0.0);
+}
+
+fn no_correlation() -> PeakResult {
+    return PeakResult(not_a_number(), not_a_number(), 0.0, 0.0, STATUS_NO_CORRELATION, 0.0, 0u, 0u);
+}
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let k = wid.x + wid.y * nwg.x;
+    if (k >= params.n_windows) {
+        return;
+    }
+    let nx = params.nx;
+    let ny = params.ny;
+    let size = nx * ny;
+    plane_base = (k / 2u) * size;
+    imaginary = (k % 2u) == 1u;
+
+    // Highest searched value and plane sum.
+    var best = LOWEST;
+    var best_i = 0xffffffffu;
+    var sum = 0.0;
+    for (var i = t; i < size; i += THREADS) {
+        let c = value(i);
+        sum += c;
+        if (c > best && searched(i % nx, i / nx)) {
+            best = c;
+            best_i = i;
+        }
+    }
+    reduce_max(t, best, best_i);
+    best = red_value[0];
+    best_i = red_index[0];
+    workgroupBarrier();
+    let mean = reduce_sum(t, sum) / f32(size);
+
+    // Variance about the mean.
+    var ss = 0.0;
+    for (var i = t; i < size; i += THREADS) {
+        let d = value(i) - mean;
+        ss += d * d;
+    }
+    let std_dev = sqrt(max(reduce_sum(t, ss) / f32(size), 0.0));
+
+    // Second peak: the highest 3×3 local maximum outside the exclusion square.
+    let px = best_i % nx;
+    let py = best_i / nx;
+    let excl = params.exclusion;
+    var second = LOWEST;
+    if (best_i != 0xffffffffu) {
+        for (var i = t; i < size; i += THREADS) {
+            let x = i % nx;
+            let y = i / nx;
+            if (circular_distance(x, px, nx) <= excl && circular_distance(y, py, ny) <= excl) {
+                continue;
+            }
+            let c = value(i);
+            if (c <= second) {
+                continue;
+            }
+            var local_max = true;
+            for (var j = 0u; j < 3u; j++) {
+                for (var q = 0u; q < 3u; q++) {
+                    if (at((x + nx + q - 1u) % nx, (y + ny + j - 1u) % ny) > c) {
+                        local_max = false;
+                    }
+                }
+            }
+            if (local_max) {
+                second = c;
+            }
+        }
+    }
+    reduce_max(t, second, 0u);
+    second = red_value[0];
+
+    if (t != 0u) {
+        return;
+    }
+    let st = stats[k];
+    if (is_blank(st.var_a, st.mean_a) || is_blank(st.var_b, st.mean_b)) {
+        results[k] = no_correlation();
+        return;
+    }
+    if (!(best > 0.0) || !is_finite(best) || std_dev <= 0.0 || best_i == 0xffffffffu) {
+        results[k] = no_correlation();
+        return;
+    }
+    var peak_ratio = infinity();
+    if (second > 0.0) {
+        peak_ratio = best / second;
+    }
+
+    var nb: array<array<f32, 3>, 3>;
+    for (var j = 0u; j < 3u; j++) {
+        for (var i = 0u; i < 3u; i++) {
+            nb[j][i] = at((px + nx + i - 1u) % nx, (py + ny + j - 1u) % ny);
+        }
+    }
+    var sub = gauss3(nb);
+    if (params.subpixel == SUBPIXEL_GAUSS2D) {
+        let g = gauss2d(nb);
+        if (g.z > 0.0) {
+            sub = g.xy;
+        }
+    }
+    results[k] = PeakResult(
+        f32(shift_of(px, nx)) + sub.x,
+        f32(shift_of(py, ny)) + sub.y,
+        (best - mean) / std_dev,
+        peak_ratio,
+        STATUS_VALID,
+        best,
+        0u,
+        0u,
+    );
+}

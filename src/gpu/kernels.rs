@@ -1,0 +1,184 @@
+//! The registry of WGSL kernels and their compute pipelines. Each kernel is one file of
+//! `shaders/` with entry point `main`; bind group layouts come from the shader itself.
+
+use super::context::GpuContext;
+use crate::error::{Error, Result};
+
+/// Every kernel of `shaders/`, in pipeline order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    ExtractWindows,
+    Fft,
+    CrossSpectrum,
+    PeakFit,
+}
+
+impl Kernel {
+    pub const ALL: [Kernel; 4] = [
+        Kernel::ExtractWindows,
+        Kernel::Fft,
+        Kernel::CrossSpectrum,
+        Kernel::PeakFit,
+    ];
+
+    /// File stem in `shaders/` (and in `src/kernels_cpu/` for the twin).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::ExtractWindows => "extract_windows",
+            Kernel::Fft => "fft",
+            Kernel::CrossSpectrum => "cross_spectrum",
+            Kernel::PeakFit => "peak_fit",
+        }
+    }
+
+    /// WGSL source, compiled into the binary.
+    pub fn source(self) -> &'static str {
+        match self {
+            Kernel::ExtractWindows => include_str!("../../shaders/extract_windows.wgsl"),
+            Kernel::Fft => include_str!("../../shaders/fft.wgsl"),
+            Kernel::CrossSpectrum => include_str!("../../shaders/cross_spectrum.wgsl"),
+            Kernel::PeakFit => include_str!("../../shaders/peak_fit.wgsl"),
+        }
+    }
+}
+
+/// A compiled kernel.
+pub struct Pipeline {
+    pub kernel: Kernel,
+    pub pipeline: wgpu::ComputePipeline,
+    pub layout: wgpu::BindGroupLayout,
+}
+
+impl Pipeline {
+    /// Compiles `kernel` on the context's device; shader errors become `Error::Gpu`.
+    pub fn new(ctx: &GpuContext, kernel: Kernel) -> Result<Self> {
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = ctx
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(kernel.name()),
+                source: wgpu::ShaderSource::Wgsl(kernel.source().into()),
+            });
+        let pipeline = ctx
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(kernel.name()),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[],
+                    // Every kernel writes its workgroup memory before reading it.
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "kernel shaders/{}.wgsl does not compile on {}: {e}",
+                kernel.name(),
+                ctx.adapter
+            )));
+        }
+        let layout = pipeline.get_bind_group_layout(0);
+        Ok(Pipeline {
+            kernel,
+            pipeline,
+            layout,
+        })
+    }
+
+    /// A bind group with `buffers` at bindings 0, 1, … in order.
+    pub fn bind(&self, ctx: &GpuContext, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.kernel.name()),
+            layout: &self.layout,
+            entries: &entries,
+        })
+    }
+
+    /// Records one dispatch of `groups` workgroups (split over x and y when needed).
+    pub fn dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        bind_group: &wgpu::BindGroup,
+        groups: usize,
+        max_per_dim: u32,
+    ) {
+        let (x, y) = crate::plan::dispatch_dims(groups, max_per_dim);
+        if x == 0 {
+            return;
+        }
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, bind_group, &[]);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+}
+
+impl Pipeline {
+    /// Binds `buffers`, dispatches `groups` workgroups on their own and waits: one kernel in
+    /// isolation, for tests against its twin and for benchmarks.
+    pub fn run_once(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        groups: usize,
+    ) -> Result<()> {
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let bind = self.bind(ctx, buffers);
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some(self.kernel.name()),
+            });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(self.kernel.name()),
+                timestamp_writes: None,
+            });
+            self.dispatch(
+                &mut pass,
+                &bind,
+                groups,
+                ctx.limits.max_compute_workgroups_per_dimension,
+            );
+        }
+        ctx.queue.submit([enc.finish()]);
+        ctx.wait()?;
+        match pollster::block_on(scope.pop()) {
+            Some(e) => Err(Error::Gpu(format!(
+                "kernel {} on {}: {e}",
+                self.kernel.name(),
+                ctx.adapter
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// All correlation kernels, compiled once per engine.
+pub struct Pipelines {
+    pub extract_windows: Pipeline,
+    pub fft: Pipeline,
+    pub cross_spectrum: Pipeline,
+    pub peak_fit: Pipeline,
+}
+
+impl Pipelines {
+    pub fn new(ctx: &GpuContext) -> Result<Self> {
+        Ok(Pipelines {
+            extract_windows: Pipeline::new(ctx, Kernel::ExtractWindows)?,
+            fft: Pipeline::new(ctx, Kernel::Fft)?,
+            cross_spectrum: Pipeline::new(ctx, Kernel::CrossSpectrum)?,
+            peak_fit: Pipeline::new(ctx, Kernel::PeakFit)?,
+        })
+    }
+}

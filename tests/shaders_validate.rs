@@ -1,0 +1,122 @@
+//! Every shader in `shaders/` parses and validates with naga (no GPU needed), has a compute
+//! entry point `main` within the limits the device is opened with, has a Rust twin of the same
+//! stem in `src/kernels_cpu/`, and binds buffers whose layouts match the twin's structs.
+
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use tecpiv::kernels_cpu::{cross_spectrum, extract_windows, fft, peak_fit};
+
+/// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
+/// stride for runtime-sized storage arrays.
+fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
+    use std::mem::size_of;
+    let c32 = size_of::<tecpiv::kernels_cpu::Complex32>();
+    BTreeMap::from([
+        (
+            "fft",
+            vec![(0, size_of::<fft::FftParams>()), (1, c32), (2, c32)],
+        ),
+        (
+            "extract_windows",
+            vec![
+                (0, size_of::<extract_windows::ExtractParams>()),
+                (1, 4),
+                (2, 4),
+                (3, c32),
+                (4, size_of::<extract_windows::WindowStats>()),
+                (5, size_of::<[i32; 2]>()),
+            ],
+        ),
+        (
+            "cross_spectrum",
+            vec![
+                (0, size_of::<cross_spectrum::SpectrumParams>()),
+                (1, c32),
+                (2, c32),
+            ],
+        ),
+        (
+            "peak_fit",
+            vec![
+                (0, size_of::<peak_fit::PeakParams>()),
+                (1, c32),
+                (2, size_of::<extract_windows::WindowStats>()),
+                (3, size_of::<peak_fit::PeakResult>()),
+            ],
+        ),
+    ])
+}
+
+fn shaders() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "wgsl"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn every_shader_validates_and_matches_its_twin() {
+    let files = shaders();
+    assert!(files.len() >= 4, "{files:?}");
+    let expected = expected_layouts();
+    for path in &files {
+        let stem = path.file_stem().unwrap().to_str().unwrap();
+        let src = std::fs::read_to_string(path).unwrap();
+        let module = naga::front::wgsl::parse_str(&src)
+            .unwrap_or_else(|e| panic!("{}:\n{}", path.display(), e.emit_to_string(&src)));
+        let info = Validator::new(ValidationFlags::all(), Capabilities::default())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+        drop(info);
+
+        let twin = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("src/kernels_cpu")
+            .join(format!("{stem}.rs"));
+        assert!(twin.exists(), "{stem}.wgsl has no twin {}", twin.display());
+
+        let entry: Vec<_> = module.entry_points.iter().collect();
+        assert_eq!(entry.len(), 1, "{stem}: one entry point");
+        let ep = entry[0];
+        assert_eq!(ep.name, "main", "{stem}");
+        assert_eq!(ep.stage, naga::ShaderStage::Compute, "{stem}");
+        let invocations: u32 = ep.workgroup_size.iter().product();
+        assert!(invocations <= 256, "{stem}: {invocations} invocations");
+
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let workgroup_bytes: u32 = module
+            .global_variables
+            .iter()
+            .filter(|(_, g)| g.space == naga::AddressSpace::WorkGroup)
+            .map(|(_, g)| layouter[g.ty].size)
+            .sum();
+        assert!(
+            workgroup_bytes <= 8 * 1024,
+            "{stem}: {workgroup_bytes} B of workgroup memory"
+        );
+
+        let want = expected
+            .get(stem)
+            .unwrap_or_else(|| panic!("{stem}: no expected layout in this test"));
+        let mut bound = Vec::new();
+        for (_, g) in module.global_variables.iter() {
+            let Some(binding) = &g.binding else { continue };
+            assert_eq!(binding.group, 0, "{stem}");
+            let size = match &module.types[g.ty].inner {
+                naga::TypeInner::Array { stride, .. } => *stride,
+                _ => layouter[g.ty].size,
+            };
+            bound.push((binding.binding, size as usize));
+        }
+        bound.sort();
+        assert_eq!(
+            &bound, want,
+            "{stem}: (binding, size) of the shader vs the twin"
+        );
+    }
+}
