@@ -91,7 +91,8 @@ pub struct PostArgs {
     /// Normalised median neighbourhood radius: 1, 2 or 3 for 3×3, 5×5, 7×7 [default: 1].
     #[arg(long, value_name = "R")]
     pub median_radius: Option<usize>,
-    /// Passes of the normalised median test [default: 3].
+    /// Maximum passes of the normalised median test; stops when a pass rejects nothing
+    /// [default: 10].
     #[arg(long, value_name = "N")]
     pub median_iterations: Option<usize>,
     /// Reject when either component fails, or when the norm of both residuals does
@@ -438,7 +439,7 @@ mod tests {
                     radius: 2,
                     epsilon: 0.1,
                     threshold: 2.0,
-                    iterations: 3,
+                    iterations: 10,
                     combine: MedianCombine::Either
                 },
                 Filter::GlobalStd { k: 3.0 },

@@ -19,9 +19,11 @@ pub enum MedianCombine {
     Norm,
 }
 
-/// Fewer valid neighbours than this and a vector is left untested: a median of one or two
-/// values says nothing about an outlier.
+/// A median of one or two values says nothing about an outlier: with fewer valid neighbours
+/// than this (at an edge, beside rejected vectors) the neighbourhood grows by one ring, up to
+/// `MAX_GROWTH` rings, and a vector still short of neighbours is left untested.
 const MIN_NEIGHBOURS: usize = 3;
+const MAX_GROWTH: usize = 2;
 
 pub(super) struct MedianTest {
     pub radius: usize,
@@ -53,46 +55,66 @@ pub(super) fn apply(
 }
 
 /// Tests every valid vector against the state at the start of the pass, so the result does
-/// not depend on the order of the sweep.
+/// not depend on the order of the sweep. Of the vectors that fail, a pass rejects those whose
+/// score is the largest among the failing vectors of their neighbourhood: an outlier inflates
+/// the residuals of its valid neighbours, and a valid vector surrounded by several outliers
+/// would otherwise be rejected with them. Once the outliers are gone, the next pass tests it
+/// against clean neighbours.
 fn one_pass(field: &VectorField, test: &MedianTest) -> Vec<usize> {
     let (nx, ny) = (field.grid.nx, field.grid.ny);
     let r = test.radius;
-    let mut nu = Vec::with_capacity((2 * r + 1).pow(2));
-    let mut nv = Vec::with_capacity((2 * r + 1).pow(2));
-    let mut scratch = Vec::with_capacity((2 * r + 1).pow(2));
-    let mut rejected = Vec::new();
-    for iy in 0..ny {
-        for ix in 0..nx {
-            let k = iy * nx + ix;
-            if field.status[k] != Status::Valid {
-                continue;
-            }
-            nu.clear();
-            nv.clear();
-            for jy in iy.saturating_sub(r)..(iy + r + 1).min(ny) {
-                for jx in ix.saturating_sub(r)..(ix + r + 1).min(nx) {
+    let score: Vec<f64> = (0..field.len()).map(|k| score(field, test, k)).collect();
+    let fails = |k: usize| score[k] > test.threshold;
+    (0..field.len())
+        .filter(|&k| fails(k))
+        .filter(|&k| {
+            let (ix, iy) = (k % nx, k / nx);
+            (iy.saturating_sub(r)..(iy + r + 1).min(ny)).all(|jy| {
+                (ix.saturating_sub(r)..(ix + r + 1).min(nx)).all(|jx| {
                     let j = jy * nx + jx;
-                    if j != k && field.status[j] == Status::Valid {
-                        nu.push(f64::from(field.u[j]));
-                        nv.push(f64::from(field.v[j]));
-                    }
+                    !fails(j) || score[j] <= score[k]
+                })
+            })
+        })
+        .collect()
+}
+
+/// The normalised residual of vector `k` combined over u and v; NaN (never failing) for
+/// vectors that are not valid or have too few valid neighbours.
+fn score(field: &VectorField, test: &MedianTest, k: usize) -> f64 {
+    if field.status[k] != Status::Valid {
+        return f64::NAN;
+    }
+    let (nx, ny) = (field.grid.nx, field.grid.ny);
+    let (ix, iy) = (k % nx, k / nx);
+    let mut nu = Vec::new();
+    let mut nv = Vec::new();
+    for r in test.radius..=test.radius + MAX_GROWTH {
+        nu.clear();
+        nv.clear();
+        for jy in iy.saturating_sub(r)..(iy + r + 1).min(ny) {
+            for jx in ix.saturating_sub(r)..(ix + r + 1).min(nx) {
+                let j = jy * nx + jx;
+                if j != k && field.status[j] == Status::Valid {
+                    nu.push(f64::from(field.u[j]));
+                    nv.push(f64::from(field.v[j]));
                 }
             }
-            if nu.len() < MIN_NEIGHBOURS {
-                continue;
-            }
-            let ru = residual(f64::from(field.u[k]), &mut nu, &mut scratch, test.epsilon);
-            let rv = residual(f64::from(field.v[k]), &mut nv, &mut scratch, test.epsilon);
-            let outlier = match test.combine {
-                MedianCombine::Either => ru > test.threshold || rv > test.threshold,
-                MedianCombine::Norm => ru.hypot(rv) > test.threshold,
-            };
-            if outlier {
-                rejected.push(k);
-            }
+        }
+        if nu.len() >= MIN_NEIGHBOURS {
+            break;
         }
     }
-    rejected
+    if nu.len() < MIN_NEIGHBOURS {
+        return f64::NAN;
+    }
+    let mut scratch = Vec::with_capacity(nu.len());
+    let ru = residual(f64::from(field.u[k]), &mut nu, &mut scratch, test.epsilon);
+    let rv = residual(f64::from(field.v[k]), &mut nv, &mut scratch, test.epsilon);
+    match test.combine {
+        MedianCombine::Either => ru.max(rv),
+        MedianCombine::Norm => ru.hypot(rv),
+    }
 }
 
 /// |x − median| / (median absolute deviation of the neighbours + ε).
@@ -187,11 +209,42 @@ mod tests {
     }
 
     #[test]
+    fn valid_vector_among_outliers_survives_while_they_are_rejected() {
+        let grid = Grid::new(&GridSpec::square(16, 8), 160, 160).unwrap();
+        let mut f = VectorField::zeros(grid);
+        for k in 0..f.len() {
+            f.u[k] = 0.02 * (k % grid.nx) as f32;
+        }
+        // Three outliers around (0, 5) on the edge: five neighbours, three of them wild.
+        let centre = f.index(0, 5);
+        let outliers = [f.index(0, 4), f.index(1, 5), f.index(1, 6)];
+        for (i, &k) in outliers.iter().enumerate() {
+            f.u[k] = 9.0 + i as f32;
+            f.v[k] = -7.0;
+        }
+        let (n, _) = apply(&mut f, &test_default(), 10);
+        assert_eq!(n, 3);
+        assert!(outliers.iter().all(|&k| f.status[k] == Status::Median));
+        assert_eq!(f.status[centre], Status::Valid);
+    }
+
+    #[test]
     fn too_few_neighbours_leaves_vector_untested() {
-        let grid = Grid::new(&GridSpec::square(16, 16), 32, 16).unwrap();
+        // Row of three: two neighbours at most, however far the neighbourhood grows.
+        let grid = Grid::new(&GridSpec::square(16, 16), 48, 16).unwrap();
         let mut f = VectorField::zeros(grid);
         f.u[0] = 30.0;
         assert_eq!(apply(&mut f, &test_default(), 3).0, 0);
+    }
+
+    #[test]
+    fn neighbourhood_grows_when_neighbours_are_missing() {
+        // Row of six: vector 0 has one neighbour at radius 1, three within radius 3.
+        let grid = Grid::new(&GridSpec::square(16, 16), 96, 16).unwrap();
+        let mut f = VectorField::zeros(grid);
+        f.u[0] = 30.0;
+        assert_eq!(apply(&mut f, &test_default(), 3).0, 1);
+        assert_eq!(f.status[0], Status::Median);
     }
 
     #[test]

@@ -46,8 +46,8 @@ pub enum Filter {
         epsilon: f64,
         #[serde(default = "default_threshold")]
         threshold: f64,
-        /// Passes; each pass tests the survivors of the previous one. Stops early when a pass
-        /// rejects nothing.
+        /// Maximum passes; each tests the survivors of the previous one and rejects the worst
+        /// failing vector of each neighbourhood. Stops early when a pass rejects nothing.
         #[serde(default = "default_iterations")]
         iterations: usize,
         #[serde(default)]
@@ -72,7 +72,7 @@ fn default_threshold() -> f64 {
     2.0
 }
 fn default_iterations() -> usize {
-    3
+    10
 }
 
 impl Filter {
@@ -316,7 +316,7 @@ mod tests {
                 radius: 1,
                 epsilon: 0.1,
                 threshold: 3.0,
-                iterations: 3,
+                iterations: 10,
                 combine: MedianCombine::Either
             }
         );
