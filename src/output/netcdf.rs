@@ -1,0 +1,663 @@
+//! NetCDF classic (CDF-1, or CDF-2 when a series outgrows 2 GiB offsets) in the layout that
+//! xarray and pivpy read: dims `y, x` for one field, `t, y, x` for a series (`t` unlimited, one
+//! record per pair, so a series streams frame by frame); 1-D coordinates `x`, `y` (`t`);
+//! variables `u`, `v`, `chc`, `status`, `interpolated`, `snr`, `peak_ratio` and every extra
+//! field, each with `units` and `long_name`; float variables have `_FillValue = NaN`. The grid
+//! parameters are global attributes so that [`read`] rebuilds the exact [`Grid`].
+
+use super::grid_infer::infer_grid;
+use super::title;
+use crate::error::{Error, Result};
+use crate::field::{ExtraField, Provenance, Status, VectorField};
+use crate::grid::Grid;
+use crate::image_io::atomic::write_atomically;
+use netcdf3::{DataSet, DataType, DataVector, FileReader, FileWriter, Version};
+use std::cell::RefCell;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::Path;
+use std::rc::Rc;
+
+/// Schema tag pivpy looks for.
+const PIVPY_SCHEMA_VERSION: &str = "1";
+
+/// Global attributes holding the grid, in [`Grid`] field order.
+const GRID_ATTRS: [&str; 8] = [
+    "grid_window_x",
+    "grid_window_y",
+    "grid_step_x",
+    "grid_step_y",
+    "grid_origin_x",
+    "grid_origin_y",
+    "image_width",
+    "image_height",
+];
+
+/// Per-vector variables that are not extras: (name, type, units, long_name). Flags are NC_INT:
+/// the netcdf3 crate pads short integer attributes (`flag_values`) with fill bytes where the
+/// format wants zeros, which its own reader then rejects.
+const FIXED_VARS: [(&str, DataType, &str, &str); 7] = [
+    ("u", DataType::F32, "pix", "displacement along +x (right)"),
+    ("v", DataType::F32, "pix", "displacement along +y (down)"),
+    (
+        "chc",
+        DataType::I32,
+        "1",
+        "usable vector: 1 valid or interpolated, 0 not",
+    ),
+    ("status", DataType::I32, "1", "vector status"),
+    (
+        "interpolated",
+        DataType::I32,
+        "1",
+        "1 where replacement filled the vector",
+    ),
+    (
+        "snr",
+        DataType::F32,
+        "1",
+        "correlation signal-to-noise ratio (max - mean) / std",
+    ),
+    (
+        "peak_ratio",
+        DataType::F32,
+        "1",
+        "first to second correlation peak ratio",
+    ),
+];
+
+/// Fields of a series file, with the time of each.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub fields: Vec<VectorField>,
+    pub times: Vec<f64>,
+    /// `units` of the `t` coordinate.
+    pub time_units: String,
+}
+
+fn output_error(path: &Path, what: impl std::fmt::Debug) -> Error {
+    Error::Output {
+        path: path.to_path_buf(),
+        reason: format!("NetCDF: {what:?}"),
+    }
+}
+
+/// Writes one field with dims (y, x).
+pub fn write(path: &Path, field: &VectorField) -> Result<()> {
+    let set = define(path, field, None)?;
+    write_dataset(path, &set, |w| {
+        write_coords(path, w, &field.grid)?;
+        for (name, values) in per_vector(field) {
+            match values {
+                Values::F32(v) => w.write_var_f32(name, &v),
+                Values::I32(v) => w.write_var_i32(name, &v),
+            }
+            .map_err(|e| output_error(path, e))?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes a series with dims (t, y, x); `times` are the `t` coordinate (units "frame").
+pub fn write_series(path: &Path, fields: &[VectorField], times: &[f64]) -> Result<()> {
+    let first = fields.first().ok_or_else(|| Error::Output {
+        path: path.to_path_buf(),
+        reason: "a series needs at least one field".into(),
+    })?;
+    if fields.len() != times.len() {
+        return Err(Error::Mismatch(format!(
+            "{}: {} fields but {} times",
+            path.display(),
+            fields.len(),
+            times.len()
+        )));
+    }
+    write_series_with(path, first, times, "frame", |i| Ok(fields[i].clone()))
+}
+
+/// Writes a series whose fields come one at a time from `next(i)`, so memory does not grow with
+/// the number of frames. Every field must have the grid and extra fields of `template`.
+pub fn write_series_with<F>(
+    path: &Path,
+    template: &VectorField,
+    times: &[f64],
+    time_units: &str,
+    mut next: F,
+) -> Result<()>
+where
+    F: FnMut(usize) -> Result<VectorField>,
+{
+    super::check_field(path, template)?;
+    if times.is_empty() {
+        return Err(Error::Output {
+            path: path.to_path_buf(),
+            reason: "a series needs at least one time".into(),
+        });
+    }
+    let set = define(path, template, Some((times.len(), time_units)))?;
+    write_dataset(path, &set, |w| {
+        write_coords(path, w, &template.grid)?;
+        for (i, &t) in times.iter().enumerate() {
+            let field = next(i)?;
+            super::check_field(path, &field)?;
+            if field.grid != template.grid
+                || field.extra.len() != template.extra.len()
+                || field
+                    .extra
+                    .iter()
+                    .zip(&template.extra)
+                    .any(|(a, b)| a.name != b.name)
+            {
+                return Err(Error::Mismatch(format!(
+                    "{}: frame {i} has another grid or other extra fields than frame 0",
+                    path.display()
+                )));
+            }
+            w.write_record_f64("t", i, &[t])
+                .map_err(|e| output_error(path, e))?;
+            for (name, values) in per_vector(&field) {
+                match values {
+                    Values::F32(v) => w.write_record_f32(name, i, &v),
+                    Values::I32(v) => w.write_record_i32(name, i, &v),
+                }
+                .map_err(|e| output_error(path, e))?;
+            }
+        }
+        Ok(())
+    })
+}
+
+enum Values {
+    F32(Vec<f32>),
+    I32(Vec<i32>),
+}
+
+/// Every per-vector variable of `field` with its data, in file order.
+fn per_vector(field: &VectorField) -> Vec<(&str, Values)> {
+    let n = field.len();
+    let mut out = vec![
+        ("u", Values::F32(field.u.clone())),
+        ("v", Values::F32(field.v.clone())),
+        (
+            "chc",
+            Values::I32((0..n).map(|k| i32::from(field.chc(k))).collect()),
+        ),
+        (
+            "status",
+            Values::I32(field.status.iter().map(|s| i32::from(s.code())).collect()),
+        ),
+        (
+            "interpolated",
+            Values::I32(field.interpolated.iter().map(|&b| i32::from(b)).collect()),
+        ),
+        ("snr", Values::F32(field.snr.clone())),
+        ("peak_ratio", Values::F32(field.peak_ratio.clone())),
+    ];
+    out.extend(
+        field
+            .extra
+            .iter()
+            .map(|e| (e.name.as_str(), Values::F32(e.values.clone()))),
+    );
+    out
+}
+
+fn write_coords(path: &Path, w: &mut FileWriter, grid: &Grid) -> Result<()> {
+    w.write_var_f64("x", &grid.xs())
+        .and_then(|_| w.write_var_f64("y", &grid.ys()))
+        .map_err(|e| output_error(path, e))
+}
+
+/// The header: dimensions, variables, attributes. `series` = (frames, time units).
+fn define(path: &Path, field: &VectorField, series: Option<(usize, &str)>) -> Result<DataSet> {
+    let mut d = DataSet::new();
+    let g = &field.grid;
+    let err = |e: netcdf3::InvalidDataSet| output_error(path, e);
+    let dims: &[&str] = if let Some((frames, time_units)) = series {
+        d.set_unlimited_dim("t", frames).map_err(err)?;
+        d.add_var_f64("t", &["t"]).map_err(err)?;
+        d.add_var_attr_string("t", "units", time_units)
+            .map_err(err)?;
+        d.add_var_attr_string("t", "long_name", "time of the frame pair")
+            .map_err(err)?;
+        &["t", "y", "x"]
+    } else {
+        &["y", "x"]
+    };
+    d.add_fixed_dim("y", g.ny).map_err(err)?;
+    d.add_fixed_dim("x", g.nx).map_err(err)?;
+    for (name, long_name) in [
+        ("y", "y of the window centre (pixel row, down)"),
+        ("x", "x of the window centre (pixel column, right)"),
+    ] {
+        d.add_var_f64(name, &[name]).map_err(err)?;
+        d.add_var_attr_string(name, "units", "pix").map_err(err)?;
+        d.add_var_attr_string(name, "long_name", long_name)
+            .map_err(err)?;
+    }
+    let mut vars: Vec<(String, DataType, String, String)> = FIXED_VARS
+        .iter()
+        .map(|(n, t, u, l)| (n.to_string(), t.clone(), u.to_string(), l.to_string()))
+        .collect();
+    vars.extend(field.extra.iter().map(|e| {
+        (
+            e.name.clone(),
+            DataType::F32,
+            e.units.clone(),
+            e.long_name.clone(),
+        )
+    }));
+    for (name, ty, units, long_name) in &vars {
+        d.add_var(name, dims, ty.clone()).map_err(err)?;
+        d.add_var_attr_string(name, "units", units).map_err(err)?;
+        d.add_var_attr_string(name, "long_name", long_name)
+            .map_err(err)?;
+        if *ty == DataType::F32 {
+            d.add_var_attr_f32(name, "_FillValue", vec![FILL_PLACEHOLDER])
+                .map_err(err)?;
+        }
+    }
+    let codes: Vec<i32> = (0..=6u8)
+        .filter_map(Status::from_code)
+        .map(|s| i32::from(s.code()))
+        .collect();
+    let meanings: Vec<&str> = (0..=6u8)
+        .filter_map(Status::from_code)
+        .map(Status::name)
+        .collect();
+    d.add_var_attr_i32("status", "flag_values", codes)
+        .map_err(err)?;
+    d.add_var_attr_string("status", "flag_meanings", meanings.join(" "))
+        .map_err(err)?;
+    d.add_var_attr_string("status", "comment", Status::legend())
+        .map_err(err)?;
+    d.add_var_attr_i32("chc", "flag_values", vec![0, 1])
+        .map_err(err)?;
+    d.add_var_attr_string("chc", "flag_meanings", "unusable usable")
+        .map_err(err)?;
+
+    let p = &field.provenance;
+    d.add_global_attr_string("title", title(field))
+        .map_err(err)?;
+    d.add_global_attr_string("source", format!("tecpiv {}", crate::VERSION))
+        .map_err(err)?;
+    d.add_global_attr_string("pivpy_schema_version", PIVPY_SCHEMA_VERSION)
+        .map_err(err)?;
+    if let Some(dt) = field.delta_t {
+        d.add_global_attr_f64("delta_t", vec![dt]).map_err(err)?;
+    }
+    let inputs = serde_json::to_string(&p.input_files).map_err(|e| output_error(path, e))?;
+    for (name, value) in [
+        ("tool_version", p.tool_version.as_str()),
+        ("engine", p.engine.as_str()),
+        ("adapter", p.adapter.as_str()),
+        ("input_files", inputs.as_str()),
+        ("settings", p.settings.as_str()),
+        ("status_legend", Status::legend().as_str()),
+    ] {
+        d.add_global_attr_string(name, value).map_err(err)?;
+    }
+    let grid_values = [
+        g.window_x,
+        g.window_y,
+        g.step_x,
+        g.step_y,
+        g.origin_x,
+        g.origin_y,
+        g.image_width,
+        g.image_height,
+    ];
+    for (name, value) in GRID_ATTRS.iter().zip(grid_values) {
+        let value = i32::try_from(value).map_err(|_| output_error(path, "grid too large"))?;
+        d.add_global_attr_i32(name, vec![value]).map_err(err)?;
+    }
+    Ok(d)
+}
+
+/// `_FillValue` placeholder written through the netcdf3 crate and replaced by NaN afterwards:
+/// the crate finds variables by `==`, which a NaN attribute makes fail (NaN ≠ NaN).
+const FILL_PLACEHOLDER: f32 = netcdf3::NC_FILL_F32;
+
+/// The file handle the NetCDF writer owns, shared so that we can flush it and patch the header;
+/// it keeps a copy of the header bytes while `recording`.
+#[derive(Clone)]
+struct Shared(Rc<RefCell<SharedInner>>);
+
+struct SharedInner {
+    out: BufWriter<std::fs::File>,
+    pos: u64,
+    recording: bool,
+    header: Vec<u8>,
+}
+
+impl Write for Shared {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut s = self.0.borrow_mut();
+        let n = s.out.write(buf)?;
+        if s.recording {
+            let start = s.pos as usize;
+            if s.header.len() < start + n {
+                s.header.resize(start + n, 0);
+            }
+            s.header[start..start + n].copy_from_slice(&buf[..n]);
+        }
+        s.pos += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0.borrow_mut().out.flush()
+    }
+}
+
+impl Seek for Shared {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        let mut s = self.0.borrow_mut();
+        s.pos = s.out.seek(to)?;
+        Ok(s.pos)
+    }
+}
+
+impl Shared {
+    /// Overwrites every float `_FillValue` placeholder in the header with NaN.
+    fn patch_fill_values(&self) -> std::io::Result<()> {
+        let mut s = self.0.borrow_mut();
+        // Attribute encoding: name length, "_FillValue" padded to 12 bytes, NC_FLOAT (5),
+        // one value, the value itself (big-endian).
+        let mut pattern = vec![0, 0, 0, 10];
+        pattern.extend_from_slice(b"_FillValue\0\0");
+        pattern.extend_from_slice(&[0, 0, 0, 5, 0, 0, 0, 1]);
+        pattern.extend_from_slice(&FILL_PLACEHOLDER.to_be_bytes());
+        let at: Vec<usize> = s
+            .header
+            .windows(pattern.len())
+            .enumerate()
+            .filter(|(_, w)| *w == pattern.as_slice())
+            .map(|(i, _)| i + pattern.len() - 4)
+            .collect();
+        for offset in at {
+            s.out.seek(SeekFrom::Start(offset as u64))?;
+            s.out.write_all(&f32::NAN.to_be_bytes())?;
+        }
+        s.out.flush()
+    }
+}
+
+/// Writes the header of `set` (classic, or 64-bit offsets when classic cannot hold it), runs
+/// `body` for the data, closes the file; all through the atomic writer.
+fn write_dataset<F>(path: &Path, set: &DataSet, body: F) -> Result<()>
+where
+    F: FnOnce(&mut FileWriter) -> Result<()>,
+{
+    write_atomically(path, |file| {
+        // The atomic writer's own buffer stays empty: everything goes through a clone of its
+        // file handle, flushed here before the atomic writer syncs and renames.
+        let handle = file.get_ref().try_clone().map_err(|e| Error::io(path, e))?;
+        let shared = Shared(Rc::new(RefCell::new(SharedInner {
+            out: BufWriter::new(handle),
+            pos: 0,
+            recording: true,
+            header: Vec::new(),
+        })));
+        let name = path.to_string_lossy();
+        let mut writer = FileWriter::open_seek_write(&name, Box::new(shared.clone()))
+            .map_err(|e| output_error(path, e))?;
+        match writer.set_def(set, Version::Classic, 0) {
+            Ok(()) => {}
+            Err(netcdf3::WriteError::ClassicVersionNotPossible) => {
+                writer = FileWriter::open_seek_write(&name, Box::new(shared.clone()))
+                    .map_err(|e| output_error(path, e))?;
+                writer
+                    .set_def(set, Version::Offset64Bit, 0)
+                    .map_err(|e| output_error(path, e))?;
+            }
+            Err(e) => return Err(output_error(path, e)),
+        }
+        shared.0.borrow_mut().recording = false;
+        body(&mut writer)?;
+        writer.close().map_err(|e| output_error(path, e))?;
+        shared.patch_fill_values().map_err(|e| Error::io(path, e))?;
+        let s = shared.0.borrow();
+        s.out.get_ref().sync_all().map_err(|e| Error::io(path, e))
+    })
+}
+
+/// Reads a single field (dims y, x), or the only frame of a one-frame series.
+pub fn read(path: &Path) -> Result<VectorField> {
+    let mut series = read_series(path)?;
+    if series.fields.len() != 1 {
+        return Err(Error::bad_image(
+            path,
+            format!(
+                "holds a series of {} frames; read it with read_series",
+                series.fields.len()
+            ),
+        ));
+    }
+    Ok(series.fields.remove(0))
+}
+
+/// Reads every frame of a file with dims (t, y, x), or the one field of a (y, x) file (its
+/// time is 0).
+pub fn read_series(path: &Path) -> Result<Series> {
+    let bad = |reason: String| Error::bad_image(path, reason);
+    let file_len = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
+    let open = || FileReader::open(path).map_err(|e| bad(format!("not a NetCDF-3 file: {e}")));
+    // The header is kept apart from the reader, whose reads need it mutably.
+    let (set, _) = open()?.close();
+    let mut r = open()?;
+    let nx = set
+        .dim_size("x")
+        .ok_or_else(|| bad("no dimension 'x'".into()))?;
+    let ny = set
+        .dim_size("y")
+        .ok_or_else(|| bad("no dimension 'y'".into()))?;
+    if nx == 0 || ny == 0 || (nx as u64).saturating_mul(ny as u64) > file_len {
+        return Err(bad(format!(
+            "dimensions {nx}×{ny} do not fit a file of {file_len} bytes"
+        )));
+    }
+    let dims_of = |name: &str| set.get_var(name).map(|v| v.dim_names());
+    let u_dims = dims_of("u").ok_or_else(|| bad("no variable 'u'".into()))?;
+    let is_series = match u_dims
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .as_slice()
+    {
+        ["y", "x"] => false,
+        ["t", "y", "x"] => true,
+        other => {
+            return Err(bad(format!(
+                "'u' has dims {other:?}; tecpiv reads (y, x) or (t, y, x)"
+            )))
+        }
+    };
+    let frames = if is_series {
+        set.num_records().unwrap_or(0)
+    } else {
+        1
+    };
+    let xs = read_f64(path, &mut r, "x", None)?;
+    let ys = read_f64(path, &mut r, "y", None)?;
+    if xs.len() != nx || ys.len() != ny {
+        return Err(bad("coordinates x, y do not match their dimensions".into()));
+    }
+    let grid = match grid_from_attrs(&set) {
+        Some(g) if g.nx == nx && g.ny == ny => g,
+        _ => infer_grid(path, &xs, &ys)?,
+    };
+    let times = match (is_series, set.has_var("t")) {
+        (true, true) => read_f64(path, &mut r, "t", None)?,
+        _ => (0..frames).map(|i| i as f64).collect(),
+    };
+    let time_units = set
+        .get_var_attr_as_string("t", "units")
+        .unwrap_or_else(|| "frame".into());
+    let field_dims = u_dims.clone();
+    let extras: Vec<String> = set
+        .get_var_names()
+        .into_iter()
+        .filter(|n| !FIXED_VARS.iter().any(|(f, ..)| f == n))
+        .filter(|n| dims_of(n).as_ref() == Some(&field_dims))
+        .filter(|n| !matches!(set.var_data_type(n), Some(DataType::U8)))
+        .collect();
+    let delta_t = set
+        .get_global_attr_f64("delta_t")
+        .and_then(|v| v.first().copied());
+    let provenance = provenance_from(&set);
+    let n = nx * ny;
+    let mut fields = Vec::with_capacity(frames);
+    for i in 0..frames {
+        let rec = is_series.then_some(i);
+        let mut field = VectorField::zeros(grid);
+        field.u = read_f32(path, &mut r, &set, "u", rec)?;
+        field.v = read_f32(path, &mut r, &set, "v", rec)?;
+        let optional = |r: &mut FileReader, name: &str| -> Result<Option<Vec<f64>>> {
+            if set.has_var(name) {
+                read_f64(path, r, name, rec).map(Some)
+            } else {
+                Ok(None)
+            }
+        };
+        let chc = optional(&mut r, "chc")?;
+        field.status = match (optional(&mut r, "status")?, chc) {
+            (Some(codes), _) => codes
+                .iter()
+                .map(|&c| {
+                    (c.fract() == 0.0 && (0.0..=6.0).contains(&c))
+                        .then(|| Status::from_code(c as u8))
+                        .flatten()
+                        .ok_or_else(|| bad(format!("status {c} is not a code 0–6")))
+                })
+                .collect::<Result<_>>()?,
+            // No reason is known for an unusable vector: masked is the cautious reading,
+            // because replacement never fills masked vectors.
+            (None, Some(chc)) => chc
+                .iter()
+                .map(|&c| {
+                    if c != 0.0 {
+                        Status::Valid
+                    } else {
+                        Status::Masked
+                    }
+                })
+                .collect(),
+            (None, None) => vec![Status::Valid; n],
+        };
+        if let Some(v) = optional(&mut r, "interpolated")? {
+            field.interpolated = v.iter().map(|&b| b != 0.0).collect();
+        }
+        for (name, target) in [
+            ("snr", &mut field.snr),
+            ("peak_ratio", &mut field.peak_ratio),
+        ] {
+            *target = if set.has_var(name) {
+                read_f32(path, &mut r, &set, name, rec)?
+            } else {
+                vec![f32::NAN; n]
+            };
+        }
+        for name in &extras {
+            field.extra.push(ExtraField {
+                name: name.clone(),
+                units: set
+                    .get_var_attr_as_string(name, "units")
+                    .unwrap_or_default(),
+                long_name: set
+                    .get_var_attr_as_string(name, "long_name")
+                    .unwrap_or_else(|| name.clone()),
+                values: read_f32(path, &mut r, &set, name, rec)?,
+            });
+        }
+        for (name, len) in [("u", field.u.len()), ("status", field.status.len())] {
+            if len != n {
+                return Err(bad(format!("'{name}' has {len} values, expected {n}")));
+            }
+        }
+        field.delta_t = delta_t;
+        field.provenance = provenance.clone();
+        fields.push(field);
+    }
+    Ok(Series {
+        fields,
+        times,
+        time_units,
+    })
+}
+
+fn grid_from_attrs(set: &DataSet) -> Option<Grid> {
+    let mut v = [0usize; 8];
+    for (slot, name) in v.iter_mut().zip(GRID_ATTRS) {
+        let value = *set.get_global_attr_i32(name)?.first()?;
+        *slot = usize::try_from(value).ok()?;
+    }
+    let nx = set.dim_size("x")?;
+    let ny = set.dim_size("y")?;
+    Some(Grid {
+        nx,
+        ny,
+        window_x: v[0],
+        window_y: v[1],
+        step_x: v[2],
+        step_y: v[3],
+        origin_x: v[4],
+        origin_y: v[5],
+        image_width: v[6],
+        image_height: v[7],
+    })
+}
+
+fn provenance_from(set: &DataSet) -> Provenance {
+    let text = |name: &str| set.get_global_attr_as_string(name).unwrap_or_default();
+    Provenance {
+        tool_version: text("tool_version"),
+        engine: text("engine"),
+        adapter: text("adapter"),
+        input_files: serde_json::from_str(&text("input_files")).unwrap_or_default(),
+        settings: text("settings"),
+    }
+}
+
+/// The values of a variable (record `rec` of a record variable), as f64, whatever its type.
+fn read_f64(path: &Path, r: &mut FileReader, name: &str, rec: Option<usize>) -> Result<Vec<f64>> {
+    let data = match rec {
+        Some(i) => r.read_record(name, i),
+        None => r.read_var(name),
+    }
+    .map_err(|e| Error::bad_image(path, format!("cannot read variable '{name}': {e}")))?;
+    Ok(match data {
+        DataVector::I8(v) => v.into_iter().map(f64::from).collect(),
+        DataVector::U8(v) => v.into_iter().map(f64::from).collect(),
+        DataVector::I16(v) => v.into_iter().map(f64::from).collect(),
+        DataVector::I32(v) => v.into_iter().map(f64::from).collect(),
+        DataVector::F32(v) => v.into_iter().map(f64::from).collect(),
+        DataVector::F64(v) => v,
+    })
+}
+
+/// A float variable as f32, with its `_FillValue` (when not NaN already) turned into NaN.
+fn read_f32(
+    path: &Path,
+    r: &mut FileReader,
+    set: &DataSet,
+    name: &str,
+    rec: Option<usize>,
+) -> Result<Vec<f32>> {
+    let fill = set
+        .get_var(name)
+        .and_then(|v| v.get_attr("_FillValue"))
+        .and_then(|a| match a.data_type() {
+            DataType::F32 => a.get_f32().and_then(|v| v.first()).map(|&f| f as f64),
+            DataType::F64 => a.get_f64().and_then(|v| v.first()).copied(),
+            _ => None,
+        });
+    let values = read_f64(path, r, name, rec)?;
+    Ok(values
+        .into_iter()
+        .map(|v| match fill {
+            Some(f) if v == f => f32::NAN,
+            _ => v as f32,
+        })
+        .collect())
+}

@@ -1,0 +1,69 @@
+//! Tecplot ASCII, one ordered zone in POINT packing, with the whole header on the first line as
+//! TSI Insight writes it (`TITLE=… VARIABLES=… ZONE I=nx, J=ny, F=POINT`), so that pivpy's .vec
+//! reader takes it too (variable names "name units", comma-separated rows, column 5 = chc).
+//! I (x) varies fastest. Tecplot ASCII has no NaN: non-finite values are written as 0 and the
+//! `chc`/`status` columns mark the vectors, as PIVlab's Tecplot export does.
+
+use super::numfmt::shortest;
+use crate::field::VectorField;
+use std::io::Write;
+
+pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
+    let mut vars = vec![
+        "\"x pix\"".to_string(),
+        "\"y pix\"".into(),
+        "\"u pix\"".into(),
+        "\"v pix\"".into(),
+        "\"chc\"".into(),
+        "\"status\"".into(),
+        "\"interpolated\"".into(),
+        "\"snr\"".into(),
+        "\"peak_ratio\"".into(),
+    ];
+    vars.extend(field.extra.iter().map(|e| {
+        let units: String = e
+            .units
+            .chars()
+            .filter(|c| !c.is_whitespace() && *c != '"')
+            .collect();
+        if units.is_empty() {
+            format!("\"{}\"", e.name)
+        } else {
+            format!("\"{} {units}\"", e.name)
+        }
+    }));
+    let g = &field.grid;
+    // pivpy reads the title's first quoted word as a variable: keep it one word.
+    writeln!(
+        w,
+        "TITLE=\"tecpiv\" VARIABLES={} ZONE I={}, J={}, F=POINT",
+        vars.join(", "),
+        g.nx,
+        g.ny
+    )?;
+    let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
+    for iy in 0..g.ny {
+        let y = g.y(iy);
+        for ix in 0..g.nx {
+            let k = field.index(ix, iy);
+            write!(
+                w,
+                "{}, {}, {}, {}, {}, {}, {}, {}, {}",
+                g.x(ix),
+                y,
+                shortest(finite(field.u[k])),
+                shortest(finite(field.v[k])),
+                field.chc(k),
+                field.status[k].code(),
+                u8::from(field.interpolated[k]),
+                shortest(finite(field.snr[k])),
+                shortest(finite(field.peak_ratio[k]))
+            )?;
+            for e in &field.extra {
+                write!(w, ", {}", shortest(finite(e.values[k])))?;
+            }
+            writeln!(w)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,537 @@
+//! Output formats: exact text of every format for a hand-made 3×2 field, round trips through the
+//! readers, an independent read of the NetCDF file with the netcdf3 crate, and atomic writes.
+
+use netcdf3::{DataType, FileReader};
+use std::path::Path;
+use tecpiv::field::{Provenance, Status, VectorField};
+use tecpiv::grid::Grid;
+use tecpiv::output::{
+    read_field, read_series, sidecar_path, write_field, write_field_as, write_series,
+    write_series_with, Format,
+};
+use tecpiv::Error;
+
+/// Window 16, step 8, origin (2, 3): x = 2 + 7.5 + 8·ix = 9.5, 17.5, 25.5; y = 10.5, 18.5.
+fn grid() -> Grid {
+    Grid {
+        nx: 3,
+        ny: 2,
+        window_x: 16,
+        window_y: 16,
+        step_x: 8,
+        step_y: 8,
+        origin_x: 2,
+        origin_y: 3,
+        image_width: 36,
+        image_height: 30,
+    }
+}
+
+/// One vector of each kind: valid, rejected, no correlation (NaN), interpolated, masked, valid.
+fn field() -> VectorField {
+    let mut f = VectorField::zeros(grid());
+    f.u = vec![1.5, 2.0, f32::NAN, 0.125, -3.75, 0.0];
+    f.v = vec![-0.25, 0.5, f32::NAN, -1.0, 2.0, 0.0];
+    f.status = vec![
+        Status::Valid,
+        Status::Median,
+        Status::NoCorrelation,
+        Status::Median,
+        Status::Masked,
+        Status::Valid,
+    ];
+    f.interpolated = vec![false, false, false, true, false, false];
+    f.snr = vec![12.5, 2.5, f32::NAN, 8.0, 0.0, 20.0];
+    f.peak_ratio = vec![3.0, 1.25, f32::NAN, 2.0, 0.0, 4.5];
+    f.set_extra(
+        "exx",
+        "1/frame",
+        "strain rate along x",
+        vec![0.5, -0.25, f32::NAN, 0.0, 0.125, 3.0],
+    );
+    f.delta_t = Some(2.5);
+    f.provenance = Provenance {
+        tool_version: "0.1.0".into(),
+        engine: "cpu".into(),
+        adapter: "2 threads".into(),
+        input_files: vec!["a.tif".into(), "b.tif".into()],
+        settings: "[grid]\nwindow = 16\nstep = 8\n".into(),
+    };
+    f
+}
+
+/// Equality with NaN equal to NaN (VectorField's PartialEq says NaN ≠ NaN).
+fn assert_same(a: &VectorField, b: &VectorField) {
+    fn same(p: &[f32], q: &[f32]) -> bool {
+        p.len() == q.len()
+            && p.iter()
+                .zip(q)
+                .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    }
+    assert_eq!(a.grid, b.grid);
+    assert!(same(&a.u, &b.u), "u {:?} vs {:?}", a.u, b.u);
+    assert!(same(&a.v, &b.v), "v {:?} vs {:?}", a.v, b.v);
+    assert_eq!(a.status, b.status);
+    assert_eq!(a.interpolated, b.interpolated);
+    assert!(same(&a.snr, &b.snr));
+    assert!(same(&a.peak_ratio, &b.peak_ratio));
+    assert_eq!(a.extra.len(), b.extra.len());
+    for (p, q) in a.extra.iter().zip(&b.extra) {
+        assert_eq!(
+            (&p.name, &p.units, &p.long_name),
+            (&q.name, &q.units, &q.long_name)
+        );
+        assert!(same(&p.values, &q.values), "{}", p.name);
+    }
+    assert_eq!(a.delta_t, b.delta_t);
+    assert_eq!(a.provenance, b.provenance);
+}
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// Names in `dir`, sorted.
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn csv_has_one_header_line_and_x_varies_fastest() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("field.csv");
+    write_field(&path, &field()).unwrap();
+    assert_eq!(
+        lines(&path),
+        [
+            "x,y,u,v,status,snr,peak_ratio,interpolated,chc,exx",
+            "9.5,10.5,1.5,-0.25,0,12.5,3,0,1,0.5",
+            "17.5,10.5,2,0.5,4,2.5,1.25,0,0,-0.25",
+            "25.5,10.5,NaN,NaN,6,NaN,NaN,0,0,NaN",
+            "9.5,18.5,0.125,-1,4,8,2,1,1,0",
+            "17.5,18.5,-3.75,2,1,0,0,0,0,0.125",
+            "25.5,18.5,0,0,0,20,4.5,0,1,3",
+        ]
+    );
+    // Provenance and units live in the sidecar.
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sidecar_path(&path)).unwrap()).unwrap();
+    assert_eq!(side["format"], "tecpiv-csv");
+    assert_eq!(side["delta_t"], 2.5);
+    assert_eq!(side["provenance"]["input_files"][1], "b.tif");
+    assert_eq!(side["grid"]["window_x"], 16);
+    assert_eq!(side["columns"][9]["name"], "exx");
+    assert_eq!(side["columns"][9]["units"], "1/frame");
+    assert_eq!(side["columns"][2]["units"], "pix");
+    assert_eq!(entries(dir.path()), ["field.csv", "field.csv.json"]);
+}
+
+#[test]
+fn csv_round_trips_with_and_without_its_sidecar() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.csv");
+    let f = field();
+    write_field(&path, &f).unwrap();
+    assert_same(&read_field(&path).unwrap(), &f);
+
+    // Without the sidecar the grid is rebuilt from the coordinates: same positions, the window
+    // is a guess (here the step), units and provenance are unknown.
+    std::fs::remove_file(sidecar_path(&path)).unwrap();
+    let back = read_field(&path).unwrap();
+    assert_eq!(back.grid.xs(), f.grid.xs());
+    assert_eq!(back.grid.ys(), f.grid.ys());
+    assert_eq!(back.grid.step_x, 8);
+    assert_eq!(back.status, f.status);
+    assert_eq!(back.extra[0].name, "exx");
+    assert_eq!(back.extra[0].units, "");
+    assert_eq!(back.delta_t, None);
+}
+
+#[test]
+fn netcdf_round_trips_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.nc");
+    let f = field();
+    write_field(&path, &f).unwrap();
+    assert_same(&read_field(&path).unwrap(), &f);
+    assert_eq!(entries(dir.path()), ["f.nc"]);
+}
+
+#[test]
+fn netcdf_layout_read_independently() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.nc");
+    write_field(&path, &field()).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[..4], b"CDF\x01", "classic format");
+
+    let mut r = FileReader::open(&path).unwrap();
+    {
+        let d = r.data_set();
+        assert_eq!(d.dim_names(), ["y", "x"]);
+        assert_eq!((d.dim_size("y"), d.dim_size("x")), (Some(2), Some(3)));
+        for name in [
+            "x",
+            "y",
+            "u",
+            "v",
+            "chc",
+            "status",
+            "interpolated",
+            "snr",
+            "peak_ratio",
+            "exx",
+        ] {
+            assert!(d.has_var(name), "{name}");
+            let units = d.get_var_attr_as_string(name, "units");
+            assert!(units.is_some(), "{name} has units");
+            assert!(
+                d.get_var_attr_as_string(name, "long_name").is_some(),
+                "{name} long_name"
+            );
+        }
+        assert_eq!(d.get_var("u").unwrap().dim_names(), ["y", "x"]);
+        assert_eq!(d.get_var("x").unwrap().dim_names(), ["x"]);
+        assert_eq!(d.var_data_type("u"), Some(DataType::F32));
+        assert_eq!(d.var_data_type("chc"), Some(DataType::I32));
+        assert_eq!(d.get_var_attr_as_string("u", "units").unwrap(), "pix");
+        assert_eq!(d.get_var_attr_as_string("x", "units").unwrap(), "pix");
+        assert_eq!(d.get_var_attr_as_string("exx", "units").unwrap(), "1/frame");
+        assert!(d.get_var_attr_f32("u", "_FillValue").unwrap()[0].is_nan());
+        assert!(d.get_var_attr_f32("exx", "_FillValue").unwrap()[0].is_nan());
+        assert_eq!(
+            d.get_var_attr_i32("status", "flag_values").unwrap(),
+            [0, 1, 2, 3, 4, 5, 6]
+        );
+        assert_eq!(
+            d.get_var_attr_as_string("status", "flag_meanings").unwrap(),
+            "valid masked rejected_min_max rejected_global_std rejected_normalised_median \
+             rejected_snr_or_peak_ratio no_correlation"
+        );
+        assert_eq!(
+            d.get_global_attr_as_string("pivpy_schema_version").unwrap(),
+            "1"
+        );
+        assert_eq!(d.get_global_attr_f64("delta_t").unwrap(), [2.5]);
+        assert_eq!(
+            d.get_global_attr_as_string("tool_version").unwrap(),
+            "0.1.0"
+        );
+        assert_eq!(d.get_global_attr_as_string("engine").unwrap(), "cpu");
+        assert_eq!(d.get_global_attr_as_string("adapter").unwrap(), "2 threads");
+        assert_eq!(
+            d.get_global_attr_as_string("input_files").unwrap(),
+            r#"["a.tif","b.tif"]"#
+        );
+        assert!(d
+            .get_global_attr_as_string("settings")
+            .unwrap()
+            .contains("window = 16"));
+        assert!(d
+            .get_global_attr_as_string("title")
+            .unwrap()
+            .contains("tecpiv"));
+        assert_eq!(d.get_global_attr_i32("grid_window_x").unwrap(), [16]);
+        assert_eq!(d.get_global_attr_i32("grid_origin_y").unwrap(), [3]);
+    }
+    assert_eq!(r.read_var_f64("x").unwrap(), [9.5, 17.5, 25.5]);
+    assert_eq!(r.read_var_f64("y").unwrap(), [10.5, 18.5]);
+    let u = r.read_var_f32("u").unwrap();
+    assert_eq!(&u[..2], [1.5, 2.0]);
+    assert!(u[2].is_nan());
+    assert_eq!(&u[3..], [0.125, -3.75, 0.0]);
+    assert_eq!(r.read_var_f32("v").unwrap()[3], -1.0);
+    // chc by hand: valid, rejected, no correlation, interpolated, masked, valid.
+    assert_eq!(r.read_var_i32("chc").unwrap(), [1, 0, 0, 1, 0, 1]);
+    assert_eq!(r.read_var_i32("status").unwrap(), [0, 4, 6, 4, 1, 0]);
+    assert_eq!(r.read_var_i32("interpolated").unwrap(), [0, 0, 0, 1, 0, 0]);
+    assert_eq!(r.read_var_f32("peak_ratio").unwrap()[5], 4.5);
+}
+
+#[test]
+fn netcdf_without_delta_t_has_no_delta_t_attribute() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.nc");
+    let mut f = field();
+    f.delta_t = None;
+    f.extra.clear();
+    write_field(&path, &f).unwrap();
+    let r = FileReader::open(&path).unwrap();
+    assert!(!r.data_set().has_global_attr("delta_t"));
+    assert_same(&read_field(&path).unwrap(), &f);
+}
+
+#[test]
+fn series_has_dims_t_y_x_and_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.nc");
+    let frames: Vec<VectorField> = (0..3)
+        .map(|i| {
+            let mut f = field();
+            f.u.iter_mut().for_each(|u| *u += i as f32);
+            f
+        })
+        .collect();
+    write_series(&path, &frames, &[0.0, 10.0, 20.0]).unwrap();
+
+    let mut r = FileReader::open(&path).unwrap();
+    {
+        let d = r.data_set();
+        assert_eq!(d.dim_names(), ["t", "y", "x"]);
+        assert!(d.get_dim("t").unwrap().is_unlimited());
+        assert_eq!(d.num_records(), Some(3));
+        assert_eq!(d.get_var("u").unwrap().dim_names(), ["t", "y", "x"]);
+        assert_eq!(d.get_var_attr_as_string("t", "units").unwrap(), "frame");
+    }
+    assert_eq!(r.read_var_f64("t").unwrap(), [0.0, 10.0, 20.0]);
+    assert_eq!(r.read_record_f32("u", 2).unwrap()[0], 3.5);
+
+    let s = read_series(&path).unwrap();
+    assert_eq!(s.times, [0.0, 10.0, 20.0]);
+    assert_eq!(s.fields.len(), 3);
+    for (a, b) in s.fields.iter().zip(&frames) {
+        assert_same(a, b);
+    }
+    let e = read_field(&path).unwrap_err();
+    assert!(e.to_string().contains("series of 3 frames"), "{e}");
+}
+
+#[test]
+fn series_failing_midway_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.nc");
+    let f = field();
+    let e = write_series_with(&path, &f, &[0.0, 1.0, 2.0], "s", |i| {
+        if i == 1 {
+            Err(Error::bad_image("frame1.tif", "truncated"))
+        } else {
+            Ok(field())
+        }
+    })
+    .unwrap_err();
+    assert!(e.to_string().contains("frame1.tif"), "{e}");
+    assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+
+    // A frame on another grid is refused.
+    let mut other = field();
+    other.grid.origin_x = 3;
+    let e = write_series(&path, &[f, other], &[0.0, 1.0]).unwrap_err();
+    assert!(e.to_string().contains("frame 1"), "{e}");
+    assert!(entries(dir.path()).is_empty());
+}
+
+#[test]
+fn failed_writes_leave_no_file_and_no_temporary() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = field();
+    // A directory where the file should go: the final rename fails.
+    for name in ["d.csv", "d.nc", "d.txt", "d.vtk"] {
+        let target = dir.path().join(name);
+        std::fs::create_dir(&target).unwrap();
+        let e = write_field(&target, &f).unwrap_err();
+        assert!(e.to_string().contains(name), "{e}");
+        assert!(target.is_dir());
+        std::fs::remove_dir(&target).unwrap();
+    }
+    assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+
+    // Arrays that disagree with the grid are refused before anything is written.
+    let mut broken = field();
+    broken.v.pop();
+    let e = write_field(&dir.path().join("b.nc"), &broken).unwrap_err();
+    assert!(matches!(e, Error::Output { .. }), "{e}");
+    assert!(e.to_string().contains("'v' has 5 values"), "{e}");
+    let mut bad_name = field();
+    bad_name.set_extra("e x", "1", "bad", vec![0.0; 6]);
+    assert!(write_field(&dir.path().join("b.csv"), &bad_name).is_err());
+    bad_name.extra.clear();
+    bad_name.set_extra("status", "1", "clash", vec![0.0; 6]);
+    assert!(write_field(&dir.path().join("b.csv"), &bad_name).is_err());
+    assert!(entries(dir.path()).is_empty());
+
+    // A missing directory names the file.
+    let e = write_field(&dir.path().join("no/such/f.csv"), &f).unwrap_err();
+    assert!(e.to_string().contains("f.csv"), "{e}");
+
+    // Overwriting works and leaves only the new file.
+    let path = dir.path().join("f.nc");
+    std::fs::write(&path, b"old").unwrap();
+    write_field(&path, &f).unwrap();
+    assert_eq!(entries(dir.path()), ["f.nc"]);
+    assert_same(&read_field(&path).unwrap(), &f);
+}
+
+#[test]
+fn openpiv_text_matches_tools_save() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.txt");
+    write_field(&path, &field()).unwrap();
+    // y reversed within the grid (top row gets y = 18.5) and v negated, as after OpenPIV's
+    // transform_coordinates; flags 0 valid, 1 invalid, 2 interpolated; mask 1 where masked.
+    assert_eq!(
+        lines(&path),
+        [
+            "# x\ty\tu\tv\tflags\tmask",
+            "9.5000e+00\t1.8500e+01\t1.5000e+00\t2.5000e-01\t0.0000e+00\t0.0000e+00",
+            "1.7500e+01\t1.8500e+01\t2.0000e+00\t-5.0000e-01\t1.0000e+00\t0.0000e+00",
+            "2.5500e+01\t1.8500e+01\tnan\tnan\t1.0000e+00\t0.0000e+00",
+            "9.5000e+00\t1.0500e+01\t1.2500e-01\t1.0000e+00\t2.0000e+00\t0.0000e+00",
+            "1.7500e+01\t1.0500e+01\t-3.7500e+00\t-2.0000e+00\t1.0000e+00\t1.0000e+00",
+            "2.5500e+01\t1.0500e+01\t0.0000e+00\t-0.0000e+00\t0.0000e+00\t0.0000e+00",
+        ]
+    );
+}
+
+#[test]
+fn pivlab_ascii_is_crlf_with_y_fastest_and_nan_for_unusable() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.pivlab.txt");
+    write_field(&path, &field()).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let expected = [
+        "tecpiv 0.1.0 displacement field, ASCII chart output (PIVlab layout)",
+        "FRAME: 1, filenames: a.tif & b.tif, conversion factor xy (px -> m): 1, \
+         conversion factor uv (px/frame -> m/s): 1",
+        "x [px],y [px],u [px/frame],v [px/frame],Vector type [-],exx [1/frame]",
+        "9.5,10.5,1.5,-0.25,1,0.5",
+        "9.5,18.5,0.125,-1,2,0",
+        "17.5,10.5,NaN,NaN,2,-0.25",
+        "17.5,18.5,NaN,NaN,0,0.125",
+        "25.5,10.5,NaN,NaN,2,NaN",
+        "25.5,18.5,0,0,1,3",
+    ]
+    .map(|l| format!("{l}\r\n"))
+    .concat();
+    assert_eq!(text, expected);
+}
+
+#[test]
+fn tecplot_point_zone_with_one_line_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.dat");
+    write_field(&path, &field()).unwrap();
+    assert_eq!(
+        lines(&path),
+        [
+            "TITLE=\"tecpiv\" VARIABLES=\"x pix\", \"y pix\", \"u pix\", \"v pix\", \"chc\", \
+             \"status\", \"interpolated\", \"snr\", \"peak_ratio\", \"exx 1/frame\" \
+             ZONE I=3, J=2, F=POINT",
+            "9.5, 10.5, 1.5, -0.25, 1, 0, 0, 12.5, 3, 0.5",
+            "17.5, 10.5, 2, 0.5, 0, 4, 0, 2.5, 1.25, -0.25",
+            "25.5, 10.5, 0, 0, 0, 6, 0, 0, 0, 0",
+            "9.5, 18.5, 0.125, -1, 1, 4, 1, 8, 2, 0",
+            "17.5, 18.5, -3.75, 2, 0, 1, 0, 0, 0, 0.125",
+            "25.5, 18.5, 0, 0, 1, 0, 0, 20, 4.5, 3",
+        ]
+    );
+}
+
+#[test]
+fn vtk_structured_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.vtk");
+    write_field(&path, &field()).unwrap();
+    let l = lines(&path);
+    assert_eq!(
+        l[..12],
+        [
+            "# vtk DataFile Version 3.0",
+            "tecpiv 0.1.0 displacement field [pix]",
+            "ASCII",
+            "DATASET STRUCTURED_POINTS",
+            "DIMENSIONS 3 2 1",
+            "ORIGIN 9.5 10.5 0",
+            "SPACING 8 8 1",
+            "POINT_DATA 6",
+            "VECTORS displacement float",
+            "1.5 -0.25 0",
+            "2 0.5 0",
+            "nan nan 0",
+        ]
+    );
+    let section = |name: &str| -> Vec<String> {
+        let at = l
+            .iter()
+            .position(|s| s.starts_with(&format!("SCALARS {name} ")))
+            .unwrap();
+        assert_eq!(l[at + 1], "LOOKUP_TABLE default");
+        l[at + 2..at + 8].to_vec()
+    };
+    assert_eq!(l.iter().filter(|s| s.starts_with("SCALARS")).count(), 6);
+    assert_eq!(section("chc"), ["1", "0", "0", "1", "0", "1"]);
+    assert_eq!(section("status"), ["0", "4", "6", "4", "1", "0"]);
+    assert_eq!(section("exx"), ["0.5", "-0.25", "nan", "0", "0.125", "3"]);
+    assert!(l.contains(&"SCALARS snr float 1".to_string()));
+    assert!(l.contains(&"SCALARS interpolated int 1".to_string()));
+}
+
+#[test]
+fn pivpy_text_has_five_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.pivpy.txt");
+    write_field(&path, &field()).unwrap();
+    assert_eq!(
+        lines(&path),
+        [
+            "# x\ty\tu\tv\tchc",
+            "9.5\t10.5\t1.5\t-0.25\t1",
+            "17.5\t10.5\t2\t0.5\t0",
+            "25.5\t10.5\tNaN\tNaN\t0",
+            "9.5\t18.5\t0.125\t-1\t1",
+            "17.5\t18.5\t-3.75\t2\t0",
+            "25.5\t18.5\t0\t0\t1",
+        ]
+    );
+}
+
+#[test]
+fn explicit_format_overrides_the_extension() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("field.out");
+    assert!(write_field(&path, &field()).is_err());
+    write_field_as(&path, &field(), "pivpy".parse::<Format>().unwrap()).unwrap();
+    assert_eq!(lines(&path)[0], "# x\ty\tu\tv\tchc");
+    let e = read_field(&dir.path().join("field.txt")).unwrap_err();
+    assert!(e.to_string().contains("unsupported"), "{e}");
+}
+
+#[test]
+fn bad_files_give_errors_that_name_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let nc = dir.path().join("garbage.nc");
+    std::fs::write(&nc, b"this is not a netcdf file at all, just text").unwrap();
+    let e = read_field(&nc).unwrap_err();
+    assert!(e.to_string().contains("garbage.nc"), "{e}");
+
+    // A truncated NetCDF file: header intact, data cut short.
+    let good = dir.path().join("good.nc");
+    write_field(&good, &field()).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    for cut in [10, bytes.len() / 2, bytes.len() - 8] {
+        let t = dir.path().join(format!("cut{cut}.nc"));
+        std::fs::write(&t, &bytes[..cut]).unwrap();
+        let e = read_field(&t).unwrap_err();
+        assert!(e.to_string().contains(&format!("cut{cut}.nc")), "{e}");
+    }
+
+    let csv = dir.path().join("bad.csv");
+    std::fs::write(&csv, "x,y,u,v\n1,1,0.5,abc\n").unwrap();
+    let e = read_field(&csv).unwrap_err();
+    assert!(e.to_string().contains("bad.csv: line 2"), "{e}");
+    std::fs::write(&csv, "x,y,u,v\n1,1,0.5,0\n2,1,0.5,0\n1,2,0.5,0\n").unwrap();
+    let e = read_field(&csv).unwrap_err();
+    assert!(e.to_string().contains("x must vary fastest"), "{e}");
+    std::fs::write(&csv, "a,b\n1,2\n").unwrap();
+    assert!(read_field(&csv).is_err());
+    std::fs::write(&csv, "").unwrap();
+    assert!(read_field(&csv).is_err());
+}
