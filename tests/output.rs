@@ -535,3 +535,32 @@ fn bad_files_give_errors_that_name_them() {
     std::fs::write(&csv, "").unwrap();
     assert!(read_field(&csv).is_err());
 }
+
+#[test]
+fn corrupted_netcdf_headers_never_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.nc");
+    write_field(&good, &field()).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let path = dir.path().join("corrupt.nc");
+    // The data after the header: x (3 doubles), y (2 doubles), 8 variables of 6 4-byte values.
+    let header_len = bytes.len() - (3 * 8 + 2 * 8 + 8 * 6 * 4);
+    // Header fields are 4-byte big-endian words: a huge value in the high byte of each word
+    // (0x7f) and a small change in its low byte (+5) wreck counts, lengths, tags, types
+    // and ids in turn.
+    for at in 0..header_len {
+        let values = match at % 4 {
+            0 => vec![0x7f],
+            3 => vec![bytes[at].wrapping_add(5)],
+            _ => continue,
+        };
+        for value in values {
+            let mut b = bytes.clone();
+            b[at] = value;
+            std::fs::write(&path, &b).unwrap();
+            if let Err(e) = read_field(&path) {
+                assert!(e.to_string().contains("corrupt.nc"), "{e}");
+            }
+        }
+    }
+}

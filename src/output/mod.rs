@@ -11,6 +11,7 @@
 //!   `interpolated` and `chc` columns say which to use. Only PIVlab's layout writes NaN for
 //!   untrusted vectors, because PIVlab itself does.
 
+mod cdf_check;
 mod csv;
 mod grid_infer;
 mod netcdf;

@@ -442,10 +442,26 @@ pub fn read_series(path: &Path) -> Result<Series> {
     let file_len = std::fs::metadata(path)
         .map_err(|e| Error::io(path, e))?
         .len();
+    super::cdf_check::check_header(path)
+        .map_err(|e| bad(format!("not a usable NetCDF-3 file: {e}")))?;
     let open = || FileReader::open(path).map_err(|e| bad(format!("not a NetCDF-3 file: {e}")));
     // The header is kept apart from the reader, whose reads need it mutably.
     let (set, _) = open()?.close();
     let mut r = open()?;
+    for var in set.get_vars() {
+        let bytes = var
+            .get_dims()
+            .iter()
+            .try_fold(var.data_type().size_of() as u64, |acc, d| {
+                acc.checked_mul(d.size() as u64)
+            });
+        if bytes.is_none_or(|b| b > file_len) {
+            return Err(bad(format!(
+                "variable '{}' is larger than the file",
+                var.name()
+            )));
+        }
+    }
     let nx = set
         .dim_size("x")
         .ok_or_else(|| bad("no dimension 'x'".into()))?;
@@ -478,6 +494,12 @@ pub fn read_series(path: &Path) -> Result<Series> {
     } else {
         1
     };
+    // Each frame holds at least u and v as 4-byte floats: a header claiming more is corrupt.
+    if (frames as u64).saturating_mul(8 * (nx * ny) as u64) > file_len {
+        return Err(bad(format!(
+            "header claims {frames} frames of {nx}×{ny}, more than the file holds"
+        )));
+    }
     let xs = read_f64(path, &mut r, "x", None)?;
     let ys = read_f64(path, &mut r, "y", None)?;
     if xs.len() != nx || ys.len() != ny {
