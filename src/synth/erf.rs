@@ -9,21 +9,25 @@ use std::sync::OnceLock;
 const STEPS: f64 = 1024.0;
 /// Beyond this |t|, erf(t) = ±1 to within 2·10⁻¹⁷.
 const LIMIT: f64 = 6.0;
+/// Entries: erf(i / STEPS) for i = 0 ..= LIMIT·STEPS, and one more so that every lookup has an
+/// upper neighbour.
+const LEN: usize = 6 * 1024 + 2;
 
-fn table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+fn table() -> &'static [f32; LEN] {
+    static TABLE: OnceLock<Box<[f32; LEN]>> = OnceLock::new();
     TABLE.get_or_init(|| {
-        let n = (LIMIT * STEPS) as usize;
-        (0..=n + 1)
-            .map(|i| libm::erf(i as f64 / STEPS) as f32)
-            .collect()
+        let mut t = Box::new([0f32; LEN]);
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = libm::erf(i as f64 / STEPS) as f32;
+        }
+        t
     })
 }
 
 /// A tabulated erf, shared by all calls.
 #[derive(Clone, Copy)]
 pub(crate) struct Erf {
-    table: &'static [f32],
+    table: &'static [f32; LEN],
 }
 
 impl Erf {
@@ -31,14 +35,11 @@ impl Erf {
         Erf { table: table() }
     }
 
+    /// Branch-free: |t| is clamped to the end of the table, where erf is 1 in f32.
     #[inline]
     pub fn eval(&self, t: f64) -> f64 {
-        let a = t.abs();
-        if a >= LIMIT {
-            return t.signum();
-        }
-        let s = a * STEPS;
-        let i = s as usize; // s ≥ 0: truncation is floor
+        let s = t.abs().min(LIMIT) * STEPS;
+        let i = (s as i32 as usize).min(LEN - 2);
         let f = s - i as f64;
         let lo = self.table[i] as f64;
         let hi = self.table[i + 1] as f64;

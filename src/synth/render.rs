@@ -115,12 +115,14 @@ fn splat(
 /// `scale`·(erf((n + ½ − c)·inv) − erf((n − ½ − c)·inv)) for pixels n = lo..=hi.
 fn axis_factors(erf: Erf, c: f64, lo: i64, hi: i64, inv: f64, scale: f64, out: &mut Vec<f32>) {
     out.clear();
-    let mut prev = erf.eval((lo as f64 - 0.5 - c) * inv);
-    for n in lo..=hi {
-        let next = erf.eval((n as f64 + 0.5 - c) * inv);
-        out.push((scale * (next - prev)) as f32);
+    let t0 = (lo as f64 - 0.5 - c) * inv;
+    let mut prev = erf.eval(t0);
+    out.extend((1..hi - lo + 2).map(|k| {
+        let next = erf.eval(t0 + k as f64 * inv);
+        let f = scale * (next - prev);
         prev = next;
-    }
+        f as f32
+    }));
 }
 
 /// Renders all particles band by band; `finish(row_index, row)` post-processes each row once
