@@ -13,6 +13,19 @@ pub enum Format {
     Pnm,
 }
 
+impl Format {
+    /// The usual name of the format.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Tiff => "TIFF",
+            Format::Png => "PNG",
+            Format::Jpeg => "JPEG",
+            Format::Bmp => "BMP",
+            Format::Pnm => "PNM",
+        }
+    }
+}
+
 /// What the first bytes say.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Detected {

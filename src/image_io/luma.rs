@@ -6,16 +6,17 @@
 //! the native scale (white stays 255 or 65535).
 
 /// Weight of the red channel.
-pub const WR: f32 = 0.2126;
+pub const WR: f64 = 0.2126;
 /// Weight of the green channel.
-pub const WG: f32 = 0.7152;
+pub const WG: f64 = 0.7152;
 /// Weight of the blue channel.
-pub const WB: f32 = 0.0722;
+pub const WB: f64 = 0.0722;
 
-/// Luminance of one linear or gamma-encoded RGB triple, in the scale of its inputs.
+/// Luminance of one linear or gamma-encoded RGB triple, in the scale of its inputs. Summed in
+/// `f64` so that a grey triple (r = g = b) gives back exactly its value.
 #[inline]
 pub fn luminance(r: f32, g: f32, b: f32) -> f32 {
-    WR * r + WG * g + WB * b
+    (WR * f64::from(r) + WG * f64::from(g) + WB * f64::from(b)) as f32
 }
 
 /// Grey plane from interleaved samples, `channels` per pixel. With `rgb` the first three are

@@ -2,7 +2,8 @@
 //!
 //! - Formats are recognised from the file's first bytes, not its extension: TIFF (8/16/32-bit
 //!   integer, 16/32/64-bit float; grey, grey + alpha, RGB, RGBA; strips or tiles; none, LZW,
-//!   Deflate, PackBits, JPEG compression), PNG, JPEG, BMP and PGM/PPM/PBM/PAM.
+//!   Deflate, PackBits, JPEG compression), PNG, JPEG, BMP and PGM/PPM/PBM/PAM; a DNG gives its
+//!   linear 2×2 super-pixel grey (0–65535 from black to white level, see [`raw`]).
 //! - Values keep the file's native scale (0–255, 0–65535, floats as stored). Colour becomes grey
 //!   with the Rec. 709 weights of [`luma`]; alpha is ignored.
 //! - A missing, empty, corrupt, truncated or unsupported file gives an [`Error`] naming the file
@@ -14,6 +15,7 @@ pub mod format;
 pub mod luma;
 mod pnm;
 mod raster;
+pub mod raw;
 mod tiff_read;
 mod write;
 
@@ -52,6 +54,9 @@ pub fn decode_bytes(path: &Path, bytes: &[u8]) -> Result<Image> {
         }
     };
     let img = guarded(path, || match format {
+        Format::Tiff if raw::is_dng(bytes) => {
+            raw::decode_dng(path, bytes, raw::GreyMode::Superpixel)
+        }
         Format::Tiff => tiff_read::decode(path, bytes),
         other => raster::decode(path, bytes, other),
     })?;
@@ -61,10 +66,33 @@ pub fn decode_bytes(path: &Path, bytes: &[u8]) -> Result<Image> {
     Ok(img)
 }
 
+thread_local! {
+    /// How many guarded decoders run on this thread (their panics are reported as errors).
+    static GUARDED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Installs, once, a panic hook that stays silent for panics inside [`guarded`] (they become
+/// errors naming the file) and defers to the previous hook for every other panic.
+fn install_quiet_hook() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if GUARDED.with(|g| g.get()) == 0 {
+                previous(info);
+            }
+        }));
+    });
+}
+
 /// Runs a decoder, turning a panic inside it (third-party decoders on hostile input) into an
 /// error naming the file.
 pub(crate) fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
-    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|panic| {
+    install_quiet_hook();
+    GUARDED.with(|g| g.set(g.get() + 1));
+    let outcome = catch_unwind(AssertUnwindSafe(f));
+    GUARDED.with(|g| g.set(g.get() - 1));
+    outcome.unwrap_or_else(|panic| {
         let why = panic
             .downcast_ref::<&str>()
             .map(|s| s.to_string())

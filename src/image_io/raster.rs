@@ -28,12 +28,13 @@ fn image_error(path: &Path, name: &str, e: ImageError) -> Error {
 
 /// Decodes a PNG, JPEG, BMP or PNM file held in memory.
 pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format) -> Result<Image> {
-    let (fmt, name) = match format {
-        Format::Png => (ImageFormat::Png, "PNG"),
-        Format::Jpeg => (ImageFormat::Jpeg, "JPEG"),
-        Format::Bmp => (ImageFormat::Bmp, "BMP"),
-        Format::Pnm => (ImageFormat::Pnm, "PNM"),
-        Format::Tiff => (ImageFormat::Tiff, "TIFF"),
+    let name = format.name();
+    let fmt = match format {
+        Format::Png => ImageFormat::Png,
+        Format::Jpeg => ImageFormat::Jpeg,
+        Format::Bmp => ImageFormat::Bmp,
+        Format::Pnm => ImageFormat::Pnm,
+        Format::Tiff => ImageFormat::Tiff,
     };
     if format == Format::Jpeg {
         check_jpeg_complete(path, bytes)?;
