@@ -5,7 +5,8 @@
 // even, the imaginary part when k is odd. Zero shift sits at index 0 and indices wrap, so index
 // i of an axis of n samples is the shift ((i + n/2) mod n) − n/2. One workgroup per window:
 // the maximum (first index on ties), the mean, the variance about the mean and the second peak
-// are reduced in workgroup memory; invocation 0 fits the peak.
+// are reduced in workgroup memory; invocation 0 fits the peak, after dividing its 3×3
+// neighbourhood by the windows' overlap at each shift.
 
 struct PeakParams {
     nx: u32,
@@ -193,6 +194,12 @@ fn gauss2d(nb: array<array<f32, 3>, 3>) -> vec3<f32> {
     return vec3<f32>(0.0, 0.0, 0.0);
 }
 
+// Expected overlap of the two windows at shift s along an axis of n samples: fewer pixel pairs
+// overlap at larger shifts, which would tilt the peak toward zero shift.
+fn overlap(s: i32, n: u32) -> f32 {
+    return 1.0 - f32(abs(s)) / f32(n);
+}
+
 fn no_correlation() -> PeakResult {
     return PeakResult(not_a_number(), not_a_number(), 0.0, 0.0, STATUS_NO_CORRELATION, 0.0, 0u, 0u);
 }
@@ -288,10 +295,15 @@ fn main(
         peak_ratio = best / second;
     }
 
+    // 3×3 neighbourhood of the peak, wrapping circularly, divided by the overlap.
+    let sx = shift_of(px, nx);
+    let sy = shift_of(py, ny);
     var nb: array<array<f32, 3>, 3>;
     for (var j = 0u; j < 3u; j++) {
+        let wy = overlap(sy + i32(j) - 1, ny);
         for (var i = 0u; i < 3u; i++) {
-            nb[j][i] = at((px + nx + i - 1u) % nx, (py + ny + j - 1u) % ny);
+            let c = at((px + nx + i - 1u) % nx, (py + ny + j - 1u) % ny);
+            nb[j][i] = c / (wy * overlap(sx + i32(i) - 1, nx));
         }
     }
     var sub = gauss3(nb);
@@ -302,8 +314,8 @@ fn main(
         }
     }
     results[k] = PeakResult(
-        f32(shift_of(px, nx)) + sub.x,
-        f32(shift_of(py, ny)) + sub.y,
+        f32(sx) + sub.x,
+        f32(sy) + sub.y,
         (best - mean) / std_dev,
         peak_ratio,
         STATUS_VALID,

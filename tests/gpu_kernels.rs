@@ -201,7 +201,7 @@ fn peak_fit_matches_twin() {
     };
     let pipeline = Pipeline::new(&ctx, Kernel::PeakFit).unwrap();
     for &(nx, ny) in &[(32usize, 32usize), (64, 16), (256, 256)] {
-        let n = 7;
+        let n: usize = 7;
         let size = nx * ny;
         let mut planes = vec![Complex32::new(0.0, 0.0); n.div_ceil(2) * size];
         for k in 0..n {
@@ -214,7 +214,7 @@ fn peak_fit_matches_twin() {
                 c[3 * nx + 6] = 5.0;
             }
             if k == 5 {
-                c.iter_mut().for_each(|v| *v = -1.0 - *v.abs().min(&1.0));
+                c.iter_mut().for_each(|v| *v = -1.0 - v.abs().min(1.0));
             }
             for (i, v) in c.into_iter().enumerate() {
                 let p = &mut planes[(k / 2) * size + i];
