@@ -415,3 +415,25 @@ fn damaged_dngs_never_panic() {
         }
     }
 }
+
+/// A non-ASCII file name survives in the sidecar, and the TIFF's (ASCII) ImageDescription
+/// holds the same JSON with escapes.
+#[test]
+fn non_ascii_names_are_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("Versuch_ü_01.dng");
+    std::fs::copy(data(UNCOMPRESSED), &input).unwrap();
+    let Outcome::Written { image, meta, .. } =
+        import_file(&input, dir.path(), &ImportOptions::default()).unwrap()
+    else {
+        panic!("not written")
+    };
+    assert_eq!(meta.source_file, "Versuch_ü_01.dng");
+    let bytes = std::fs::read(&image).unwrap();
+    let mut dec = tiff::decoder::Decoder::new(std::io::Cursor::new(&bytes[..])).unwrap();
+    let description = dec
+        .get_tag_ascii_string(tiff::tags::Tag::ImageDescription)
+        .unwrap();
+    let parsed: tecpiv::image_io::raw::meta::RawMeta = serde_json::from_str(&description).unwrap();
+    assert_eq!(parsed, *meta);
+}

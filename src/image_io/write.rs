@@ -75,7 +75,7 @@ pub fn write_image(path: &Path, img: &Image, depth: BitDepth) -> Result<()> {
 }
 
 /// As [`write_image`], with a TIFF ImageDescription (ignored for PNG) that keeps provenance
-/// inside the file.
+/// inside the file. TIFF text is ASCII: other characters are written as `?`, NUL is dropped.
 pub fn write_image_described(
     path: &Path,
     img: &Image,
@@ -83,6 +83,13 @@ pub fn write_image_described(
     description: Option<&str>,
 ) -> Result<()> {
     let kind = container(path)?;
+    let description: Option<String> = description.map(|d| {
+        d.chars()
+            .filter(|&c| c != '\0')
+            .map(|c| if c.is_ascii() { c } else { '?' })
+            .collect()
+    });
+    let description = description.as_deref();
     if img.width == 0 || img.height == 0 || img.data.len() != img.width * img.height {
         return Err(Error::Output {
             path: path.into(),

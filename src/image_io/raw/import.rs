@@ -70,7 +70,7 @@ pub fn import_file(input: &Path, out_dir: &Path, opts: &ImportOptions) -> Result
         path: sidecar.clone(),
         reason: e.to_string(),
     })?;
-    write_image_described(&image_path, &grey, BitDepth::U16, Some(&json))?;
+    write_image_described(&image_path, &grey, BitDepth::U16, Some(&ascii_json(&json)))?;
     write_atomically(&sidecar, |w| {
         w.write_all(json.as_bytes())
             .and_then(|_| w.write_all(b"\n"))
@@ -127,6 +127,23 @@ where
             result
         })
         .collect()
+}
+
+/// The same JSON with every non-ASCII character escaped (`\uXXXX`), for the ASCII-only TIFF
+/// ImageDescription; non-ASCII characters only occur inside JSON strings, where escapes are valid.
+fn ascii_json(json: &str) -> String {
+    let mut out = String::with_capacity(json.len());
+    for c in json.chars() {
+        if c.is_ascii() {
+            out.push(c);
+        } else {
+            let mut units = [0u16; 2];
+            for u in c.encode_utf16(&mut units) {
+                out.push_str(&format!("\\u{u:04x}"));
+            }
+        }
+    }
+    out
 }
 
 /// Reads a sidecar back (for Δt of a series imported earlier).
