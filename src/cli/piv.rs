@@ -116,6 +116,7 @@ impl CorrelationArgs {
             subpixel: self.subpixel,
             peak_exclusion: self.peak_exclusion,
             window_offset: self.window_offset,
+            max_shift: 0,
         }
     }
 }

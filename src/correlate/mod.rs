@@ -28,6 +28,10 @@ pub struct CorrelationSettings {
     /// second pass: removes the loss of pairs that limits a single pass at large displacements.
     #[serde(default)]
     pub window_offset: bool,
+    /// Largest |shift| (px per axis) searched for the peak; 0 searches the whole plane.
+    /// Refinement passes, whose residual is small, use it to ignore spurious far peaks.
+    #[serde(default)]
+    pub max_shift: usize,
 }
 
 impl Default for CorrelationSettings {
@@ -36,6 +40,7 @@ impl Default for CorrelationSettings {
             subpixel: SubPixel::Gauss3,
             peak_exclusion: 2,
             window_offset: false,
+            max_shift: 0,
         }
     }
 }
@@ -97,12 +102,13 @@ pub fn run(
 
 pub mod cpu;
 pub mod fft2d;
+pub mod multipass;
 pub mod offset;
 pub mod params;
 pub mod reference;
 
-/// Both frames must have the grid's size.
-pub fn check_pair(a: &Image, b: &Image, grid: &Grid) -> Result<()> {
+/// Both frames must have the same size and consistent buffers.
+pub fn check_pair_sizes(a: &Image, b: &Image) -> Result<()> {
     if (a.width, a.height) != (b.width, b.height) {
         return Err(crate::Error::Mismatch(format!(
             "frame A is {}×{} but frame B is {}×{}",
@@ -114,6 +120,12 @@ pub fn check_pair(a: &Image, b: &Image, grid: &Grid) -> Result<()> {
             "image buffer does not match its size".into(),
         ));
     }
+    Ok(())
+}
+
+/// Both frames must have the grid's size.
+pub fn check_pair(a: &Image, b: &Image, grid: &Grid) -> Result<()> {
+    check_pair_sizes(a, b)?;
     if (a.width, a.height) != (grid.image_width, grid.image_height) {
         return Err(crate::Error::Mismatch(format!(
             "frames are {}×{} but the grid was laid on {}×{}",

@@ -2,6 +2,7 @@
 //! second pass sees the same particles in both windows (Westerweel, Dabiri & Gharib 1997).
 
 use crate::field::{Status, VectorField};
+use crate::grid::Grid;
 
 /// Per-window shifts from `first`: the 3×3 median of the valid neighbours (robust to an outlier),
 /// rounded, and clamped so that the shifted window stays inside the frame. Windows with no
@@ -28,17 +29,31 @@ pub fn integer_offsets(first: &VectorField) -> Vec<[i32; 2]> {
                 continue;
             }
             let k = first.index(ix, iy);
-            let (c0, r0) = g.window_origin(k);
-            let clamp = |d: f32, start: usize, window: usize, size: usize| {
-                (d.round() as i64).clamp(-(start as i64), (size - window - start) as i64) as i32
-            };
             out[k] = [
-                clamp(median(&mut us), c0, g.window_x, g.image_width),
-                clamp(median(&mut vs), r0, g.window_y, g.image_height),
+                median(&mut us).round() as i32,
+                median(&mut vs).round() as i32,
             ];
         }
     }
-    out
+    clamp_offsets(g, out)
+}
+
+/// Clamps each window's offset so that frame B's shifted window stays inside the frame.
+pub fn clamp_offsets(g: &Grid, offsets: impl IntoIterator<Item = [i32; 2]>) -> Vec<[i32; 2]> {
+    offsets
+        .into_iter()
+        .enumerate()
+        .map(|(k, o)| {
+            let (c0, r0) = g.window_origin(k);
+            let clamp = |d: i32, start: usize, window: usize, size: usize| {
+                (d as i64).clamp(-(start as i64), (size - window - start) as i64) as i32
+            };
+            [
+                clamp(o[0], c0, g.window_x, g.image_width),
+                clamp(o[1], r0, g.window_y, g.image_height),
+            ]
+        })
+        .collect()
 }
 
 fn median(values: &mut [f32]) -> f32 {

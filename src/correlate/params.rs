@@ -42,7 +42,7 @@ pub fn peak_params(grid: &Grid, settings: &CorrelationSettings, n_windows: usize
             SubPixel::Gauss2d => peak_fit::SUBPIXEL_GAUSS2D,
         },
         exclusion: settings.peak_exclusion as u32,
-        max_shift: 0,
+        max_shift: settings.max_shift as u32,
         _pad: [0; 2],
     }
 }

@@ -5,6 +5,7 @@
 //! CPU path and the reference the GPU is tested against are the same code.
 
 pub mod cross_spectrum;
+pub mod deform;
 pub mod extract_windows;
 pub mod fft;
 pub mod peak_fit;

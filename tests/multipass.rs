@@ -1,0 +1,178 @@
+//! Multi-pass correlation with window deformation against exact synthetic flows.
+
+use tecpiv::accuracy::{compare, one_window_border};
+use tecpiv::correlate::cpu::CpuEngine;
+use tecpiv::correlate::multipass::{self, Deformation, Interpolation, MultipassSettings};
+use tecpiv::correlate::{CorrelationSettings, Engine};
+use tecpiv::field::Status;
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::synth::{exact_field, render_pair, Axis, Flow, ParticleSettings};
+
+fn rankine() -> Flow {
+    // DESIGN §5 at a quarter of the size: 1024², radius 256 px, 5 px maximum displacement.
+    Flow::Rankine {
+        cx: 512.0,
+        cy: 512.0,
+        radius: 256.0,
+        max_displacement: 5.0,
+    }
+}
+
+#[test]
+fn deformation_halves_the_rankine_error_of_a_single_pass() {
+    let flow = rankine();
+    let (a, b) = render_pair(1024, 1024, &ParticleSettings::default(), &flow, 31);
+    let engine = CpuEngine::new();
+    let corr = CorrelationSettings::default();
+
+    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+    let single = engine.correlate(&a, &b, &grid, &corr).unwrap();
+    let exact = exact_field(&flow, &grid);
+    let border = one_window_border(&single);
+    let e1 = compare(&single, &exact, border);
+
+    for (deformation, interpolation) in [
+        (Deformation::Symmetric, Interpolation::Bspline),
+        (Deformation::SecondFrame, Interpolation::Bicubic),
+        (Deformation::Symmetric, Interpolation::Bilinear),
+    ] {
+        let mut s = MultipassSettings::from_windows(&[128, 64, 32], 50.0).unwrap();
+        s.deformation = deformation;
+        s.interpolation = interpolation;
+        let (field, reports) = multipass::run(&engine, &a, &b, &s, &corr).unwrap();
+        assert_eq!(field.grid, grid, "final pass on the single-pass grid");
+        let e = compare(&field, &exact, border);
+        println!(
+            "single pass w=32: {e1}\n{deformation:?}/{interpolation:?} 128→64→32: {e}\n{reports:?}"
+        );
+        if interpolation == Interpolation::Bilinear {
+            // Bilinear resampling blurs 3-px particles: better than one pass, not twice.
+            assert!(e.rms < e1.rms, "bilinear: {} vs single {}", e.rms, e1.rms);
+        } else {
+            assert!(
+                e.rms * 2.0 <= e1.rms,
+                "{deformation:?}/{interpolation:?}: {} vs single {}",
+                e.rms,
+                e1.rms
+            );
+        }
+        assert!(e.invalid == 0);
+    }
+}
+
+#[test]
+fn a_256_px_shear_zone_keeps_its_peak_strain_at_a_final_window_of_32() {
+    let flow = Flow::ShearZone {
+        centre: 384.0,
+        width: 256.0,
+        v_left: 0.0,
+        v_right: 5.0,
+        axis: Axis::default(),
+    };
+    let (a, b) = render_pair(768, 512, &ParticleSettings::default(), &flow, 41);
+    let mut s = MultipassSettings::from_windows(&[128, 64, 32], 75.0).unwrap();
+    s.deformation = Deformation::Symmetric;
+    let (field, _) = multipass::run(
+        &CpuEngine::new(),
+        &a,
+        &b,
+        &s,
+        &CorrelationSettings::default(),
+    )
+    .unwrap();
+    let g = field.grid;
+    // dv/dx by central differences, averaged over the interior rows.
+    let border = one_window_border(&field);
+    let mut best = (0.0f64, 0.0f64);
+    for ix in border.max(1)..g.nx - border.max(1) {
+        let mut sum = 0.0;
+        let mut n = 0;
+        for iy in border..g.ny - border {
+            let (l, r) = (field.index(ix - 1, iy), field.index(ix + 1, iy));
+            assert_eq!(
+                (field.status[l], field.status[r]),
+                (Status::Valid, Status::Valid)
+            );
+            sum += (field.v[r] - field.v[l]) as f64 / (2.0 * g.step_x as f64);
+            n += 1;
+        }
+        let mean = sum / n as f64;
+        if mean > best.0 {
+            best = (mean, g.x(ix));
+        }
+    }
+    let analytic = flow.gradient(384.0, 256.0).dv_dx;
+    println!(
+        "peak dv/dx {:.5} at x = {} vs analytic {analytic:.5} at 384",
+        best.0, best.1
+    );
+    assert!(
+        (best.0 - analytic).abs() <= 0.10 * analytic,
+        "{} vs {analytic}",
+        best.0
+    );
+    // The zone's centre, where the row-averaged v crosses (V_l + V_r) / 2, is in place.
+    let mean_v = |ix: usize| {
+        (border..g.ny - border)
+            .map(|iy| field.v[field.index(ix, iy)] as f64)
+            .sum::<f64>()
+            / (g.ny - 2 * border) as f64
+    };
+    let ix = (0..g.nx - 1)
+        .find(|&ix| mean_v(ix) < 2.5 && mean_v(ix + 1) >= 2.5)
+        .unwrap();
+    let t = (2.5 - mean_v(ix)) / (mean_v(ix + 1) - mean_v(ix));
+    let centre = g.x(ix) + t * g.step_x as f64;
+    println!("zone centre at x = {centre:.2}");
+    assert!((centre - 384.0).abs() < 1.0, "centre {centre}");
+}
+
+#[test]
+fn a_uniform_shift_converges_and_the_repeats_stop() {
+    let flow = Flow::Uniform { u: 6.3, v: -4.7 };
+    let (a, b) = render_pair(384, 320, &ParticleSettings::default(), &flow, 43);
+    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0).unwrap();
+    s.max_repeats = 5;
+    s.refine_max_shift = 4;
+    let (field, reports) = multipass::run(
+        &CpuEngine::new(),
+        &a,
+        &b,
+        &s,
+        &CorrelationSettings::default(),
+    )
+    .unwrap();
+    let e = compare(
+        &field,
+        &exact_field(&flow, &field.grid),
+        one_window_border(&field),
+    );
+    println!("{e}\n{reports:?}");
+    assert!(
+        e.rms < 0.05 && e.mean_u.abs() < 0.01 && e.mean_v.abs() < 0.01,
+        "{e}"
+    );
+    let last = reports.last().unwrap();
+    assert!(last.mean_change.unwrap() < 0.025 || reports.len() == 2 + 5);
+    assert!(
+        reports.len() < 2 + 5,
+        "a uniform shift settles before five repeats: {reports:?}"
+    );
+}
+
+#[test]
+fn bad_multipass_settings_are_errors() {
+    let (a, b) = render_pair(
+        64,
+        64,
+        &ParticleSettings::default(),
+        &Flow::Uniform { u: 1.0, v: 1.0 },
+        1,
+    );
+    let corr = CorrelationSettings::default();
+    let empty = MultipassSettings::default();
+    assert!(multipass::run(&CpuEngine::new(), &a, &b, &empty, &corr).is_err());
+    let too_big = MultipassSettings::from_windows(&[128, 32], 50.0).unwrap();
+    let e = multipass::run(&CpuEngine::new(), &a, &b, &too_big, &corr).unwrap_err();
+    assert!(e.to_string().contains("larger than"), "{e}");
+}
