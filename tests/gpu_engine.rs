@@ -96,16 +96,22 @@ fn gpu_equals_cpu_for_every_window_size() {
     };
     let gpu = engine(&ctx);
     let cpu = CpuEngine::new();
-    // (window, step, width, height, max displacement): a few hundred windows in all.
+    // (window, step, width, height): a few hundred windows in all. A solid rotation by
+    // 0.3 / w rad about the centre gives every window its own sub-pixel displacement while
+    // keeping the change across a window at 0.3 px.
     let cases = [
-        (16, 12, 160, 112, 1.8),
-        (32, 16, 208, 144, 3.0),
-        (64, 32, 288, 192, 5.0),
-        (128, 64, 384, 256, 6.0),
-        (256, 64, 384, 320, 8.0),
+        (16, 12, 160, 112),
+        (32, 16, 208, 144),
+        (64, 32, 288, 192),
+        (128, 64, 384, 256),
+        (256, 64, 512, 384),
     ];
-    for (i, &(w, s, width, height, max)) in cases.iter().enumerate() {
-        let flow = vortex(width, height, max);
+    for (i, &(w, s, width, height)) in cases.iter().enumerate() {
+        let flow = Flow::SolidRotation {
+            cx: width as f64 / 2.0,
+            cy: height as f64 / 2.0,
+            angle_rad: 0.3 / w as f64,
+        };
         let (a, b) = pair(width, height, &flow, w + s, 11 + i as u64);
         let grid = Grid::new(&GridSpec::square(w, s), width, height).unwrap();
         for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
@@ -131,9 +137,7 @@ fn gpu_equals_cpu_for_every_window_size() {
                 "{what}: {} vectors, {blank} blank, max |gpu − cpu| = {worst:.2e} px, rms error vs exact = {rms:.3} px",
                 g.len()
             );
-            if w >= 32 {
-                assert!(rms < 0.2, "{what}: rms {rms}");
-            }
+            assert!(rms < if w == 16 { 0.3 } else { 0.1 }, "{what}: rms {rms}");
             assert_eq!(g.provenance.engine, "gpu");
         }
     }
@@ -203,7 +207,13 @@ fn chunked_run_equals_unchunked_and_cpu() {
         );
         // The same engine again reuses its buffers and gives the same field.
         let again = chunked.correlate(&a, &b, &grid, &settings).unwrap();
-        assert_eq!(again.u, g.u);
+        let bits = |f: &VectorField| {
+            f.u.iter()
+                .chain(&f.v)
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&again), bits(&g));
     }
 }
 

@@ -207,9 +207,17 @@ impl Resources {
         let extract_params = buffers::uniform(ctx, "extract params", &ExtractParams::default());
         let spectrum_params = buffers::uniform(ctx, "spectrum params", &SpectrumParams::default());
         let peak_params = buffers::uniform(ctx, "peak params", &PeakParams::default());
-        let extract_bind = p
-            .extract_windows
-            .bind(ctx, &[&extract_params, &band_a, &band_b, &windows, &stats]);
+        let extract_bind = p.extract_windows.bind(
+            ctx,
+            &[
+                &extract_params,
+                &band_a,
+                &band_b,
+                &windows,
+                &stats,
+                &offsets,
+            ],
+        );
         let spectrum_bind = p
             .cross_spectrum
             .bind(ctx, &[&spectrum_params, &windows, &packed]);
