@@ -3,9 +3,13 @@
 //! Exit codes: 0 success, 1 some of the work failed (e.g. frames of a batch), 2 usage or fatal
 //! error.
 
+pub mod backend;
+pub mod calibrate;
 mod demo;
+pub mod import;
 pub mod piv;
 pub mod post;
+pub mod render;
 pub mod synth;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +31,18 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// Render synthetic particle images (a pair or a series) with their exact displacement.
     Synth(Box<synth::SynthArgs>),
+    /// Convert camera DNG files to linear 16-bit greyscale TIFF with a meta-data sidecar.
+    Import(import::ImportArgs),
+    /// Detect a checkerboard, fit the image-to-world transformation and save it.
+    Calibrate(Box<calibrate::CalibrateArgs>),
+    /// Rectify images with a saved calibration.
+    Rectify(Box<calibrate::RectifyArgs>),
+    /// Draw a field over the model view: colour map of a quantity, vectors, colour bar.
+    Render(Box<render::RenderArgs>),
+    /// Sample quantities along a line: PNG plot and CSV.
+    Profile(Box<render::ProfileArgs>),
+    /// Animate a series of fields (APNG).
+    Animate(Box<render::AnimateArgs>),
 }
 
 /// Exit code for success.
@@ -54,6 +70,12 @@ where
         Command::Piv(args) => piv::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Import(args) => import::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
+        Command::Rectify(args) => calibrate::run_rectify(args),
+        Command::Render(args) => render::run_render(args),
+        Command::Profile(args) => render::run_profile(args),
+        Command::Animate(args) => render::run_animate(args),
     }
 }
 

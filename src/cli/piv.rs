@@ -1,8 +1,10 @@
 //! `tecpiv piv A B -o OUT`: one pair, from files to a written field.
 
+use super::backend::{choose_engine, BackendArgs};
 use super::post::PostArgs;
 use super::{fatal, EXIT_OK};
-use crate::correlate::{self, cpu::CpuEngine, CorrelationSettings, Engine, SubPixel};
+use crate::correlate::multipass::{self, Deformation, Interpolation, MultipassSettings, Pass};
+use crate::correlate::{self, CorrelationSettings, Engine, SubPixel};
 use crate::enhance::{self, Background, EnhanceSettings};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
@@ -32,11 +34,109 @@ pub struct PivArgs {
     pub correlation: CorrelationArgs,
     #[command(flatten)]
     pub enhance: EnhanceArgs,
+    #[command(flatten)]
+    pub passes: PassArgs,
+    #[command(flatten)]
+    pub backend: BackendArgs,
     /// Worker threads of the CPU engine [default: one per core].
     #[arg(long)]
     pub threads: Option<usize>,
     #[command(flatten)]
     pub post: PostArgs,
+}
+
+/// Multi-pass correlation with window deformation (replaces --window/--step when given).
+#[derive(clap::Args, Debug, Clone)]
+#[command(next_help_heading = "Multi-pass")]
+pub struct PassArgs {
+    /// Window sizes of the passes, e.g. `128,64,32`, each with a step from --overlap
+    /// [default overlap 50 %]; or `W:S` items with explicit steps, e.g. `128:32,64:16,32:8`.
+    #[arg(long, value_name = "LIST", value_parser = parse_passes)]
+    pub passes: Option<Passes>,
+    /// Frames resampled along the predictor: `symmetric` (A by −d/2, B by +d/2), `b`
+    /// (B by +d, as PIVlab), or `none` (integer window offset only).
+    #[arg(long, value_enum, default_value = "symmetric")]
+    pub deform: Deformation,
+    /// Interpolation of the deformed frames.
+    #[arg(long, value_enum, default_value = "bspline")]
+    pub interp: Interpolation,
+    /// Repeat the last pass at most this many times, until the mean change is below --repeat-tol.
+    #[arg(long, default_value_t = 2)]
+    pub max_repeats: usize,
+    /// Mean change (px) below which the last pass stops repeating.
+    #[arg(long, default_value_t = 0.025)]
+    pub repeat_tol: f64,
+    /// Smooth each predictor by penalised least squares (automatic parameter).
+    #[arg(long)]
+    pub smooth_predictor: bool,
+    /// Peak-search radius (px) in the refinement passes [default: the whole plane].
+    #[arg(long, default_value_t = 0)]
+    pub peak_radius: usize,
+}
+
+/// Passes as given on the command line: (window, explicit step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Passes(pub Vec<(usize, Option<usize>)>);
+
+fn parse_passes(text: &str) -> std::result::Result<Passes, String> {
+    let err = || format!("'{text}': expected window sizes like 128,64,32 or 128:32,64:16");
+    text.split(',')
+        .map(|item| {
+            let num = |t: &str| {
+                t.trim()
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&v| v > 0)
+                    .ok_or_else(err)
+            };
+            match item.split_once(':') {
+                Some((w, s)) => Ok((num(w)?, Some(num(s)?))),
+                None => Ok((num(item)?, None)),
+            }
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map(Passes)
+}
+
+impl PassArgs {
+    /// The multi-pass settings, when --passes was given.
+    pub fn settings(
+        &self,
+        overlap: Option<f64>,
+        roi: Option<Roi>,
+    ) -> Result<Option<MultipassSettings>> {
+        let Some(passes) = &self.passes else {
+            return Ok(None);
+        };
+        let overlap = overlap.unwrap_or(50.0);
+        let passes = passes
+            .0
+            .iter()
+            .map(|&(w, s)| {
+                let s = match s {
+                    Some(s) => s,
+                    None => GridSpec::step_from_overlap(w, overlap)?,
+                };
+                Ok(Pass {
+                    window: (w, w),
+                    step: (s, s),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let settings = MultipassSettings {
+            passes,
+            deformation: self.deform,
+            interpolation: self.interp,
+            max_repeats: self.max_repeats,
+            tolerance: self.repeat_tol,
+            smooth_predictor: self.smooth_predictor,
+            refine_max_shift: self.peak_radius,
+            roi,
+            ..MultipassSettings::default()
+        };
+        settings.check()?;
+        Ok(Some(settings))
+    }
 }
 
 /// Interrogation grid.
@@ -162,6 +262,7 @@ fn parse_background(text: &str) -> std::result::Result<Background, String> {
 #[derive(Serialize)]
 struct RunRecord<'a> {
     grid: &'a GridSpec,
+    multipass: Option<&'a MultipassSettings>,
     correlation: &'a CorrelationSettings,
     enhance: &'a EnhanceSettings,
     post: &'a super::post::PostSettings,
@@ -172,11 +273,11 @@ pub fn process_pair(
     engine: &dyn Engine,
     (a, b): (&Image, &Image),
     spec: &GridSpec,
+    passes: Option<&MultipassSettings>,
     correlation: &CorrelationSettings,
     enhancement: &EnhanceSettings,
     post: &PostArgs,
 ) -> Result<VectorField> {
-    let grid = Grid::new(spec, a.width, a.height)?;
     let (ea, eb);
     let (a, b) = if enhancement.is_identity() {
         (a, b)
@@ -185,10 +286,24 @@ pub fn process_pair(
         eb = enhance::apply(b, enhancement)?;
         (&ea, &eb)
     };
-    let mut field = correlate::run(engine, a, b, &grid, correlation)?;
-    super::post::apply(post, &mut field)?;
+    let mut field = match passes {
+        Some(p) => multipass::run(engine, a, b, p, correlation)?.0,
+        None => correlate::run(
+            engine,
+            a,
+            b,
+            &Grid::new(spec, a.width, a.height)?,
+            correlation,
+        )?,
+    };
+    let report = super::post::apply(post, &mut field)?;
+    if report != Default::default() {
+        eprintln!("post-processing: {report:?}");
+    }
+    field.delta_t = post.dt;
     let record = RunRecord {
         grid: spec,
+        multipass: passes,
         correlation,
         enhance: enhancement,
         post: &post.settings()?,
@@ -224,15 +339,19 @@ fn run_inner(args: &PivArgs) -> Result<()> {
             args.frame_a.display()
         )));
     }
-    let engine = match args.threads {
-        Some(n) => CpuEngine::with_threads(n),
-        None => CpuEngine::new(),
-    };
+    let passes = args.passes.settings(args.window.overlap, args.window.roi)?;
+    let choice = choose_engine(&args.backend, args.threads)?;
+    eprintln!(
+        "engine: {} ({})",
+        choice.engine.info().engine,
+        choice.reason
+    );
     let start = Instant::now();
     let mut field = process_pair(
-        &engine,
+        choice.engine.as_ref(),
         (&a, &b),
         &spec,
+        passes.as_ref(),
         &args.correlation.settings(),
         &enhancement,
         &args.post,
