@@ -31,6 +31,7 @@
 //! ```
 
 pub mod accuracy;
+pub mod calibration;
 pub mod cli;
 pub mod correlate;
 pub mod derivatives;
@@ -45,6 +46,7 @@ pub mod image_io;
 pub mod kernels_cpu;
 pub mod output;
 pub mod plan;
+pub mod render;
 pub mod replace;
 pub mod smooth;
 pub mod synth;
