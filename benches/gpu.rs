@@ -104,12 +104,15 @@ fn peak_rss_mib() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+/// Device memory a GPU plan allocates for a grid (`None` for the CPU).
+type DeviceBytes = Box<dyn Fn(&Grid) -> Option<u64>>;
+
 struct Backend {
     label: String,
     engine: Box<dyn Engine>,
     software: bool,
     /// Device memory the plan allocates for a grid (GPU only).
-    device_bytes: Box<dyn Fn(&Grid) -> Option<u64>>,
+    device_bytes: DeviceBytes,
 }
 
 fn backends() -> Vec<Backend> {

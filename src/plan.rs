@@ -342,9 +342,9 @@ mod tests {
         let shifted = plan.shifted(&grid, &offsets, &limits).unwrap();
         for (c, s) in plan.chunks.iter().zip(&shifted.chunks) {
             assert_eq!((c.first, c.count), (s.first, s.count));
-            for k in c.first..c.first + c.count {
+            for (k, o) in offsets.iter().enumerate().skip(c.first).take(c.count) {
                 let (_, r0) = grid.window_origin(k);
-                for r in [r0 as i64, r0 as i64 + offsets[k][1] as i64] {
+                for r in [r0 as i64, r0 as i64 + o[1] as i64] {
                     assert!(r >= s.band_row0 as i64);
                     assert!(r + 32 <= (s.band_row0 + s.band_rows) as i64);
                 }

@@ -200,17 +200,16 @@ impl GpuContext {
         let adapter = choose(&adapters, request)?;
         let info = AdapterSummary::from_info(&adapter.get_info());
         let available = adapter.limits();
-        let mut wanted = wgpu::Limits::default();
-        wanted.max_storage_buffer_binding_size = available.max_storage_buffer_binding_size;
-        wanted.max_buffer_size = available.max_buffer_size;
-        wanted.max_compute_workgroup_storage_size = available.max_compute_workgroup_storage_size;
-        wanted.max_compute_invocations_per_workgroup =
-            available.max_compute_invocations_per_workgroup;
-        wanted.max_compute_workgroup_size_x = available.max_compute_workgroup_size_x;
-        wanted.max_compute_workgroups_per_dimension =
-            available.max_compute_workgroups_per_dimension;
-        wanted.max_storage_buffers_per_shader_stage =
-            available.max_storage_buffers_per_shader_stage;
+        let wanted = wgpu::Limits {
+            max_storage_buffer_binding_size: available.max_storage_buffer_binding_size,
+            max_buffer_size: available.max_buffer_size,
+            max_compute_workgroup_storage_size: available.max_compute_workgroup_storage_size,
+            max_compute_invocations_per_workgroup: available.max_compute_invocations_per_workgroup,
+            max_compute_workgroup_size_x: available.max_compute_workgroup_size_x,
+            max_compute_workgroups_per_dimension: available.max_compute_workgroups_per_dimension,
+            max_storage_buffers_per_shader_stage: available.max_storage_buffers_per_shader_stage,
+            ..wgpu::Limits::default()
+        };
         // Never ask for more than the adapter has, in any field.
         let wanted = wanted.or_worse_values_from(&available);
         if wanted.max_compute_invocations_per_workgroup < REQUIRED_INVOCATIONS
