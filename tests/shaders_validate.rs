@@ -5,7 +5,9 @@
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use tecpiv::kernels_cpu::{cross_spectrum, extract_windows, fft, peak_fit};
+use tecpiv::kernels_cpu::{
+    cross_spectrum, enhance_affine, enhance_blur, enhance_minmax, extract_windows, fft, peak_fit,
+};
 
 /// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
 /// stride for runtime-sized storage arrays.
@@ -43,6 +45,32 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (1, c32),
                 (2, size_of::<extract_windows::WindowStats>()),
                 (3, size_of::<peak_fit::PeakResult>()),
+            ],
+        ),
+        (
+            "enhance_minmax",
+            vec![
+                (0, size_of::<enhance_minmax::MinMaxParams>()),
+                (1, 4),
+                (2, 8),
+            ],
+        ),
+        (
+            "enhance_affine",
+            vec![
+                (0, size_of::<enhance_affine::AffineParams>()),
+                (1, 4),
+                (2, 8),
+            ],
+        ),
+        (
+            "enhance_blur",
+            vec![
+                (0, size_of::<enhance_blur::BlurParams>()),
+                (1, 4),
+                (2, 4),
+                (3, 4),
+                (4, 4),
             ],
         ),
     ])
@@ -107,8 +135,13 @@ fn every_shader_validates_and_matches_its_twin() {
         for (_, g) in module.global_variables.iter() {
             let Some(binding) = &g.binding else { continue };
             assert_eq!(binding.group, 0, "{stem}");
+            // Runtime-sized arrays: the element stride; everything else: its whole size.
             let size = match &module.types[g.ty].inner {
-                naga::TypeInner::Array { stride, .. } => *stride,
+                naga::TypeInner::Array {
+                    stride,
+                    size: naga::ArraySize::Dynamic,
+                    ..
+                } => *stride,
                 _ => layouter[g.ty].size,
             };
             bound.push((binding.binding, size as usize));

@@ -11,14 +11,20 @@ pub enum Kernel {
     Fft,
     CrossSpectrum,
     PeakFit,
+    EnhanceMinMax,
+    EnhanceAffine,
+    EnhanceBlur,
 }
 
 impl Kernel {
-    pub const ALL: [Kernel; 4] = [
+    pub const ALL: [Kernel; 7] = [
         Kernel::ExtractWindows,
         Kernel::Fft,
         Kernel::CrossSpectrum,
         Kernel::PeakFit,
+        Kernel::EnhanceMinMax,
+        Kernel::EnhanceAffine,
+        Kernel::EnhanceBlur,
     ];
 
     /// File stem in `shaders/` (and in `src/kernels_cpu/` for the twin).
@@ -28,6 +34,9 @@ impl Kernel {
             Kernel::Fft => "fft",
             Kernel::CrossSpectrum => "cross_spectrum",
             Kernel::PeakFit => "peak_fit",
+            Kernel::EnhanceMinMax => "enhance_minmax",
+            Kernel::EnhanceAffine => "enhance_affine",
+            Kernel::EnhanceBlur => "enhance_blur",
         }
     }
 
@@ -38,6 +47,9 @@ impl Kernel {
             Kernel::Fft => include_str!("../../shaders/fft.wgsl"),
             Kernel::CrossSpectrum => include_str!("../../shaders/cross_spectrum.wgsl"),
             Kernel::PeakFit => include_str!("../../shaders/peak_fit.wgsl"),
+            Kernel::EnhanceMinMax => include_str!("../../shaders/enhance_minmax.wgsl"),
+            Kernel::EnhanceAffine => include_str!("../../shaders/enhance_affine.wgsl"),
+            Kernel::EnhanceBlur => include_str!("../../shaders/enhance_blur.wgsl"),
         }
     }
 }

@@ -7,14 +7,18 @@
 //! - [`fft`]: the batched 2-D FFT as a sequence of dispatches.
 //! - [`engine`]: [`GpuEngine`], a [`crate::correlate::Engine`] that runs one chain of dispatches
 //!   per chunk of windows and reads back only the per-window results.
+//! - [`enhance`]: [`GpuEnhancer`], inversion, background subtraction and normalisation of
+//!   frames band by band, equal to [`crate::enhance::apply`].
 //!
 //! Every kernel has a Rust twin of the same file stem in [`crate::kernels_cpu`].
 
 pub mod buffers;
 pub mod context;
 pub mod engine;
+pub mod enhance;
 pub mod fft;
 pub mod kernels;
 
 pub use context::{list_adapters, AdapterRequest, AdapterSummary, GpuContext};
 pub use engine::GpuEngine;
+pub use enhance::GpuEnhancer;
