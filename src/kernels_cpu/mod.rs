@@ -6,6 +6,9 @@
 
 pub mod cross_spectrum;
 pub mod deform;
+pub mod enhance_affine;
+pub mod enhance_blur;
+pub mod enhance_minmax;
 pub mod extract_windows;
 pub mod fft;
 pub mod peak_fit;
