@@ -6,7 +6,8 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tecpiv::kernels_cpu::{
-    cross_spectrum, enhance_affine, enhance_blur, enhance_minmax, extract_windows, fft, peak_fit,
+    cross_spectrum, deform, enhance_affine, enhance_blur, enhance_minmax, extract_windows, fft,
+    peak_fit,
 };
 
 /// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
@@ -45,6 +46,16 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (1, c32),
                 (2, size_of::<extract_windows::WindowStats>()),
                 (3, size_of::<peak_fit::PeakResult>()),
+            ],
+        ),
+        (
+            "deform",
+            vec![
+                (0, size_of::<deform::DeformParams>()),
+                (1, 4),
+                (2, 4),
+                (3, 4),
+                (4, 4),
             ],
         ),
         (

@@ -14,10 +14,11 @@ pub enum Kernel {
     EnhanceMinMax,
     EnhanceAffine,
     EnhanceBlur,
+    Deform,
 }
 
 impl Kernel {
-    pub const ALL: [Kernel; 7] = [
+    pub const ALL: [Kernel; 8] = [
         Kernel::ExtractWindows,
         Kernel::Fft,
         Kernel::CrossSpectrum,
@@ -25,6 +26,7 @@ impl Kernel {
         Kernel::EnhanceMinMax,
         Kernel::EnhanceAffine,
         Kernel::EnhanceBlur,
+        Kernel::Deform,
     ];
 
     /// File stem in `shaders/` (and in `src/kernels_cpu/` for the twin).
@@ -37,6 +39,7 @@ impl Kernel {
             Kernel::EnhanceMinMax => "enhance_minmax",
             Kernel::EnhanceAffine => "enhance_affine",
             Kernel::EnhanceBlur => "enhance_blur",
+            Kernel::Deform => "deform",
         }
     }
 
@@ -50,6 +53,7 @@ impl Kernel {
             Kernel::EnhanceMinMax => include_str!("../../shaders/enhance_minmax.wgsl"),
             Kernel::EnhanceAffine => include_str!("../../shaders/enhance_affine.wgsl"),
             Kernel::EnhanceBlur => include_str!("../../shaders/enhance_blur.wgsl"),
+            Kernel::Deform => include_str!("../../shaders/deform.wgsl"),
         }
     }
 }

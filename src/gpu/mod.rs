@@ -7,6 +7,8 @@
 //! - [`fft`]: the batched 2-D FFT as a sequence of dispatches.
 //! - [`engine`]: [`GpuEngine`], a [`crate::correlate::Engine`] that runs one chain of dispatches
 //!   per chunk of windows and reads back only the per-window results.
+//! - [`deform`]: [`GpuDeformer`], frames resampled along a displacement predictor (window
+//!   deformation of multi-pass correlation).
 //! - [`enhance`]: [`GpuEnhancer`], inversion, background subtraction and normalisation of
 //!   frames band by band, equal to [`crate::enhance::apply`].
 //!
@@ -14,11 +16,13 @@
 
 pub mod buffers;
 pub mod context;
+pub mod deform;
 pub mod engine;
 pub mod enhance;
 pub mod fft;
 pub mod kernels;
 
 pub use context::{list_adapters, AdapterRequest, AdapterSummary, GpuContext};
+pub use deform::GpuDeformer;
 pub use engine::GpuEngine;
 pub use enhance::GpuEnhancer;

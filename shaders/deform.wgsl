@@ -1,0 +1,128 @@
+// Resamples a frame along a displacement predictor given on the vector grid:
+// out(x) = image(x + factor · d(x)), d bilinear between the grid's vectors and constant beyond
+// the outermost ones, the image sampled bilinearly, by Keys' bicubic convolution (a = −½) or by
+// a cubic B-spline (the image buffer then holds B-spline coefficients). Samples outside the
+// frame take the edge value (twin: src/kernels_cpu/deform.rs). One invocation per pixel.
+
+struct DeformParams {
+    width: u32,
+    height: u32,
+    grid_nx: u32,
+    grid_ny: u32,
+    grid_x0: f32,
+    grid_y0: f32,
+    grid_dx: f32,
+    grid_dy: f32,
+    factor: f32,
+    interpolation: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: DeformParams;
+@group(0) @binding(1) var<storage, read> image: array<f32>;
+@group(0) @binding(2) var<storage, read> grid_u: array<f32>;
+@group(0) @binding(3) var<storage, read> grid_v: array<f32>;
+@group(0) @binding(4) var<storage, read_write> out: array<f32>;
+
+const INTERP_BILINEAR: u32 = 0u;
+const INTERP_BICUBIC: u32 = 1u;
+
+fn predictor_at(x: f32, y: f32) -> vec2<f32> {
+    let nx = params.grid_nx;
+    let ny = params.grid_ny;
+    let gx = clamp((x - params.grid_x0) / params.grid_dx, 0.0, f32(nx - 1u));
+    let gy = clamp((y - params.grid_y0) / params.grid_dy, 0.0, f32(ny - 1u));
+    // saturating_sub(2) of the twin: 0 for grids of fewer than two vectors.
+    let i0 = min(u32(gx), max(nx, 2u) - 2u);
+    let j0 = min(u32(gy), max(ny, 2u) - 2u);
+    let i1 = min(i0 + 1u, nx - 1u);
+    let j1 = min(j0 + 1u, ny - 1u);
+    let fx = gx - f32(i0);
+    let fy = gy - f32(j0);
+    let u_top = grid_u[j0 * nx + i0] * (1.0 - fx) + grid_u[j0 * nx + i1] * fx;
+    let u_bottom = grid_u[j1 * nx + i0] * (1.0 - fx) + grid_u[j1 * nx + i1] * fx;
+    let v_top = grid_v[j0 * nx + i0] * (1.0 - fx) + grid_v[j0 * nx + i1] * fx;
+    let v_bottom = grid_v[j1 * nx + i0] * (1.0 - fx) + grid_v[j1 * nx + i1] * fx;
+    return vec2<f32>(u_top * (1.0 - fy) + u_bottom * fy, v_top * (1.0 - fy) + v_bottom * fy);
+}
+
+fn keys(x_in: f32) -> f32 {
+    let a = -0.5;
+    let x = abs(x_in);
+    if (x <= 1.0) {
+        return (a + 2.0) * x * x * x - (a + 3.0) * x * x + 1.0;
+    }
+    if (x < 2.0) {
+        return a * x * x * x - 5.0 * a * x * x + 8.0 * a * x - 4.0 * a;
+    }
+    return 0.0;
+}
+
+fn keys_weights(t: f32) -> vec4<f32> {
+    return vec4<f32>(keys(1.0 + t), keys(t), keys(1.0 - t), keys(2.0 - t));
+}
+
+fn bspline_weights(t: f32) -> vec4<f32> {
+    let s = 1.0 - t;
+    return vec4<f32>(
+        s * s * s / 6.0,
+        (4.0 - 6.0 * t * t + 3.0 * t * t * t) / 6.0,
+        (1.0 + 3.0 * t + 3.0 * t * t - 3.0 * t * t * t) / 6.0,
+        t * t * t / 6.0,
+    );
+}
+
+fn at(i: i32, j: i32) -> f32 {
+    let w = i32(params.width);
+    let h = i32(params.height);
+    return image[clamp(j, 0, h - 1) * w + clamp(i, 0, w - 1)];
+}
+
+fn sample(x: f32, y: f32) -> f32 {
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let tx = x - x0;
+    let ty = y - y0;
+    let i = i32(x0);
+    let j = i32(y0);
+    if (params.interpolation == INTERP_BILINEAR) {
+        let top = at(i, j) * (1.0 - tx) + at(i + 1, j) * tx;
+        let bottom = at(i, j + 1) * (1.0 - tx) + at(i + 1, j + 1) * tx;
+        return top * (1.0 - ty) + bottom * ty;
+    }
+    var wx: vec4<f32>;
+    var wy: vec4<f32>;
+    if (params.interpolation == INTERP_BICUBIC) {
+        wx = keys_weights(tx);
+        wy = keys_weights(ty);
+    } else {
+        wx = bspline_weights(tx);
+        wy = bspline_weights(ty);
+    }
+    var sum = 0.0;
+    for (var b = 0; b < 4; b++) {
+        var row = 0.0;
+        for (var a = 0; a < 4; a++) {
+            row += wx[a] * at(i + a - 1, j + b - 1);
+        }
+        sum += wy[b] * row;
+    }
+    return sum;
+}
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) t: u32,
+) {
+    let idx = (wid.x + wid.y * nwg.x) * 256u + t;
+    if (idx >= params.width * params.height) {
+        return;
+    }
+    let x = f32(idx % params.width);
+    let y = f32(idx / params.width);
+    let d = predictor_at(x, y);
+    out[idx] = sample(x + params.factor * d.x, y + params.factor * d.y);
+}
