@@ -7,7 +7,7 @@ use tecpiv::calibration::camera::{self, estimate_pose, reprojection_rms, Intrins
 use tecpiv::calibration::homography::Homography;
 use tecpiv::calibration::{
     calibrate_images, detect_board, load, rectify_files, Board, CalibrateOptions, CameraOptions,
-    Detection, Interpolation, Method, PixelSpace,
+    Detection, ImageFormat, Interpolation, Method, PixelSpace,
 };
 use tecpiv::field::VectorField;
 use tecpiv::grid::{Grid, GridSpec};
@@ -97,7 +97,8 @@ fn bouguet_published_intrinsics_reproject_corners_within_half_a_pixel() {
 
 #[test]
 fn bouguet_camera_model_from_the_two_views() {
-    let views_data: Vec<(Vec<[f64; 2]>, Vec<[f64; 2]>)> = bouguet()
+    type Points = Vec<[f64; 2]>;
+    let views_data: Vec<(Points, Points)> = bouguet()
         .iter()
         .map(|(_, _, d)| (d.world(), d.pixels()))
         .collect();
@@ -526,6 +527,7 @@ fn rectify_series_writes_every_good_frame_and_names_the_bad_one() {
         &out,
         Interpolation::Bicubic,
         None,
+        ImageFormat::Tif,
     )
     .unwrap();
     assert_eq!(report.written.len(), 3);
@@ -613,4 +615,66 @@ fn image_without_a_board_is_a_clear_error() {
         e.contains("bouguet_left01.jpg") && e.contains("more than the board has"),
         "{e}"
     );
+}
+
+#[test]
+fn command_line_calibrates_rectifies_and_reports_a_missing_board() {
+    let exe = env!("CARGO_BIN_EXE_tecpiv");
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("cal.toml");
+    let out = std::process::Command::new(exe)
+        .arg("calibrate")
+        .arg(data("bouguet_left01.jpg"))
+        .arg(data("bouguet_left02.jpg"))
+        .args([
+            "--board", "9x6", "--square", "30", "--method", "camera", "-o",
+        ])
+        .arg(&cal)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("54 of 54 corners"), "{stdout}");
+    let loaded = load(&cal).unwrap();
+    assert_eq!(loaded.method, Method::Camera);
+    assert_eq!(loaded.source_images.len(), 2);
+    let figure = read_image(&dir.path().join("cal_residuals.png")).unwrap();
+    assert_eq!((figure.width, figure.height), (640, 480));
+    let rect_dir = dir.path().join("rect");
+    let out = std::process::Command::new(exe)
+        .args(["rectify", "--calib"])
+        .arg(&cal)
+        .arg(data("bouguet_left01.jpg"))
+        .arg("-o")
+        .arg(&rect_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rect = read_image(&rect_dir.join("bouguet_left01.tif")).unwrap();
+    assert_eq!(
+        (rect.width, rect.height),
+        (loaded.output.width, loaded.output.height)
+    );
+    let out = std::process::Command::new(exe)
+        .arg("calibrate")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/B001_1.tif"))
+        .args(["--board", "9x6", "--square", "30", "-o"])
+        .arg(dir.path().join("none.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("B001_1.tif") && stderr.contains("no 9×6 chessboard"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("none.toml").exists());
 }

@@ -42,7 +42,7 @@ pub fn write_residual_figure(
     }
     // Scale arrow: a round residual length, with its value in px.
     let len = nice_below(0.15 * f64::from(w) / mag);
-    let unit = (w.max(h) / 400).max(1) as i32;
+    let unit = (w.max(h) / 300).max(2) as i32;
     let (x0, y0) = (
         10.0 * f64::from(unit),
         f64::from(h) - 12.0 * f64::from(unit),

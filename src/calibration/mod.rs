@@ -348,15 +348,25 @@ pub struct SeriesReport {
     pub failed: Vec<(PathBuf, Error)>,
 }
 
-/// Rectifies a series of images into `out_dir` (same file stem, `.tif`), in parallel over
-/// frames and rows. Bit depth: 16-bit when a frame has values above 255, else 8-bit, unless
-/// `depth` says. A bad frame is reported and the rest goes on.
+/// File type of rectified images.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ImageFormat {
+    /// TIFF (Deflate, lossless), with the calibration summary in its ImageDescription.
+    #[default]
+    Tif,
+    Png,
+}
+
+/// Rectifies a series of images into `out_dir` (same file stem, `.tif` or `.png`), in parallel
+/// over frames and rows. Bit depth: 16-bit when a frame has values above 255, else 8-bit,
+/// unless `depth` says. A bad frame is reported and the rest goes on.
 pub fn rectify_files(
     cal: &Calibration,
     inputs: &[PathBuf],
     out_dir: &Path,
     interp: Interpolation,
     depth: Option<crate::image_io::BitDepth>,
+    format: ImageFormat,
 ) -> Result<SeriesReport> {
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let rectifier = cal.rectifier();
@@ -381,7 +391,11 @@ pub fn rectify_files(
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "frame".into());
-                let path = out_dir.join(format!("{stem}.tif"));
+                let ext = match format {
+                    ImageFormat::Tif => "tif",
+                    ImageFormat::Png => "png",
+                };
+                let path = out_dir.join(format!("{stem}.{ext}"));
                 let d = depth.unwrap_or(if img.min_max().1 > 255.0 {
                     crate::image_io::BitDepth::U16
                 } else {

@@ -6,7 +6,7 @@ use super::{fatal, EXIT_OK, EXIT_PARTIAL};
 use crate::calibration::figure::write_residual_figure;
 use crate::calibration::models::residuals_px;
 use crate::calibration::{
-    self, Board, CalibrateOptions, CameraOptions, Extent, Interpolation, Method,
+    self, Board, CalibrateOptions, CameraOptions, Extent, ImageFormat, Interpolation, Method,
 };
 use crate::error::{Error, Result};
 use crate::image_io::BitDepth;
@@ -197,9 +197,12 @@ pub struct RectifyArgs {
     /// Images to rectify (all the size the calibration was made for).
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
-    /// Output directory; each image is written as `<stem>.tif`.
+    /// Output directory; each image is written as `<stem>.tif` (or `.png`).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// File type of the rectified images.
+    #[arg(long, value_enum, default_value = "tif")]
+    pub format: ImageFormat,
     #[arg(long, value_enum, default_value = "bilinear")]
     pub interpolation: Interpolation,
     /// Bit depth of the written images, 8 or 16 [default: 16 when a frame has values above 255].
@@ -224,6 +227,7 @@ pub fn run_rectify(args: &RectifyArgs) -> i32 {
             &args.output,
             args.interpolation,
             args.depth,
+            args.format,
         )
     })();
     match outcome {
