@@ -10,7 +10,7 @@
 use std::time::Instant;
 use tecpiv::derivatives;
 use tecpiv::grid::{Grid, GridSpec};
-use tecpiv::render::{render_to_png, RenderSettings};
+use tecpiv::render::{render, render_to_png, RenderSettings};
 use tecpiv::synth::{exact_field, render_series, Flow, ParticleSettings};
 
 const WIDTH: usize = 8688;
@@ -64,9 +64,13 @@ fn main() {
         grid.ny,
         t.elapsed().as_secs_f64()
     );
-    let before = status_mib("VmHWM:");
+    let setup_peak = status_mib("VmHWM:");
+    // Restart the peak count from the current resident set (Linux: clear_refs 5), so the
+    // figure's own peak is seen apart from the synthesis of the image.
+    let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
+    let before = status_mib("VmRSS:");
     println!(
-        "peak RSS before rendering: {before:.0} MiB (image alone {:.0} MiB)",
+        "peak RSS of the setup {setup_peak:.0} MiB; resident before rendering {before:.0} MiB (image alone {:.0} MiB)",
         (WIDTH * HEIGHT * 4) as f64 / 1048576.0
     );
 
@@ -77,6 +81,14 @@ fn main() {
         width,
         ..RenderSettings::default()
     };
+    let mut in_memory = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        let fig = render(&field, Some(&image), &settings).expect("figure");
+        in_memory.push(t.elapsed().as_secs_f64());
+        drop(fig);
+    }
+    in_memory.sort_by(f64::total_cmp);
     let mut times = Vec::new();
     for _ in 0..runs {
         let t = Instant::now();
@@ -99,17 +111,25 @@ fn main() {
     times.sort_by(f64::total_cmp);
     let after = status_mib("VmHWM:");
     println!(
-        "render {WIDTH}×{HEIGHT} + {} vectors → {width} px wide PNG: best {:.3} s, median {:.3} s over {runs} runs ({} threads)",
+        "render {WIDTH}×{HEIGHT} + {} vectors at {width} px wide ({} threads): in memory best {:.3} s, median {:.3} s; with PNG written best {:.3} s, median {:.3} s ({runs} runs each)",
         field.len(),
+        rayon::current_num_threads(),
+        in_memory[0],
+        in_memory[in_memory.len() / 2],
         times[0],
         times[times.len() / 2],
-        rayon::current_num_threads()
     );
+    let peak = if reset { after } else { after.max(setup_peak) };
     println!(
-        "peak RSS (VmHWM) after rendering: {after:.0} MiB (+{:.0} MiB over the inputs)",
-        after - before
+        "peak RSS (VmHWM) while rendering: {peak:.0} MiB (+{:.0} MiB over the inputs held){}",
+        peak - before,
+        if reset {
+            ""
+        } else {
+            " (could not reset the peak: includes the setup)"
+        }
     );
-    let ok = times[times.len() / 2] <= 3.0 && after <= 1024.0;
+    let ok = times[times.len() / 2] <= 3.0 && peak <= 1024.0 && setup_peak <= 1024.0;
     println!(
         "target ≤ 3 s and ≤ 1 GiB: {}",
         if ok { "met" } else { "NOT met" }

@@ -1,7 +1,7 @@
 //! The example figures of docs/figures.md: a Rankine vortex and a shear zone measured by the
 //! CPU engine on synthetic particle images (the TecPIV paper's test cases at a quarter of
 //! their size), a profile across the shear zone beside its exact field, and an animation of a
-//! shear-zone series.
+//! shear-zone series (three pairs).
 //!
 //! `cargo run --release --example figures -- [DIR]` (default docs/img)
 
@@ -19,7 +19,7 @@ use tecpiv::synth::{render_pair, render_series, Axis, Flow, ParticleSettings};
 use tecpiv::validate::{self, Filter, ValidationSettings};
 
 const SIZE: usize = 1024;
-const WIDTH: usize = 900;
+const WIDTH: usize = 680;
 
 /// Correlates a pair (w = 64, s = 16, window offset), validates with the normalised median
 /// test, fills by the Laplacian method and computes the derivatives.
@@ -103,7 +103,7 @@ fn main() -> tecpiv::Result<()> {
     )?;
     println!("{}", out("shear_profile.png").display());
 
-    // A series of five frames: four pairs, drawn with shared limits over frame A of each.
+    // A series of four frames: three pairs, drawn with shared limits over frame A of each.
     let frames: Vec<Image> = render_series(
         512,
         512,
@@ -116,7 +116,7 @@ fn main() -> tecpiv::Result<()> {
             axis: Axis::X,
         },
         3,
-        5,
+        4,
     )?
     .collect();
     let mut fields = Vec::new();
@@ -130,7 +130,7 @@ fn main() -> tecpiv::Result<()> {
     let settings = AnimationSettings {
         render: RenderSettings {
             show: "gmax".into(),
-            width: 560,
+            width: 420,
             ..RenderSettings::default()
         },
         delay_ms: 500,

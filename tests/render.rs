@@ -146,7 +146,7 @@ fn linear_case() -> (VectorField, Image, impl Fn(f64, f64) -> f64) {
         w,
         h,
         (0..w * h)
-            .map(|i| ((i % w) as f32 * 0.7 + (i / w) as f32 * 0.4 + ((i * 7919) % 13) as f32))
+            .map(|i| (i % w) as f32 * 0.7 + (i / w) as f32 * 0.4 + ((i * 7919) % 13) as f32)
             .collect(),
     )
     .unwrap();
@@ -504,4 +504,103 @@ fn bad_input_gives_errors() {
         .unwrap()
         .to_string();
     assert!(e.contains("/nonexistent-dir/figure.png"), "{e}");
+}
+
+#[test]
+fn command_line_render_profile_and_animate() {
+    use tecpiv::cli::{main_with_args, EXIT_FATAL, EXIT_OK};
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let flow = Flow::ShearZone {
+        centre: 160.0,
+        width: 80.0,
+        v_left: 0.0,
+        v_right: 3.0,
+        axis: Axis::X,
+    };
+    let (a, _) = render_pair(320, 240, &ParticleSettings::default(), &flow, 5);
+    tecpiv::image_io::write_image(Path::new(&p("a.png")), &a, tecpiv::image_io::BitDepth::U8)
+        .unwrap();
+    let grid = Grid::new(&GridSpec::square(32, 16), 320, 240).unwrap();
+    // Displacement only: the command computes exy itself.
+    tecpiv::output::write_field(Path::new(&p("field.nc")), &exact_field(&flow, &grid)).unwrap();
+    let code = main_with_args([
+        "tecpiv",
+        "render",
+        &p("field.nc"),
+        "--image",
+        &p("a.png"),
+        "--show",
+        "exy",
+        "-o",
+        &p("fig.png"),
+        "--size",
+        "640",
+    ]);
+    assert_eq!(code, EXIT_OK);
+    assert_eq!(read_rgb(Path::new(&p("fig.png"))).width(), 640);
+    let code = main_with_args([
+        "tecpiv",
+        "profile",
+        &p("field.nc"),
+        "--from",
+        "10,120",
+        "--to",
+        "310,120",
+        "--show",
+        "v,exy",
+        "--exact",
+        "shear:centre=160,width=80,v_left=0,v_right=3",
+        "-o",
+        &p("prof.png"),
+        "--samples",
+        "31",
+    ]);
+    assert_eq!(code, EXIT_OK);
+    let (header, rows) = read_csv(Path::new(&p("prof.csv")));
+    assert_eq!(header, ["s", "x", "y", "v", "exy", "v_exact", "exy_exact"]);
+    assert_eq!(rows.len(), 31);
+    let code = main_with_args([
+        "tecpiv",
+        "animate",
+        &p("field.nc"),
+        &p("field.nc"),
+        "-o",
+        &p("anim.png"),
+        "--show",
+        "v",
+        "--size",
+        "500",
+    ]);
+    assert_eq!(code, EXIT_OK);
+    assert!(std::fs::metadata(p("anim.png")).unwrap().len() > 1000);
+    // Bad input: a missing file, an unknown quantity, a malformed exact field.
+    for args in [
+        vec!["tecpiv", "render", "/nonexistent/field.nc", "-o", "x.png"],
+        vec![
+            "tecpiv",
+            "render",
+            &p("field.nc"),
+            "--show",
+            "speed",
+            "-o",
+            &p("x.png"),
+        ],
+        vec![
+            "tecpiv",
+            "profile",
+            &p("field.nc"),
+            "--from",
+            "0,0",
+            "--to",
+            "1,1",
+            "--exact",
+            "shear:centre=1",
+            "-o",
+            &p("x.png"),
+        ],
+    ] {
+        assert_eq!(main_with_args(args.clone()), EXIT_FATAL, "{args:?}");
+    }
+    assert!(!Path::new(&p("x.png")).exists());
 }

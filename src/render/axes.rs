@@ -63,6 +63,20 @@ pub fn label(value: f64, step: f64) -> String {
     format!("{value:.decimals$}")
 }
 
+/// `value` with `digits` significant digits, plain between 10⁻³ and 10⁵, scientific beyond.
+pub fn significant(value: f64, digits: usize) -> String {
+    if value == 0.0 || !value.is_finite() {
+        return format!("{value}");
+    }
+    let magnitude = value.abs().log10().floor();
+    if (-3.0..5.0).contains(&magnitude) {
+        let decimals = (digits as f64 - 1.0 - magnitude).max(0.0) as usize;
+        format!("{value:.decimals$}")
+    } else {
+        format!("{value:.prec$e}", prec = digits.saturating_sub(1))
+    }
+}
+
 /// A linear map from axis values to figure pixels along one side of the plot.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AxisMap {
@@ -175,5 +189,8 @@ mod tests {
         assert_eq!(label(-0.2, 0.1), "-0.2");
         assert_eq!(label(1.5e-4, 5e-5), "1.5e-4");
         assert_eq!(label(7.5, 2.5), "7.5");
+        assert_eq!(significant(0.0157452, 3), "0.0157");
+        assert_eq!(significant(-44.16, 3), "-44.2");
+        assert_eq!(significant(2.5e-6, 2), "2.5e-6");
     }
 }

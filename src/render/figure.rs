@@ -378,7 +378,7 @@ pub fn render(
             x_title: &x_title,
             y_title: &y_title,
             x_ticks: (plot.w as f32 / (5.0 * font)).max(2.0) as usize,
-            y_ticks: (plot.h as f32 / (3.0 * font)).max(2.0) as usize,
+            y_ticks: (plot.h as f32 / (4.0 * font)).max(2.0) as usize,
         },
     );
     let bar_title = if q.units.is_empty() {
@@ -491,8 +491,17 @@ fn title(
     } else {
         format!(" · engine {}", field.provenance.engine)
     };
+    let limits = if map.lo == -map.hi {
+        format!("±{}", axes::significant(map.hi, 3))
+    } else {
+        format!(
+            "{} to {}",
+            axes::significant(map.lo, 3),
+            axes::significant(map.hi, 3)
+        )
+    };
     let line2 = format!(
-        "window {}×{} px, step {}×{} px · {} vectors, {} valid{engine} · {} {}…{} · α {}",
+        "window {}×{} px, step {}×{} px · {} vectors, {} valid{engine} · {} {limits} · opacity {alpha}",
         g.window_x,
         g.window_y,
         g.step_x,
@@ -500,9 +509,6 @@ fn title(
         field.len(),
         field.valid_count(),
         map.name(),
-        axes::label(map.lo, (map.hi - map.lo) / 100.0),
-        axes::label(map.hi, (map.hi - map.lo) / 100.0),
-        alpha
     );
     (line1, line2)
 }

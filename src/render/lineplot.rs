@@ -2,7 +2,7 @@
 //! differ), sharing the horizontal axis.
 
 use super::axes::{label, nice_step, ticks, AxisMap};
-use super::canvas::{Canvas, Rgb, BLACK};
+use super::canvas::{Canvas, Rgb, BLACK, WHITE};
 use super::text::{self, Align, VAlign};
 use crate::error::{Error, Result};
 
@@ -145,7 +145,20 @@ pub fn plot(
             font,
             BLACK,
         );
-        // Legend, top right inside the panel.
+        // Legend, top right inside the panel, on a white box.
+        let legend_w = series
+            .iter()
+            .map(|s| text::width(&s.label, 0.9 * font))
+            .fold(0.0f32, f32::max)
+            + 4.6 * font;
+        let legend_h = 1.3 * font * series.len() as f32 + 0.4 * font;
+        canvas.fill_rect(
+            r - legend_w - 0.2 * font,
+            t + 0.2 * font,
+            legend_w,
+            legend_h,
+            WHITE,
+        );
         let mut ly = t + 0.9 * font;
         for s in series {
             let colour = if s.dashed { BLACK } else { MEASURED };
