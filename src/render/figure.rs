@@ -528,3 +528,36 @@ pub fn render_to_png(
     fig.canvas.write_png(path, &description)?;
     Ok(fig)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridSpec};
+
+    #[test]
+    fn scale_is_found_in_nested_settings_and_layout_keeps_the_aspect() {
+        let grid = Grid::new(&GridSpec::square(32, 16), 640, 480).unwrap();
+        let mut f = VectorField::zeros(grid);
+        assert_eq!(scale_from_provenance(&f), None);
+        f.provenance.settings = "[post.derivatives]\nscale_px_per_mm = 12.5\ndt = 60\n".into();
+        assert_eq!(scale_from_provenance(&f), Some(12.5));
+        assert_eq!(setting_from_provenance(&f, "dt"), Some(60.0));
+        let layout = Layout::new(1000, 640, 480).unwrap();
+        let p = layout.plot;
+        assert!((p.h as f64 - p.w as f64 * 0.75).abs() <= 0.5);
+        assert_eq!(
+            layout.height,
+            figure_size(
+                &f,
+                &RenderSettings {
+                    width: 1000,
+                    ..RenderSettings::default()
+                }
+            )
+            .unwrap()
+            .1
+        );
+        assert_eq!(composite(0.5, Some([255, 0, 10]), 0.6), [204, 51, 57]);
+        assert_eq!(composite(0.5, None, 0.6), [128; 3]);
+    }
+}

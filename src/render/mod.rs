@@ -5,9 +5,9 @@
 //! - [`render`] / [`render_to_png`] draw one field at output size: the image is averaged
 //!   down while it is read row by row ([`background`]), so a 50-Mpixel frame never becomes a
 //!   full-resolution canvas. [`figure`] documents exactly how each pixel's colour is made.
-//! - [`profile`] samples quantities along a segment with the same bilinear [`Sampler`] as the
+//! - [`profile()`] samples quantities along a segment with the same bilinear [`Sampler`] as the
 //!   colour map, writes them as CSV and plots them, optionally beside an exact synthetic field.
-//! - [`animate`] writes a series of fields as an animated PNG with common colour limits and
+//! - [`animate()`] writes a series of fields as an animated PNG with common colour limits and
 //!   arrow scale.
 //!
 //! Text uses DejaVu Sans, embedded (assets/fonts/, Bitstream Vera licence).
