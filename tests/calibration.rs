@@ -148,7 +148,12 @@ impl Synthetic {
     /// A pinhole camera (f = 900 px, principal point (400, 300)) 500 mm from the board
     /// centre (120, 75) mm, tilted by 0.22 rad about x and −0.15 rad about y.
     fn standard() -> Self {
-        let (f, d, a, b) = (900.0f64, 500.0f64, 0.22f64, -0.15f64);
+        Self::scaled(1.0)
+    }
+
+    /// The same view on a sensor `zoom` times finer (zoom·800 × zoom·600 px).
+    fn scaled(zoom: f64) -> Self {
+        let (f, d, a, b) = (900.0 * zoom, 500.0f64, 0.22f64, -0.15f64);
         let (ca, sa, cb, sb) = (a.cos(), a.sin(), b.cos(), b.sin());
         // R = Ry(b)·Rx(a); board x → camera x, board y (up) → camera −y (down).
         let r = [
@@ -160,7 +165,8 @@ impl Synthetic {
         let (e1, e2) = (col(0), col(1).map(|x| -x));
         let t: [f64; 3] =
             std::array::from_fn(|i| e1[i] * -120.0 + e2[i] * -75.0 + [0.0, 0.0, d][i]);
-        let k = [[f, 0.0, 400.0], [0.0, f, 300.0], [0.0, 0.0, 1.0]];
+        let (cx, cy) = (400.0 * zoom, 300.0 * zoom);
+        let k = [[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]];
         let m = [
             [e1[0], e2[0], t[0]],
             [e1[1], e2[1], t[1]],
@@ -172,10 +178,10 @@ impl Synthetic {
         });
         Synthetic {
             h: Homography(h),
-            c: [400.0, 300.0],
-            kappa: 1.5e-7,
-            width: 800,
-            height: 600,
+            c: [cx, cy],
+            kappa: 1.5e-7 / (zoom * zoom),
+            width: (800.0 * zoom) as usize,
+            height: (600.0 * zoom) as usize,
         }
     }
 
@@ -200,6 +206,11 @@ impl Synthetic {
 
     /// 9×6 inner corners of 30 mm at X = 30i, Y = 30j (Y up), paper one square around.
     fn render(&self, noise: f64, seed: u64) -> Image {
+        self.render_sampled(noise, seed, 4, 1.0)
+    }
+
+    /// `n`×`n` samples per pixel; grey levels of 0–255 times `gain`, noise σ in those units.
+    fn render_sampled(&self, noise: f64, seed: u64, n: usize, gain: f64) -> Image {
         let inv = self.h.inverse().unwrap();
         let mut rng = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
         let mut uniform = move || {
@@ -212,11 +223,11 @@ impl Synthetic {
         for y in 0..self.height {
             for x in 0..self.width {
                 let mut acc = 0.0;
-                for sy in 0..4 {
-                    for sx in 0..4 {
+                for sy in 0..n {
+                    for sx in 0..n {
                         let p = [
-                            x as f64 + (sx as f64 + 0.5) / 4.0 - 0.5,
-                            y as f64 + (sy as f64 + 0.5) / 4.0 - 0.5,
+                            x as f64 + (sx as f64 + 0.5) / n as f64 - 0.5,
+                            y as f64 + (sy as f64 + 0.5) / n as f64 - 0.5,
                         ];
                         let (dx, dy) = (p[0] - self.c[0], p[1] - self.c[1]);
                         let s = 1.0 + self.kappa * (dx * dx + dy * dy);
@@ -226,7 +237,8 @@ impl Synthetic {
                 }
                 let g = (-2.0 * uniform().max(1e-300).ln()).sqrt()
                     * (2.0 * std::f64::consts::PI * uniform()).cos();
-                data.push((acc / 16.0 + noise * g).clamp(0.0, 255.0) as f32);
+                let v = gain * acc / (n * n) as f64 + noise * g;
+                data.push(v.clamp(0.0, 255.0 * gain).round() as f32);
             }
         }
         Image::from_vec(self.width, self.height, data).unwrap()
@@ -677,4 +689,27 @@ fn command_line_calibrates_rectifies_and_reports_a_missing_board() {
         "{stderr}"
     );
     assert!(!dir.path().join("none.toml").exists());
+}
+
+#[test]
+fn dslr_sized_16_bit_board_is_found_as_precisely() {
+    // 4000×3000 px, squares of about 270 px, 16-bit values (0–65535), noise σ = 500.
+    let s = Synthetic::scaled(5.0);
+    let img = s.render_sampled(500.0, 3, 4, 257.0);
+    assert!(img.min_max().1 > 255.0);
+    let board = Board::chessboard("9x6", 30.0).unwrap();
+    let det = detect_board(&img, Path::new("dslr.tif"), &board).unwrap();
+    assert_eq!(det.corners.len(), 54);
+    let errs: Vec<f64> = det
+        .corners
+        .iter()
+        .map(|c| {
+            let t = s.pixel_of(c.world);
+            (c.pixel[0] - t[0]).hypot(c.pixel[1] - t[1])
+        })
+        .collect();
+    let rms = (errs.iter().map(|e| e * e).sum::<f64>() / 54.0).sqrt();
+    let max = errs.iter().fold(0.0f64, |a, b| a.max(*b));
+    println!("4000×3000 16-bit board: corner error rms {rms:.3} px, max {max:.3} px");
+    assert!(rms < 0.1 && max < 0.3, "rms {rms}, max {max}");
 }
