@@ -227,7 +227,7 @@ mod tests {
                 img.clone()
             };
             // Interior sample points away from the clamped border.
-            for &(x, y) in &[(5.0f32, 6.0f32), (7.3, 8.6), (10.5, 4.25)] {
+            for &(x, y) in &[(8.0f32, 7.0f32), (7.3, 8.6), (10.5, 7.25)] {
                 let expect = 3.0 * x + 2.0 * y;
                 let got = sample(&p, &data, x, y);
                 assert!(
