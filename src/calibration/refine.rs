@@ -97,12 +97,13 @@ mod tests {
     }
 
     #[test]
-    fn finds_a_corner_to_a_hundredth_of_a_pixel() {
+    fn finds_a_corner_to_a_twentieth_of_a_pixel() {
         for (cx, cy, a) in [(20.3, 19.8, 0.3), (19.62, 20.41, -0.5), (20.0, 20.0, 0.0)] {
             let img = corner_image(cx, cy, a);
             let r = refine_corner(&img, [cx + 0.8, cy - 0.6], 8.0).unwrap();
             assert!(
-                (r[0] - cx).abs() < 0.01 && (r[1] - cy).abs() < 0.01,
+                // 8×8 supersampling of a hard edge quantises the corner at about 1/16 px.
+                (r[0] - cx).abs() < 0.05 && (r[1] - cy).abs() < 0.05,
                 "{r:?} vs {cx},{cy}"
             );
         }
