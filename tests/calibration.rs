@@ -555,7 +555,10 @@ fn rectify_series_writes_every_good_frame_and_names_the_bad_one() {
 
 #[test]
 fn fisheye_charuco_photos_are_detected_with_consistent_labels() {
-    let board = Board::charuco("11x8", 8.0, 6.0, "DICT_4X4_50").unwrap();
+    // PIVlab's board has a white top-left square (legacy layout).
+    let board = Board::charuco("11x8", 8.0, 6.0, "DICT_4X4_50")
+        .unwrap()
+        .with_legacy_layout(true);
     for name in ["charuco_fisheye_01.jpg", "charuco_fisheye_02.jpg"] {
         let p = data(name);
         let img = read_image(&p).unwrap();
@@ -598,6 +601,16 @@ fn fisheye_charuco_photos_are_detected_with_consistent_labels() {
             assert_eq!(c.world, [f64::from(u) * 8.0, f64::from(8 - v) * 8.0]);
         }
         assert!(checked > 50);
+        let umin = det.corners.iter().map(|c| c.label[0]).min().unwrap();
+        let vmin = det.corners.iter().map(|c| c.label[1]).min().unwrap();
+        if name.ends_with("02.jpg") {
+            // The whole board is in view: the first inner corners are row 1, column 1.
+            assert_eq!((umin, vmin), (1, 1), "{name}");
+            // Read as a modern board, the same photo is labelled one square off.
+            let modern = Board::charuco("11x8", 8.0, 6.0, "DICT_4X4_50").unwrap();
+            let m = detect_board(&img, &p, &modern).unwrap();
+            assert_eq!(m.corners.iter().map(|c| c.label[0]).min(), Some(2));
+        }
     }
 }
 

@@ -15,13 +15,17 @@ pub enum Board {
         square_mm: f64,
     },
     /// `squares_x × squares_y` squares of `square_mm` with ArUco markers of `marker_mm` from
-    /// `dictionary` (e.g. "DICT_4X4_50") in the white squares, OpenCV layout.
+    /// `dictionary` (e.g. "DICT_4X4_50") in the white squares, numbered row by row. OpenCV's
+    /// layout has a black top-left square; `legacy` boards (OpenCV's legacy pattern, MATLAB's
+    /// and PIVlab's white origin) a white one.
     Charuco {
         squares_x: u32,
         squares_y: u32,
         square_mm: f64,
         marker_mm: f64,
         dictionary: String,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        legacy: bool,
     },
 }
 
@@ -74,7 +78,16 @@ impl Board {
             square_mm,
             marker_mm,
             dictionary: dictionary.to_string(),
+            legacy: false,
         })
+    }
+
+    /// The same ChArUco board with the legacy (white top-left square) layout or not.
+    pub fn with_legacy_layout(mut self, on: bool) -> Self {
+        if let Board::Charuco { legacy, .. } = &mut self {
+            *legacy = on;
+        }
+        self
     }
 
     pub fn square_mm(&self) -> f64 {
@@ -109,9 +122,11 @@ impl Board {
                 square_mm,
                 marker_mm,
                 dictionary,
+                legacy,
             } => format!(
-                "{squares_x}×{squares_y} ChArUco board, {square_mm} mm squares, {marker_mm} mm \
-                 {dictionary} markers"
+                "{squares_x}×{squares_y} ChArUco board{}, {square_mm} mm squares, {marker_mm} mm \
+                 {dictionary} markers",
+                if *legacy { " (legacy layout)" } else { "" }
             ),
         }
     }
@@ -130,6 +145,7 @@ impl Board {
                 square_mm,
                 marker_mm,
                 dictionary,
+                ..
             } => Board::charuco(
                 &format!("{squares_x}x{squares_y}"),
                 *square_mm,

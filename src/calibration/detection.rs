@@ -183,6 +183,7 @@ fn detect_charuco(gray: &GrayImage, path: &Path, board: &Board) -> Result<Vec<Co
         square_mm,
         marker_mm,
         dictionary,
+        legacy,
     } = board
     else {
         unreachable!("called for ChArUco boards only")
@@ -198,24 +199,68 @@ fn detect_charuco(gray: &GrayImage, path: &Path, board: &Board) -> Result<Vec<Co
     );
     let found = detect::detect_charuco_best(gray, &CharucoParams::sweep_for_board(&spec))
         .map_err(|e| no_board(path, board, e))?;
+    let offset = if *legacy {
+        legacy_offset(&found, *squares_x, *squares_y).ok_or_else(|| {
+            no_board(
+                path,
+                board,
+                "the decoded markers do not fit the legacy layout; is the board a modern one?",
+            )
+        })?
+    } else {
+        [0, 0]
+    };
     let s = *square_mm;
     let rows = i32::try_from(*squares_y).unwrap_or(i32::MAX);
     let mut corners: Vec<Corner> = found
         .corners
         .iter()
-        .filter(|c| {
-            c.grid.u >= 1
-                && c.grid.v >= 1
-                && (c.grid.u as u32) < *squares_x
-                && (c.grid.v as u32) < *squares_y
+        .map(|c| (c, [c.grid.u + offset[0], c.grid.v + offset[1]]))
+        .filter(|(_, [u, v])| {
+            *u >= 1 && *v >= 1 && (*u as u32) < *squares_x && (*v as u32) < *squares_y
         })
-        .map(|c| Corner {
+        .map(|(c, [u, v])| Corner {
             pixel: [f64::from(c.position.x), f64::from(c.position.y)],
-            world: [f64::from(c.grid.u) * s, f64::from(rows - c.grid.v) * s],
-            label: [c.grid.u, c.grid.v],
+            world: [f64::from(u) * s, f64::from(rows - v) * s],
+            label: [u, v],
         })
         .collect();
     corners.sort_by_key(|c| (c.label[1], c.label[0]));
     corners.dedup_by_key(|c| c.label);
     Ok(corners)
+}
+
+/// A legacy-layout board (white top-left square) decodes under the modern layout with its
+/// labels shifted: along each row the two layouts differ by one square, and the detector keeps
+/// the markers that agree. The IDs of the kept markers give that shift; `None` without a
+/// majority.
+fn legacy_offset(
+    found: &calib_targets::charuco::CharucoDetection,
+    squares_x: u32,
+    squares_y: u32,
+) -> Option<[i32; 2]> {
+    use calib_targets::core::Coord;
+    // Legacy numbering: white squares at even (row + column), row by row.
+    let cells: Vec<[i32; 2]> = (0..squares_y as i32)
+        .flat_map(|r| (0..squares_x as i32).map(move |c| [c, r]))
+        .filter(|[c, r]| (c + r) % 2 == 0)
+        .collect();
+    let mut votes: Vec<([i32; 2], usize)> = Vec::new();
+    for m in &found.markers {
+        let Some(cell) = cells.get(m.id as usize) else {
+            continue;
+        };
+        // The board cell the detector gave the marker: the smallest corner of its square.
+        let mapped = [(0, 0), (1, 0), (0, 1), (1, 1)]
+            .map(|(a, b)| found.alignment.apply(Coord::new(m.gc.u + a, m.gc.v + b)));
+        let bu = mapped.iter().map(|k| k.u).min()?;
+        let bv = mapped.iter().map(|k| k.v).min()?;
+        let shift = [cell[0] - bu, cell[1] - bv];
+        match votes.iter_mut().find(|(s, _)| *s == shift) {
+            Some((_, n)) => *n += 1,
+            None => votes.push((shift, 1)),
+        }
+    }
+    let (shift, n) = votes.into_iter().max_by_key(|(_, n)| *n)?;
+    (2 * n > found.markers.len()).then_some(shift)
 }

@@ -47,6 +47,9 @@ pub struct CalibrateArgs {
     /// ArUco dictionary of a ChArUco board.
     #[arg(long, default_value = "DICT_4X4_50")]
     pub dictionary: String,
+    /// ChArUco board with a white top-left square (OpenCV's legacy pattern; MATLAB, PIVlab).
+    #[arg(long, requires = "marker")]
+    pub legacy: bool,
     /// homography, poly2, poly3, poly4, homography-poly2/3/4, camera, or best.
     #[arg(long, default_value = "best", value_parser = parse_method)]
     pub method: MethodChoice,
@@ -73,7 +76,8 @@ pub struct CalibrateArgs {
 impl CalibrateArgs {
     pub fn options(&self) -> Result<CalibrateOptions> {
         let board = match self.marker {
-            Some(m) => Board::charuco(&self.board, self.square, m, &self.dictionary)?,
+            Some(m) => Board::charuco(&self.board, self.square, m, &self.dictionary)?
+                .with_legacy_layout(self.legacy),
             None => Board::chessboard(&self.board, self.square)?,
         };
         if let Some(r) = self.resolution {
