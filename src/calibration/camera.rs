@@ -197,7 +197,8 @@ pub fn rotation_vector(m: &Matrix3<f64>) -> [f64; 3] {
 
 /// The intrinsics implied by the homographies of the views (Zhang 2000, §3.1), trying weaker
 /// assumptions first: free principal point (≥ 3 views), zero skew (≥ 2), principal point at the
-/// image centre, square pixels. The first that gives a real camera is kept.
+/// image centre, square pixels. The first that gives a real camera is kept; a fronto-parallel
+/// board gives none, and a typical lens is assumed.
 fn zhang_start(hs: &[Homography], width: usize, height: usize, fix_pp: bool) -> Option<Intrinsics> {
     // Work in pixels scaled to about ±1 around the image centre, for conditioning.
     let (c0x, c0y) = ((width as f64 - 1.0) / 2.0, (height as f64 - 1.0) / 2.0);
@@ -286,7 +287,21 @@ fn zhang_start(hs: &[Homography], width: usize, height: usize, fix_pp: bool) -> 
             }
         }
     }
-    None
+    // A board facing the camera squarely fixes no focal length (only focal length over
+    // distance matters then): start from a typical lens, f = the larger image side, and let the
+    // refinement move along that valley; the standard error of fx says how little it is fixed.
+    let f = width.max(height) as f64;
+    Some(Intrinsics {
+        fx: f,
+        fy: f,
+        cx: (width as f64 - 1.0) / 2.0,
+        cy: (height as f64 - 1.0) / 2.0,
+        k1: 0.0,
+        k2: 0.0,
+        k3: 0.0,
+        p1: 0.0,
+        p2: 0.0,
+    })
 }
 
 /// Zhang's closed form: (fx, fy, cx, cy) from B = K⁻ᵀK⁻¹ (skew dropped).
@@ -633,5 +648,40 @@ mod tests {
             .back_project(&poses[0], k.project(&poses[0], [40.0, 70.0]))
             .unwrap();
         assert!((q[0] - 40.0).abs() < 1e-8 && (q[1] - 70.0).abs() < 1e-8);
+    }
+
+    #[test]
+    fn a_board_facing_the_camera_still_gives_a_usable_model() {
+        // Fronto-parallel: the focal length is not determined, the image of the plane is.
+        let k = Intrinsics {
+            cx: 319.5,
+            cy: 239.5,
+            p1: 0.0,
+            p2: 0.0,
+            ..camera()
+        };
+        let w = board();
+        let pose = Pose {
+            rotation: [0.0, 0.0, 0.02],
+            translation: [-100.0, -60.0, 450.0],
+        };
+        let pix: Vec<[f64; 2]> = w.iter().map(|&x| k.project(&pose, x)).collect();
+        let view = View {
+            world: &w,
+            pixels: &pix,
+        };
+        let opts = CameraOptions {
+            tangential: false,
+            ..CameraOptions::default()
+        };
+        let fit = calibrate(&[view], 640, 480, opts).unwrap();
+        assert!(fit.rms_px < 0.01, "rms {}", fit.rms_px);
+        // The fitted model maps the plane like the true one, also between the corners.
+        let p = [37.0, 81.0];
+        let (a, b) = (
+            fit.intrinsics.project(&fit.poses[0], p),
+            k.project(&pose, p),
+        );
+        assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 0.02, "{a:?} {b:?}");
     }
 }
