@@ -35,7 +35,9 @@ impl Roi {
             .iter()
             .map(|p| p.parse::<usize>())
             .collect::<std::result::Result<_, _>>()
-            .map_err(|_| Error::Settings(format!("ROI '{text}': expected x0,y0,x1,y1 in pixels")))?;
+            .map_err(|_| {
+                Error::Settings(format!("ROI '{text}': expected x0,y0,x1,y1 in pixels"))
+            })?;
         if nums.len() != 4 {
             return Err(Error::Settings(format!(
                 "ROI '{text}': expected four numbers x0,y0,x1,y1"
@@ -231,7 +233,10 @@ mod tests {
     #[test]
     fn window_larger_than_image_is_an_error() {
         let e = Grid::new(&GridSpec::square(128, 32), 100, 300).unwrap_err();
-        assert!(e.to_string().contains("larger than the 100×300 image"), "{e}");
+        assert!(
+            e.to_string().contains("larger than the 100×300 image"),
+            "{e}"
+        );
         let e = Grid::new(&GridSpec::square(0, 32), 100, 300).unwrap_err();
         assert!(e.to_string().contains("window size"), "{e}");
     }
