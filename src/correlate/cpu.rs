@@ -130,10 +130,9 @@ fn correlate_pair(
     let first = 2 * pair;
     let count = (ep.n_windows as usize - first).min(2);
     let mut stats = [extract_windows::WindowStats::default(); 2];
-    for j in 0..count {
+    for (j, st) in stats.iter_mut().enumerate().take(count) {
         let offset = extract_windows::offset_of(ep, offsets, first + j);
-        stats[j] =
-            extract_windows::extract_window(ep, image_a, image_b, first + j, offset, &mut s.z[j]);
+        *st = extract_windows::extract_window(ep, image_a, image_b, first + j, offset, &mut s.z[j]);
         plan.forward_transposed(&mut s.z[j], &mut s.spectra[j * n..(j + 1) * n], &mut s.fft);
     }
     // Transposed spectra: the cross spectrum sees an nx × ny plane with the axes swapped.

@@ -117,7 +117,7 @@ impl MultipassSettings {
         if self.passes.is_empty() {
             return Err(Error::Settings("multi-pass needs at least one pass".into()));
         }
-        if !(self.tolerance >= 0.0) {
+        if self.tolerance.is_nan() || self.tolerance < 0.0 {
             return Err(Error::Settings(format!(
                 "repeat tolerance {} must be ≥ 0",
                 self.tolerance

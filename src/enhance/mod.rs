@@ -34,7 +34,7 @@ impl EnhanceSettings {
 
     pub fn check(&self) -> Result<()> {
         if let Some(bg) = self.background {
-            if bg.window < 1 || !(bg.sigma > 0.0) {
+            if bg.window < 1 || bg.sigma.is_nan() || bg.sigma <= 0.0 {
                 return Err(Error::Settings(format!(
                     "background subtraction needs a window ≥ 1 px and σ > 0 (got {} px, σ = {})",
                     bg.window, bg.sigma

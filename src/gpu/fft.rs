@@ -98,7 +98,7 @@ pub fn fft2d(
     inverse: bool,
 ) -> Result<Vec<Complex32>> {
     let twiddles = Twiddles::new(ctx, nx, ny)?;
-    if data.len() % (nx * ny) != 0 {
+    if !data.len().is_multiple_of(nx * ny) {
         return Err(Error::Mismatch(format!(
             "{} values are not a whole number of {nx}×{ny} windows",
             data.len()

@@ -89,7 +89,13 @@ pub fn fit_window(
         return PeakResult::no_correlation();
     }
     let (nx, ny) = (p.nx as usize, p.ny as usize);
-    let value = |i: usize| if k % 2 == 0 { plane[i].re } else { plane[i].im };
+    let value = |i: usize| {
+        if k.is_multiple_of(2) {
+            plane[i].re
+        } else {
+            plane[i].im
+        }
+    };
     let at = |x: usize, y: usize| value(y * nx + x);
     let max_shift = p.max_shift as i32;
     let searched = |x: usize, y: usize| {
@@ -111,7 +117,7 @@ pub fn fit_window(
     let n = (nx * ny) as f64;
     let mean = sum / n;
     let std = (sum2 / n - mean * mean).max(0.0).sqrt();
-    if !(best > 0.0) || !best.is_finite() || std <= 0.0 {
+    if best <= 0.0 || !best.is_finite() || std <= 0.0 {
         return PeakResult::no_correlation();
     }
     let (px, py) = (best_i % nx, best_i / nx);
@@ -284,7 +290,7 @@ mod tests {
     #[test]
     fn gauss2d_handles_an_elliptic_tilted_peak() {
         // ln C = −(x'² / 2σ1² + y'² / 2σ2²) in axes rotated by 30°, centred at (0.2, −0.3).
-        let (x0, y0, t) = (0.2f32, -0.3f32, 0.5236f32);
+        let (x0, y0, t) = (0.2f32, -0.3f32, std::f32::consts::FRAC_PI_6);
         let mut nb = [[0.0; 3]; 3];
         for (j, row) in nb.iter_mut().enumerate() {
             for (i, v) in row.iter_mut().enumerate() {

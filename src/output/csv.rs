@@ -270,7 +270,7 @@ fn status_from(v: f64) -> Option<Status> {
 fn grid_axes(path: &Path, rows: &[Vec<f64>], cx: usize, cy: usize) -> Result<(Vec<f64>, Vec<f64>)> {
     let y0 = rows[0][cy];
     let nx = rows.iter().take_while(|r| r[cy] == y0).count();
-    if rows.len() % nx != 0 {
+    if !rows.len().is_multiple_of(nx) {
         return Err(Error::bad_image(
             path,
             format!(

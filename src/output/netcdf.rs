@@ -455,7 +455,7 @@ pub fn read_series(path: &Path) -> Result<Series> {
             .try_fold(var.data_type().size_of() as u64, |acc, d| {
                 acc.checked_mul(d.size() as u64)
             });
-        if !bytes.is_some_and(|b| b <= file_len) {
+        if bytes.is_none_or(|b| b > file_len) {
             return Err(bad(format!(
                 "variable '{}' is larger than the file",
                 var.name()
