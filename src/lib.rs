@@ -10,8 +10,12 @@
 //! 2. [`enhance`] optionally inverts, removes the background and normalises them, on the fly.
 //! 3. [`grid`] lays the interrogation windows out; it alone knows positions and counts.
 //! 4. A [`correlate::Engine`] correlates every window pair and fits the sub-pixel peak,
-//!    returning a [`field::VectorField`] with a [`field::Status`] per vector.
-//! 5. [`output`] writes the field as CSV or NetCDF (pivpy/xarray layout), atomically.
+//!    returning a [`field::VectorField`] with a [`field::Status`] per vector;
+//!    [`correlate::multipass`] refines it with window deformation.
+//! 5. [`postprocess`] validates, replaces, smooths and differentiates the field.
+//! 6. [`output`] writes the field as CSV or NetCDF (pivpy/xarray layout), atomically.
+//!
+//! [`pipeline::process_pair`] runs steps 2–5 for one pair from [`pipeline::PairSettings`].
 //!
 //! ## Conventions
 //!
@@ -34,6 +38,7 @@ pub mod accuracy;
 pub mod calibration;
 pub mod cli;
 pub mod correlate;
+pub mod cumulative;
 pub mod derivatives;
 pub mod enhance;
 pub mod error;
@@ -45,9 +50,12 @@ pub mod image;
 pub mod image_io;
 pub mod kernels_cpu;
 pub mod output;
+pub mod pipeline;
 pub mod plan;
+pub mod postprocess;
 pub mod render;
 pub mod replace;
+pub mod roi;
 pub mod smooth;
 pub mod synth;
 pub mod validate;

@@ -3,15 +3,13 @@
 use super::backend::{choose_engine, BackendArgs};
 use super::post::PostArgs;
 use super::{fatal, EXIT_OK};
-use crate::correlate::multipass::{self, Deformation, Interpolation, MultipassSettings, Pass};
-use crate::correlate::{self, CorrelationSettings, Engine, SubPixel};
-use crate::enhance::{self, Background, EnhanceSettings};
-use crate::error::{Error, Result};
-use crate::field::VectorField;
-use crate::grid::{Grid, GridSpec, Roi};
-use crate::image::Image;
+use crate::correlate::multipass::{Deformation, Interpolation, MultipassSettings, Pass};
+use crate::correlate::{CorrelationSettings, SubPixel};
+use crate::enhance::{Background, EnhanceSettings};
+use crate::error::Result;
+use crate::grid::{GridSpec, Roi};
 use crate::output::{self, Format};
-use serde::Serialize;
+use crate::pipeline::{process_pair, PairSettings};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -258,58 +256,20 @@ fn parse_background(text: &str) -> std::result::Result<Background, String> {
     })
 }
 
-/// Everything that decided a result, written into its provenance as TOML.
-#[derive(Serialize)]
-struct RunRecord<'a> {
-    grid: &'a GridSpec,
-    multipass: Option<&'a MultipassSettings>,
-    correlation: &'a CorrelationSettings,
-    enhance: &'a EnhanceSettings,
-    post: &'a super::post::PostSettings,
-}
-
-/// Enhances both frames, lays the grid, correlates and post-processes: one pair, in memory.
-pub fn process_pair(
-    engine: &dyn Engine,
-    (a, b): (&Image, &Image),
-    spec: &GridSpec,
-    passes: Option<&MultipassSettings>,
-    correlation: &CorrelationSettings,
-    enhancement: &EnhanceSettings,
-    post: &PostArgs,
-) -> Result<VectorField> {
-    let (ea, eb);
-    let (a, b) = if enhancement.is_identity() {
-        (a, b)
-    } else {
-        ea = enhance::apply(a, enhancement)?;
-        eb = enhance::apply(b, enhancement)?;
-        (&ea, &eb)
-    };
-    let mut field = match passes {
-        Some(p) => multipass::run(engine, a, b, p, correlation)?.0,
-        None => correlate::run(
-            engine,
-            a,
-            b,
-            &Grid::new(spec, a.width, a.height)?,
-            correlation,
-        )?,
-    };
-    let report = super::post::apply(post, &mut field)?;
-    if report != Default::default() {
-        eprintln!("post-processing: {report:?}");
+impl PivArgs {
+    /// The pair settings the flags describe, checked.
+    pub fn pair_settings(&self) -> Result<PairSettings> {
+        let settings = PairSettings {
+            grid: self.window.spec()?,
+            multipass: self.passes.settings(self.window.overlap, self.window.roi)?,
+            correlation: self.correlation.settings(),
+            enhance: self.enhance.settings(),
+            post: self.post.settings()?,
+            dt: self.post.dt,
+        };
+        settings.check()?;
+        Ok(settings)
     }
-    field.delta_t = post.dt;
-    let record = RunRecord {
-        grid: spec,
-        multipass: passes,
-        correlation,
-        enhance: enhancement,
-        post: &post.settings()?,
-    };
-    field.provenance.settings = toml::to_string(&record).unwrap_or_default();
-    Ok(field)
 }
 
 pub fn run(args: &PivArgs) -> i32 {
@@ -324,22 +284,9 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         Some(f) => f,
         None => Format::from_path(&args.output)?,
     };
-    let spec = args.window.spec()?;
-    let enhancement = args.enhance.settings();
-    enhancement.check()?;
-    args.post.settings()?;
+    let settings = args.pair_settings()?;
     let (a, b) = crate::image_io::read_pair(&args.frame_a, &args.frame_b)?;
-    if spec.window_x > a.width || spec.window_y > a.height {
-        return Err(Error::Settings(format!(
-            "window {}×{} is larger than the {}×{} image {}",
-            spec.window_x,
-            spec.window_y,
-            a.width,
-            a.height,
-            args.frame_a.display()
-        )));
-    }
-    let passes = args.passes.settings(args.window.overlap, args.window.roi)?;
+    settings.check_frame_size(a.width, a.height, &args.frame_a.display().to_string())?;
     let choice = choose_engine(&args.backend, args.threads)?;
     eprintln!(
         "engine: {} ({})",
@@ -347,15 +294,10 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         choice.reason
     );
     let start = Instant::now();
-    let mut field = process_pair(
-        choice.engine.as_ref(),
-        (&a, &b),
-        &spec,
-        passes.as_ref(),
-        &args.correlation.settings(),
-        &enhancement,
-        &args.post,
-    )?;
+    let (mut field, report) = process_pair(choice.engine.as_ref(), (&a, &b), &settings)?;
+    if report != Default::default() {
+        eprintln!("post-processing: {report}");
+    }
     let seconds = start.elapsed().as_secs_f64();
     field.provenance.input_files = vec![
         args.frame_a.display().to_string(),
