@@ -5,6 +5,7 @@ use crate::error::Result;
 use crate::field::VectorField;
 use crate::grid::Grid;
 use crate::image::Image;
+use crate::kernels_cpu::deform::DeformParams;
 use serde::{Deserialize, Serialize};
 
 /// How the integer correlation peak is refined to sub-pixel precision.
@@ -81,6 +82,19 @@ pub trait Engine: Send + Sync {
         settings: &CorrelationSettings,
         offsets: &[[i32; 2]],
     ) -> Result<VectorField>;
+
+    /// `image` (or its B-spline coefficients) resampled along the predictor `grid_u`/`grid_v`
+    /// as `p` says: the window deformation of multi-pass correlation, done where the engine
+    /// correlates. The default runs the CPU twin ([`crate::kernels_cpu::deform::run`]).
+    fn deform(
+        &self,
+        p: &DeformParams,
+        image: &[f32],
+        grid_u: &[f32],
+        grid_v: &[f32],
+    ) -> Result<Vec<f32>> {
+        crate::kernels_cpu::deform::run_checked(p, image, grid_u, grid_v)
+    }
 }
 
 /// One PIV pass as the settings ask: a single correlation, or with `window_offset` a first

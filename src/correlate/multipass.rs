@@ -333,13 +333,11 @@ fn refine_pass(
         }
         Deformation::SecondFrame => {
             let (_, sb) = frames.samples();
-            let mut b2 = Image::zeros(w, h);
-            deform::run(&base, sb, &predictor.u, &predictor.v, &mut b2.data);
+            let b2 = Image::from_vec(w, h, engine.deform(&base, sb, &predictor.u, &predictor.v)?)?;
             engine.correlate(frames.a, &b2, grid, correlation)?
         }
         Deformation::Symmetric => {
             let (sa, sb) = frames.samples();
-            let (mut a2, mut b2) = (Image::zeros(w, h), Image::zeros(w, h));
             let pa = DeformParams {
                 factor: -0.5,
                 ..base
@@ -348,10 +346,11 @@ fn refine_pass(
                 factor: 0.5,
                 ..base
             };
-            rayon::join(
-                || deform::run(&pa, sa, &predictor.u, &predictor.v, &mut a2.data),
-                || deform::run(&pb, sb, &predictor.u, &predictor.v, &mut b2.data),
+            let (a2, b2) = rayon::join(
+                || engine.deform(&pa, sa, &predictor.u, &predictor.v),
+                || engine.deform(&pb, sb, &predictor.u, &predictor.v),
             );
+            let (a2, b2) = (Image::from_vec(w, h, a2?)?, Image::from_vec(w, h, b2?)?);
             engine.correlate(&a2, &b2, grid, correlation)?
         }
     };

@@ -5,7 +5,7 @@ use super::buffers;
 use super::context::GpuContext;
 use super::kernels::{Kernel, Pipeline};
 use crate::error::{Error, Result};
-use crate::kernels_cpu::deform::DeformParams;
+use crate::kernels_cpu::deform::{self, DeformParams};
 use std::sync::Arc;
 
 /// The deformation kernel on one device.
@@ -22,6 +22,17 @@ impl GpuDeformer {
         })
     }
 
+    /// The largest frame (bytes) the kernel can bind whole.
+    fn frame_limit(&self) -> u64 {
+        let l = &self.ctx.limits;
+        l.max_storage_buffer_binding_size.min(l.max_buffer_size)
+    }
+
+    /// Whether a frame of `p`'s size fits the device's binding limit.
+    pub fn fits(&self, p: &DeformParams) -> bool {
+        p.width as u64 * p.height as u64 * 4 <= self.frame_limit()
+    }
+
     /// `image` (or its B-spline coefficients) resampled as `p` says; the same values as
     /// [`crate::kernels_cpu::deform::run`] up to f32 rounding. The frame is bound whole, so it
     /// must fit the device's storage-binding limit (a 50-Mpixel frame needs 200 MB).
@@ -34,25 +45,10 @@ impl GpuDeformer {
     ) -> Result<Vec<f32>> {
         let ctx = &*self.ctx;
         let n = p.width as usize * p.height as usize;
-        let cells = p.grid_nx as usize * p.grid_ny as usize;
-        if image.len() != n || grid_u.len() != cells || grid_v.len() != cells || cells == 0 {
-            return Err(Error::Mismatch(format!(
-                "deformation of a {}×{} frame on a {}×{} grid got {} pixels and {}/{} vectors",
-                p.width,
-                p.height,
-                p.grid_nx,
-                p.grid_ny,
-                image.len(),
-                grid_u.len(),
-                grid_v.len()
-            )));
-        }
+        deform::check_sizes(p, image, grid_u, grid_v)?;
         let bytes = n as u64 * 4;
-        let limit = ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(ctx.limits.max_buffer_size);
-        if bytes > limit {
+        if !self.fits(p) {
+            let limit = self.frame_limit();
             return Err(Error::Gpu(format!(
                 "a {}×{} frame ({bytes} bytes) exceeds the storage-binding limit of {limit} \
                  bytes of {}",

@@ -4,6 +4,7 @@
 
 use super::buffers;
 use super::context::{AdapterRequest, AdapterSummary, GpuContext};
+use super::deform::GpuDeformer;
 use super::fft::{Fft2dPasses, Twiddles};
 use super::kernels::Pipelines;
 use crate::correlate::params::{extract_params, field_from_peaks, peak_params};
@@ -13,16 +14,23 @@ use crate::field::VectorField;
 use crate::grid::Grid;
 use crate::image::Image;
 use crate::kernels_cpu::cross_spectrum::SpectrumParams;
+use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::kernels_cpu::extract_windows::ExtractParams;
 use crate::kernels_cpu::fft;
 use crate::kernels_cpu::peak_fit::{PeakParams, PeakResult};
 use crate::plan::{ChunkPlan, DeviceLimits};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// FFT cross-correlation on a wgpu device.
 pub struct GpuEngine {
     ctx: Arc<GpuContext>,
     pipelines: Pipelines,
+    /// Window deformation of multi-pass correlation, on the same device.
+    deformer: GpuDeformer,
+    /// Frames deformed on the device / by the CPU twin (frames beyond the binding limit).
+    deformed_on_device: AtomicUsize,
+    deformed_on_host: AtomicUsize,
     /// Caps the storage binding size the plan may use (to force chunking in tests).
     binding_limit: Option<u64>,
     /// Caps the window buffer (`None`: the plan's default budget).
@@ -40,9 +48,13 @@ impl GpuEngine {
     /// An engine on an already opened device.
     pub fn from_context(ctx: Arc<GpuContext>) -> Result<Self> {
         let pipelines = Pipelines::new(&ctx)?;
+        let deformer = GpuDeformer::new(ctx.clone())?;
         Ok(GpuEngine {
             ctx,
             pipelines,
+            deformer,
+            deformed_on_device: AtomicUsize::new(0),
+            deformed_on_host: AtomicUsize::new(0),
             binding_limit: None,
             window_budget: None,
             resources: Mutex::new(None),
@@ -67,6 +79,14 @@ impl GpuEngine {
 
     pub fn adapter(&self) -> &AdapterSummary {
         &self.ctx.adapter
+    }
+
+    /// Frames deformed so far on the device and, for frames too large to bind, on the host.
+    pub fn deformations(&self) -> (usize, usize) {
+        (
+            self.deformed_on_device.load(Ordering::Relaxed),
+            self.deformed_on_host.load(Ordering::Relaxed),
+        )
     }
 
     /// The limits the plan works with: the device's, lowered by a forced binding limit.
@@ -159,6 +179,25 @@ impl Engine for GpuEngine {
         }
         let peaks = run?;
         Ok(field_from_peaks(grid, &peaks, offsets, &self.info()))
+    }
+
+    /// On the device; a frame larger than the device can bind whole falls back to the twin.
+    fn deform(
+        &self,
+        p: &DeformParams,
+        image: &[f32],
+        grid_u: &[f32],
+        grid_v: &[f32],
+    ) -> Result<Vec<f32>> {
+        if self.deformer.fits(p) {
+            let out = self.deformer.deform(p, image, grid_u, grid_v)?;
+            self.deformed_on_device.fetch_add(1, Ordering::Relaxed);
+            Ok(out)
+        } else {
+            let out = deform::run_checked(p, image, grid_u, grid_v)?;
+            self.deformed_on_host.fetch_add(1, Ordering::Relaxed);
+            Ok(out)
+        }
     }
 }
 

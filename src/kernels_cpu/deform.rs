@@ -143,6 +143,43 @@ pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out:
     });
 }
 
+/// The buffers must match the frame and grid sizes of `p` (the kernel has no bounds logic).
+pub fn check_sizes(
+    p: &DeformParams,
+    image: &[f32],
+    grid_u: &[f32],
+    grid_v: &[f32],
+) -> crate::error::Result<()> {
+    let n = p.width as usize * p.height as usize;
+    let cells = p.grid_nx as usize * p.grid_ny as usize;
+    if image.len() != n || grid_u.len() != cells || grid_v.len() != cells || cells == 0 {
+        return Err(crate::error::Error::Mismatch(format!(
+            "deformation of a {}×{} frame on a {}×{} grid got {} pixels and {}/{} vectors",
+            p.width,
+            p.height,
+            p.grid_nx,
+            p.grid_ny,
+            image.len(),
+            grid_u.len(),
+            grid_v.len()
+        )));
+    }
+    Ok(())
+}
+
+/// [`run`] into a new frame, after [`check_sizes`].
+pub fn run_checked(
+    p: &DeformParams,
+    image: &[f32],
+    grid_u: &[f32],
+    grid_v: &[f32],
+) -> crate::error::Result<Vec<f32>> {
+    check_sizes(p, image, grid_u, grid_v)?;
+    let mut out = vec![0.0; image.len()];
+    run(p, image, grid_u, grid_v, &mut out);
+    Ok(out)
+}
+
 /// Cubic B-spline coefficients of an image (Unser's recursive prefilter, pole √3 − 2, mirror
 /// boundaries), so that B-spline sampling interpolates the pixels exactly.
 pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
