@@ -456,7 +456,7 @@ mod tests {
             "{}",
             f.u[bad]
         );
-        assert_eq!(r.derivatives.len(), derivatives::NAMES.len());
+        assert_eq!(r.derivatives.len(), crate::derivatives::NAMES.len());
         let text = r.to_string();
         assert!(
             text.contains("median rejected 1") && text.contains("1 filled"),
