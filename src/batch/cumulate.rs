@@ -1,0 +1,95 @@
+//! The series file of a batch, made afterwards from the per-pair files in time order, one at
+//! a time: either the increments alone (dims t, y, x) or, through [`crate::cumulative`], with
+//! their Eulerian and Lagrangian cumulative displacement and finite strain. A pair without a
+//! usable file enters as "no correlation" everywhere, so the cumulative fields count it as
+//! missing instead of silently bridging the gap.
+
+use super::store::Store;
+use crate::cumulative::{missing_increment, write_cumulative_series, SeriesOptions, SeriesReport};
+use crate::error::{Error, Result};
+use crate::field::VectorField;
+use crate::output::{read_field, write_series_with};
+use crate::project::{Pair, Project};
+use std::path::PathBuf;
+
+/// What building the series found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CumulateReport {
+    pub path: PathBuf,
+    /// Time steps written (pairs of the series).
+    pub frames: usize,
+    /// Pairs without a usable per-pair file, and why.
+    pub missing: Vec<(Pair, String)>,
+    /// Counts of the cumulative fields, when they were computed.
+    pub cumulative: Option<SeriesReport>,
+}
+
+/// A stand-in for a lost pair with the variables of `like` (all missing), so that every time
+/// step of the series has the same variables.
+fn stand_in(like: &VectorField) -> VectorField {
+    let mut f = missing_increment(&like.grid);
+    for e in &like.extra {
+        f.set_extra(&e.name, &e.units, &e.long_name, vec![f32::NAN; like.len()]);
+    }
+    f.delta_t = like.delta_t;
+    f
+}
+
+/// Writes `DIR/series.nc` from the per-pair files of every pair of `project`.
+pub fn cumulate(project: &Project) -> Result<CumulateReport> {
+    let store = Store::new(project);
+    let pairs = project.pairs();
+    let path = store.series_path();
+    let mut missing: Vec<(Pair, String)> = Vec::new();
+    let first = pairs.iter().find_map(|&p| {
+        let f = store.pair_path(p);
+        f.is_file().then(|| read_field(&f).ok()).flatten()
+    });
+    let Some(like) = first else {
+        return Err(Error::Settings(format!(
+            "{}: no per-pair result to make a series from in {}; run the batch first",
+            project.path.display(),
+            store.pairs_dir().display()
+        )));
+    };
+    let (times, units): (Vec<f64>, &str) = match project.dt {
+        Some(dt) => (pairs.iter().map(|p| p.b as f64 * dt).collect(), "s"),
+        None => (pairs.iter().map(|p| p.b as f64).collect(), "frame"),
+    };
+    let increments = pairs.iter().map(|&p| {
+        let f = store.pair_path(p);
+        let read = if store.is_finished(p) {
+            read_field(&f).map_err(|e| e.to_string())
+        } else {
+            Err(format!("{} is missing", f.display()))
+        };
+        Ok(match read {
+            Ok(field) => field,
+            Err(reason) => {
+                missing.push((p, reason));
+                stand_in(&like)
+            }
+        })
+    });
+    let cumulative = if project.output.cumulative {
+        let options = SeriesOptions {
+            time_units: units.into(),
+            ..SeriesOptions::default()
+        };
+        Some(write_cumulative_series(
+            &path, increments, &times, &options,
+        )?)
+    } else {
+        let mut increments = increments;
+        write_series_with(&path, &like, &times, units, |_| {
+            increments.next().expect("one increment per time")
+        })?;
+        None
+    };
+    Ok(CumulateReport {
+        path,
+        frames: pairs.len(),
+        missing,
+        cumulative,
+    })
+}

@@ -1,0 +1,48 @@
+//! `tecpiv init [PATH]`: writes the commented project template.
+
+use super::{fatal, EXIT_OK};
+use crate::error::{Error, Result};
+use crate::image_io::atomic::write_atomically;
+use crate::project::TEMPLATE;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Writes a commented project file to start from.
+#[derive(clap::Args, Debug, Clone)]
+pub struct InitArgs {
+    /// Where to write it.
+    #[arg(default_value = "tecpiv.toml")]
+    pub path: PathBuf,
+    /// Replace an existing file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn run(args: &InitArgs) -> i32 {
+    match write_template(&args.path, args.force) {
+        Ok(()) => {
+            eprintln!(
+                "{}: project template written; put the frames in frames/ beside it (or edit \
+                 [images]) and run `tecpiv run {}`",
+                args.path.display(),
+                args.path.display()
+            );
+            EXIT_OK
+        }
+        Err(e) => fatal(&e),
+    }
+}
+
+/// Writes [`TEMPLATE`] to `path`, refusing to replace a file unless `force`.
+pub fn write_template(path: &Path, force: bool) -> Result<()> {
+    if path.exists() && !force {
+        return Err(Error::Output {
+            path: path.to_path_buf(),
+            reason: "exists already; give --force to replace it".into(),
+        });
+    }
+    write_atomically(path, |w| {
+        w.write_all(TEMPLATE.as_bytes())
+            .map_err(|e| Error::io(path, e))
+    })
+}

@@ -1,0 +1,126 @@
+//! `tecpiv run project.toml [--shard K/N | --pairs A:B]` and `tecpiv cumulate project.toml`.
+
+use super::backend::{choose_engine, BackendArgs};
+use super::{fatal, EXIT_OK, EXIT_PARTIAL};
+use crate::batch::{self, parse_pairs, parse_shard, BatchOptions, Selection};
+use crate::error::Result;
+use crate::project::Project;
+use std::path::PathBuf;
+
+/// A batch over the pairs of a project file.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Project file (see `tecpiv init`).
+    pub project: PathBuf,
+    /// Run shard K of N (1 ≤ K ≤ N): the K-th of N contiguous blocks of pairs, e.g. one per
+    /// Slurm array task. The series is then made by `tecpiv cumulate`.
+    #[arg(long, value_name = "K/N", value_parser = shard, conflicts_with = "pairs")]
+    pub shard: Option<Selection>,
+    /// Run pairs A to B−1 (0-based, half-open; `A:` to the end).
+    #[arg(long, value_name = "A:B", value_parser = pairs)]
+    pub pairs: Option<Selection>,
+    #[command(flatten)]
+    pub backend: BackendArgs,
+    /// Worker threads of the CPU engine [default: one per core].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Do not write the series file at the end, even when the whole batch ran.
+    #[arg(long)]
+    pub no_series: bool,
+    /// No progress line (failures and the summary are still printed).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Builds the series file of a project from its per-pair files (after a sharded run).
+#[derive(clap::Args, Debug, Clone)]
+pub struct CumulateArgs {
+    /// Project file.
+    pub project: PathBuf,
+}
+
+fn shard(text: &str) -> std::result::Result<Selection, String> {
+    parse_shard(text).map_err(|e| e.to_string())
+}
+
+fn pairs(text: &str) -> std::result::Result<Selection, String> {
+    parse_pairs(text).map_err(|e| e.to_string())
+}
+
+pub fn run(args: &RunArgs) -> i32 {
+    match run_inner(args) {
+        Ok(code) => code,
+        Err(e) => fatal(&e),
+    }
+}
+
+fn run_inner(args: &RunArgs) -> Result<i32> {
+    let project = Project::load(&args.project)?;
+    let selection = args.shard.or(args.pairs).unwrap_or_default();
+    let total = project.pairs().len();
+    let range = selection.range(total)?;
+    let choice = choose_engine(&args.backend, args.threads)?;
+    eprintln!(
+        "{}: {} frames, {} pairs; running pairs {}..{} on {} ({})",
+        args.project.display(),
+        project.frames.len(),
+        total,
+        range.start,
+        range.end,
+        choice.engine.info().engine,
+        choice.reason
+    );
+    let options = BatchOptions {
+        selection,
+        progress: !args.quiet,
+    };
+    let report = batch::run(&project, choice.engine.as_ref(), options)?;
+    eprintln!("{}", report.summary());
+    let mut code = if report.failed.is_empty() {
+        EXIT_OK
+    } else {
+        EXIT_PARTIAL
+    };
+    let series = project.output.series && !args.no_series && selection.is_all(total);
+    if series
+        && (!report.computed.is_empty()
+            || !project.output.directory.join(batch::SERIES_NAME).is_file())
+    {
+        code = code.max(cumulate(&project)?);
+    }
+    Ok(code)
+}
+
+/// Writes the series and prints what it found; [`EXIT_PARTIAL`] when pairs were missing.
+fn cumulate(project: &Project) -> Result<i32> {
+    let r = batch::cumulate(project)?;
+    for (p, reason) in &r.missing {
+        eprintln!("tecpiv: series: pair {}-{} missing: {reason}", p.a, p.b);
+    }
+    let extra = match &r.cumulative {
+        Some(c) => format!(
+            " with cumulative fields ({} Eulerian vectors short of an increment, {} material \
+             points not followed to the end)",
+            c.eulerian_incomplete, c.lagrangian_stopped
+        ),
+        None => String::new(),
+    };
+    eprintln!(
+        "series: {} ({} time steps, {} missing){extra}",
+        r.path.display(),
+        r.frames,
+        r.missing.len()
+    );
+    Ok(if r.missing.is_empty() {
+        EXIT_OK
+    } else {
+        EXIT_PARTIAL
+    })
+}
+
+pub fn run_cumulate(args: &CumulateArgs) -> i32 {
+    match Project::load(&args.project).and_then(|p| cumulate(&p)) {
+        Ok(code) => code,
+        Err(e) => fatal(&e),
+    }
+}

@@ -1,0 +1,260 @@
+//! Project files: every key error names the key and the file; pairing; `tecpiv init` writes a
+//! template that `tecpiv run` accepts as is.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use tecpiv::image_io::{write_image, BitDepth};
+use tecpiv::project::{Pair, Pairing, Project};
+use tecpiv::synth::{render_series, Flow, ParticleSettings};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+}
+
+/// `n` frames of a uniform flow (u, v) in `dir/frames/img_<i>.tif` (unpadded numbers).
+fn write_frames(dir: &Path, n: usize, size: usize, (u, v): (f64, f64)) -> Vec<PathBuf> {
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let flow = Flow::Uniform { u, v };
+    render_series(size, size, &ParticleSettings::default(), &flow, 11, n)
+        .unwrap()
+        .enumerate()
+        .map(|(i, img)| {
+            let p = frames.join(format!("img_{i}.tif"));
+            write_image(&p, &img, BitDepth::U8).unwrap();
+            p
+        })
+        .collect()
+}
+
+const MINIMAL: &str = "[images]\nlist = [\"a.tif\", \"b.tif\", \"c.tif\"]\n[piv]\nwindow = 32\n";
+
+fn parse(text: &str) -> Result<Project, String> {
+    Project::parse(text, Path::new("/data/exp1/project.toml")).map_err(|e| e.to_string())
+}
+
+#[test]
+fn errors_name_the_key_and_the_file() {
+    let cases: &[(&str, &str)] = &[
+        ("[piv]\nwindw = 64\n", "piv.windw"),
+        ("[piv]\nwindow = \"big\"\n", "piv.window"),
+        ("[piv]\nwindow = 64\nstep = 0\n", "piv.step"),
+        ("[piv]\nwindow = [64, 0]\n", "piv.window"),
+        ("[piv]\nwindow = 64\noverlap = 150\n", "piv.overlap"),
+        (
+            "[piv]\nwindow = 64\nstep = 16\noverlap = 50\n",
+            "piv.overlap",
+        ),
+        ("[piv]\nwindow = 64\nroi = [10, 0, 5, 20]\n", "piv.roi"),
+        ("[piv]\nwindow = 64\nsubpixel = \"cubic\"\n", "piv.subpixel"),
+        ("[piv]\npasses = [64, 0]\n", "piv.passes"),
+        ("[piv]\nstep = 8\n", "piv.window"),
+        (
+            "[piv]\nwindow = 32\n[pairing]\nmode = \"sideways\"\n",
+            "pairing.mode",
+        ),
+        (
+            "[piv]\nwindow = 32\n[pairing]\nmode = \"reference\"\nreference = 99\n",
+            "pairing.reference",
+        ),
+        (
+            "[piv]\nwindow = 32\n[pairing]\nmode = \"reference\"\n",
+            "pairing.reference",
+        ),
+        ("[piv]\nwindow = 32\n[pairing]\nskip = -1\n", "pairing.skip"),
+        (
+            "[piv]\nwindow = 32\n[output]\nformat = \"xls\"\n",
+            "output.format",
+        ),
+        (
+            "[piv]\nwindow = 32\n[output]\nformat = \"vtk\"\nseries = true\n",
+            "output.format",
+        ),
+        (
+            "[piv]\nwindow = 32\n[output]\nseriess = true\n",
+            "output.seriess",
+        ),
+        (
+            "[piv]\nwindow = 32\n[output]\ncumulative = \"yes\"\n",
+            "output.cumulative",
+        ),
+        ("dt = -1.0\n[piv]\nwindow = 32\n", "dt"),
+        ("colour = 1\n[piv]\nwindow = 32\n", "colour"),
+        (
+            "[piv]\nwindow = 32\n[[filters]]\nfilter = \"normalised_median\"\nthreshhold = 2.0\n",
+            "filters.threshhold",
+        ),
+        (
+            "[piv]\nwindow = 32\n[[filters]]\nfilter = \"magic\"\n",
+            "filters",
+        ),
+        (
+            "[piv]\nwindow = 32\n[replacement]\nmethod = \"magic\"\n",
+            "replacement",
+        ),
+        (
+            "[piv]\nwindow = 32\n[enhance]\nbackground = { window = 100, sigmaa = 10.0 }\n",
+            "sigmaa",
+        ),
+        (
+            "[piv]\nwindow = 32\n[enhance]\ninvert = 1\n",
+            "enhance.invert",
+        ),
+        (
+            "[piv]\nwindow = 32\n[derivatives]\nscale_px_per_mm = 0.0\n",
+            "derivatives.scale_px_per_mm",
+        ),
+        (
+            "[piv]\nwindow = 32\n[calibration]\nfile = \"c.toml\"\nrectfy = true\n",
+            "calibration.rectfy",
+        ),
+    ];
+    for (body, key) in cases {
+        let text = format!("[images]\nlist = [\"a.tif\", \"b.tif\"]\n{body}");
+        let e = parse(&text).expect_err(body);
+        assert!(
+            e.contains(&format!("`{key}`")) || e.contains(key),
+            "{body:?}: {e}"
+        );
+        assert!(e.contains("/data/exp1/project.toml"), "{body:?}: {e}");
+    }
+    // Missing sections and images name their key too.
+    let e = parse("[piv]\nwindow = 32\n").unwrap_err();
+    assert!(e.contains("images"), "{e}");
+    let e = parse("[images]\nlist = [\"a.tif\", \"b.tif\"]\n").unwrap_err();
+    assert!(e.contains("piv"), "{e}");
+    let e = parse("[images]\nlist = [\"a.tif\"]\n[piv]\nwindow = 32\n").unwrap_err();
+    assert!(e.contains("`images`") && e.contains("at least 2"), "{e}");
+    // Cumulative sums need a chain of pairs.
+    let e = parse(
+        "[images]\nlist = [\"a\", \"b\", \"c\"]\n[pairing]\nmode = \"reference\"\nreference = 0\n\
+         [piv]\nwindow = 32\n[output]\ncumulative = true\n",
+    )
+    .unwrap_err();
+    assert!(e.contains("output.cumulative"), "{e}");
+}
+
+#[test]
+fn minimal_project_resolves_paths_and_defaults() {
+    let p = parse(MINIMAL).unwrap();
+    assert_eq!(p.frames[0], Path::new("/data/exp1/a.tif"));
+    assert_eq!(p.output.directory, Path::new("/data/exp1/results"));
+    assert_eq!(p.settings.grid.window_x, 32);
+    assert_eq!(
+        p.settings.grid.step_x, 8,
+        "default step: a quarter of the window"
+    );
+    assert_eq!(p.pairing, Pairing::Consecutive { skip: 0 });
+    assert_eq!(p.pairs(), vec![Pair { a: 0, b: 1 }, Pair { a: 1, b: 2 }]);
+    assert!(p.settings.multipass.is_none());
+    // Multi-pass: the grid is the last pass.
+    let p = parse("[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, [32, 8]]\noverlap = 50\n")
+        .unwrap();
+    let m = p.settings.multipass.unwrap();
+    assert_eq!(m.passes[0].step, (32, 32));
+    assert_eq!(m.passes[1].window, (32, 32));
+    assert_eq!((p.settings.grid.window_x, p.settings.grid.step_x), (32, 8));
+}
+
+#[test]
+fn pairings_skip_and_reference() {
+    let list: Vec<String> = (0..7).map(|i| format!("\"f{i}.tif\"")).collect();
+    let head = format!(
+        "[images]\nlist = [{}]\n[piv]\nwindow = 32\n",
+        list.join(", ")
+    );
+    let p = parse(&format!("{head}[pairing]\nskip = 1\n")).unwrap();
+    let ab: Vec<(usize, usize)> = p.pairs().iter().map(|p| (p.a, p.b)).collect();
+    assert_eq!(ab, [(0, 2), (2, 4), (4, 6)]);
+    let p = parse(&format!(
+        "dt = 0.5\n{head}[pairing]\nmode = \"reference\"\nreference = 4\n"
+    ))
+    .unwrap();
+    let ab: Vec<(usize, usize)> = p.pairs().iter().map(|p| (p.a, p.b)).collect();
+    assert_eq!(ab, [(4, 5), (4, 6)]);
+    assert_eq!(p.pair_dt(p.pairs()[1]), Some(1.0));
+    assert_eq!(p.pair_settings(p.pairs()[1]).dt, Some(1.0));
+    let p = parse(&format!(
+        "{head}[pairing]\nmode = \"reference\"\nreference = 0\nskip = 2\n"
+    ))
+    .unwrap();
+    let ab: Vec<(usize, usize)> = p.pairs().iter().map(|p| (p.a, p.b)).collect();
+    assert_eq!(ab, [(0, 3), (0, 6)]);
+}
+
+#[test]
+fn glob_sorts_frames_naturally() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = write_frames(dir.path(), 12, 64, (0.5, 0.0));
+    let path = dir.path().join("p.toml");
+    std::fs::write(
+        &path,
+        "[images]\nglob = \"frames/img_*.tif\"\n[piv]\nwindow = 32\n",
+    )
+    .unwrap();
+    let p = Project::load(&path).unwrap();
+    assert_eq!(p.frames.len(), 12);
+    for (got, want) in p.frames.iter().zip(&frames) {
+        assert_eq!(got.canonicalize().unwrap(), want.canonicalize().unwrap());
+    }
+    std::fs::write(
+        &path,
+        "[images]\nglob = \"nothing/*.tif\"\n[piv]\nwindow = 32\n",
+    )
+    .unwrap();
+    let e = Project::load(&path).unwrap_err().to_string();
+    assert!(e.contains("images.glob") && e.contains("p.toml"), "{e}");
+}
+
+#[test]
+fn init_template_runs_as_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = dir.path().join("tecpiv.toml");
+    let out = bin().arg("init").arg(&project).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A second init does not overwrite the file.
+    let again = bin().arg("init").arg(&project).output().unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    let (u, v) = (1.3, -0.7);
+    write_frames(dir.path(), 4, 192, (u, v));
+    let out = bin()
+        .args(["run", "--backend", "cpu", "--threads", "1"])
+        .arg(&project)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let results = dir.path().join("results");
+    for (a, b) in [(0, 1), (1, 2), (2, 3)] {
+        let f = results.join(format!("pairs/pair_{a:05}_{b:05}.nc"));
+        let field = tecpiv::output::read_field(&f).unwrap();
+        // The template's settings measure the exact uniform displacement.
+        for k in 0..field.len() {
+            assert!(
+                (field.u[k] as f64 - u).abs() < 0.1,
+                "{f:?} u[{k}] = {}",
+                field.u[k]
+            );
+            assert!(
+                (field.v[k] as f64 - v).abs() < 0.1,
+                "{f:?} v[{k}] = {}",
+                field.v[k]
+            );
+        }
+    }
+    // The series with cumulative fields: three steps, the Eulerian sum after each.
+    let series = tecpiv::output::read_series(&results.join("series.nc")).unwrap();
+    assert_eq!(series.fields.len(), 3);
+    let last = &series.fields[2];
+    let u_eul = last.extra("u_eul").unwrap();
+    let mid = last.len() / 2;
+    assert!(
+        (u_eul.values[mid] as f64 - 3.0 * u).abs() < 0.3,
+        "{}",
+        u_eul.values[mid]
+    );
+}
