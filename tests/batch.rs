@@ -1,0 +1,298 @@
+//! `tecpiv run` as a batch: a corrupt frame fails only its pairs; a killed run resumes without
+//! recomputing finished pairs and ends byte-identical to an uninterrupted run; shards together
+//! make the same files as one whole run.
+
+use std::collections::BTreeMap;
+use std::os::unix::fs::MetadataExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use tecpiv::image_io::{write_image, BitDepth};
+use tecpiv::synth::{render_series, Flow, ParticleSettings};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+}
+
+/// `n` frames of a uniform flow in `dir/frames/f<i>.tif`.
+fn write_frames(dir: &Path, n: usize, size: usize) -> Vec<PathBuf> {
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let flow = Flow::Uniform { u: 1.25, v: -0.5 };
+    render_series(size, size, &ParticleSettings::default(), &flow, 5, n)
+        .unwrap()
+        .enumerate()
+        .map(|(i, img)| {
+            let p = frames.join(format!("f{i:03}.tif"));
+            write_image(&p, &img, BitDepth::U8).unwrap();
+            p
+        })
+        .collect()
+}
+
+/// A project `name` over the frames in `dir/frames`, results in `dir/<out>`.
+fn write_project(dir: &Path, name: &str, out: &str, piv: &str) -> PathBuf {
+    let path = dir.join(name);
+    let text = format!(
+        "dt = 2.0\n[images]\nglob = \"frames/*.tif\"\n[piv]\n{piv}\n\
+         [[filters]]\nfilter = \"normalised_median\"\n[replacement]\nmethod = \"laplacian\"\n\
+         [output]\ndirectory = \"{out}\"\nseries = true\ncumulative = true\n"
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn run(args: &[&str], project: &Path) -> Output {
+    bin()
+        .args(["run", "--backend", "cpu", "--threads", "1"])
+        .args(args)
+        .arg(project)
+        .output()
+        .unwrap()
+}
+
+/// Every file under `dir` (relative name → bytes).
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn pair_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("pairs"))
+        .map(|r| r.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    v.retain(|p| {
+        let n = p.file_name().unwrap().to_string_lossy();
+        n.starts_with("pair_") && n.ends_with(".nc")
+    });
+    v.sort();
+    v
+}
+
+fn assert_same_files(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(
+        fa.keys().collect::<Vec<_>>(),
+        fb.keys().collect::<Vec<_>>(),
+        "file lists differ"
+    );
+    for (name, bytes) in &fa {
+        assert!(bytes == &fb[name], "{name} differs between {a:?} and {b:?}");
+    }
+}
+
+#[test]
+fn corrupt_frame_fails_only_its_pairs() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = write_frames(dir.path(), 6, 128);
+    // Truncate frame 3 to half its length: a TIFF whose strips end early.
+    let bytes = std::fs::read(&frames[3]).unwrap();
+    std::fs::write(&frames[3], &bytes[..bytes.len() / 2]).unwrap();
+    let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
+    let out = run(&[], &project);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("f003.tif"),
+        "the bad frame is named: {stderr}"
+    );
+    assert!(
+        stderr.contains("failed pair 2-3") && stderr.contains("failed pair 3-4"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("3 computed") && stderr.contains("2 failed"),
+        "{stderr}"
+    );
+    let results = dir.path().join("out");
+    let written: Vec<String> = pair_files(&results)
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        written,
+        [
+            "pair_00000_00001.nc",
+            "pair_00001_00002.nc",
+            "pair_00004_00005.nc"
+        ]
+    );
+    for p in pair_files(&results) {
+        let f = tecpiv::output::read_field(&p).unwrap();
+        let mid = f.len() / 2;
+        assert!((f.u[mid] - 1.25).abs() < 0.1 && (f.v[mid] + 0.5).abs() < 0.1);
+        assert_eq!(f.delta_t, Some(2.0));
+    }
+    // The series has all five pairs, the lost ones as missing everywhere.
+    let series = tecpiv::output::read_series(&results.join("series.nc")).unwrap();
+    assert_eq!(series.times, [2.0, 4.0, 6.0, 8.0, 10.0]);
+    assert!(series.fields[2].u.iter().all(|u| u.is_nan()));
+    assert!(series.fields[4].u.iter().all(|u| u.is_finite()));
+    // A rerun skips the three finished pairs and fails the same two again.
+    let again = run(&[], &project);
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("0 computed") && stderr.contains("3 already finished"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn killed_run_resumes_to_identical_results_without_recomputing() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 24;
+    write_frames(dir.path(), n, 256);
+    // Multi-pass pairs take long enough to kill the run between them.
+    let piv = "passes = [64, 32, 16]\noverlap = 75";
+    let whole = write_project(dir.path(), "whole.toml", "whole", piv);
+    let killed = write_project(dir.path(), "killed.toml", "killed", piv);
+
+    let mut child = bin()
+        .args(["run", "--backend", "cpu", "--threads", "1", "-q"])
+        .arg(&killed)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let out_killed = dir.path().join("killed");
+    let t0 = Instant::now();
+    while pair_files(&out_killed).len() < 3 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it was killed"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(300));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before: Vec<(PathBuf, u64, i64, i64)> = pair_files(&out_killed)
+        .into_iter()
+        .map(|p| {
+            let m = std::fs::metadata(&p).unwrap();
+            (p, m.ino(), m.mtime(), m.mtime_nsec())
+        })
+        .collect();
+    let done = before.len();
+    assert!(
+        done >= 3 && done < n - 1,
+        "killed half way: {done} of {} pairs",
+        n - 1
+    );
+    eprintln!("killed after {done} of {} pairs", n - 1);
+    assert!(!out_killed.join("series.nc").exists());
+
+    let resumed = run(&[], &killed);
+    let stderr = String::from_utf8_lossy(&resumed.stderr);
+    assert_eq!(resumed.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{} computed", n - 1 - done))
+            && stderr.contains(&format!("{done} already finished")),
+        "{stderr}"
+    );
+    for (p, ino, mtime, nsec) in &before {
+        let m = std::fs::metadata(p).unwrap();
+        assert_eq!(
+            (m.ino(), m.mtime(), m.mtime_nsec()),
+            (*ino, *mtime, *nsec),
+            "{p:?} was rewritten"
+        );
+    }
+
+    let out = run(&[], &whole);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_files(&dir.path().join("whole"), &out_killed);
+    // No temporary is left behind.
+    assert!(files(&out_killed).keys().all(|k| !k.ends_with(".tmp")));
+}
+
+#[test]
+fn shards_together_equal_one_whole_run() {
+    let dir = tempfile::tempdir().unwrap();
+    write_frames(dir.path(), 11, 128);
+    let piv = "window = 32\nstep = 16";
+    let whole = write_project(dir.path(), "whole.toml", "whole", piv);
+    let sharded = write_project(dir.path(), "sharded.toml", "sharded", piv);
+    assert_eq!(run(&[], &whole).status.code(), Some(0));
+    let mut seen = 0;
+    for k in 1..=3 {
+        let out = run(&["--shard", &format!("{k}/3")], &sharded);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        // 10 pairs in blocks of 3, 3, 4; no shard writes the series.
+        let expect = [3, 3, 4][k - 1];
+        assert!(stderr.contains(&format!("{expect} computed")), "{stderr}");
+        seen += expect;
+        assert_eq!(pair_files(&dir.path().join("sharded")).len(), seen);
+        assert!(!dir.path().join("sharded/series.nc").exists());
+    }
+    let out = bin().arg("cumulate").arg(&sharded).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_files(&dir.path().join("whole"), &dir.path().join("sharded"));
+
+    // --pairs takes a half-open range of the same list; finished pairs are skipped.
+    let out = run(&["--pairs", "2:5"], &sharded);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("3 pairs selected") && stderr.contains("3 already finished"),
+        "{stderr}"
+    );
+    let out = run(&["--pairs", "5:99"], &sharded);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn changed_settings_do_not_mix_with_old_results() {
+    let dir = tempfile::tempdir().unwrap();
+    write_frames(dir.path(), 3, 96);
+    let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
+    assert_eq!(run(&[], &project).status.code(), Some(0));
+    let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 8");
+    let out = run(&[], &project);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("batch.toml") && stderr.contains("other settings"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_stale_temporary_is_never_taken_for_a_result() {
+    let dir = tempfile::tempdir().unwrap();
+    write_frames(dir.path(), 3, 96);
+    let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
+    // What a run killed while writing pair 0-1 leaves: a partial file under a temporary name.
+    let pairs = dir.path().join("out/pairs");
+    std::fs::create_dir_all(&pairs).unwrap();
+    let tmp = pairs.join(".pair_00000_00001.nc.99999.0.tmp");
+    std::fs::write(&tmp, b"CDF\x01 partial").unwrap();
+    let out = run(&[], &project);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("2 computed"), "{stderr}");
+    assert!(!tmp.exists());
+    tecpiv::output::read_field(&pairs.join("pair_00000_00001.nc")).unwrap();
+}
