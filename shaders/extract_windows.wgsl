@@ -1,7 +1,8 @@
 // Cuts window pairs out of frames A and B, subtracts each window's mean and packs them as one
 // complex plane z = a + i·b (twin: src/kernels_cpu/extract_windows.rs). With `use_offsets`,
 // frame B's window `local` is shifted by `offsets[local]` pixels; the host guarantees every
-// shifted window lies inside the band.
+// shifted window lies inside the band. Each window is written into the top-left corner of a
+// plane of plane_x × plane_y (twice the window for linear correlation) whose rest is zero.
 //
 // One workgroup per window: the sums are reduced in workgroup memory, first for the means, then
 // for the variances about them (two passes, so f32 keeps its precision).
@@ -19,6 +20,11 @@ struct ExtractParams {
     first_window: u32,
     n_windows: u32,
     use_offsets: u32,
+    // 0: the window size.
+    plane_x: u32,
+    plane_y: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 struct WindowStats {
@@ -82,12 +88,19 @@ fn main(
     }
     let mean = reduce(t, sum) / f32(size);
 
-    let out = local * size;
+    let px = max(params.plane_x, wx);
+    let py = max(params.plane_y, params.window_y);
+    let out = local * px * py;
     var ss = vec2<f32>(0.0, 0.0);
-    for (var i = t; i < size; i += THREADS) {
-        let p = top + (i / wx) * params.image_width + i % wx;
-        let d = vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]) - mean;
-        ss += d * d;
+    for (var i = t; i < px * py; i += THREADS) {
+        let r = i / px;
+        let c = i % px;
+        var d = vec2<f32>(0.0, 0.0);
+        if (r < params.window_y && c < wx) {
+            let p = top + r * params.image_width + c;
+            d = vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]) - mean;
+            ss += d * d;
+        }
         windows[out + i] = d;
     }
     let var_ab = reduce(t, ss) / f32(size);

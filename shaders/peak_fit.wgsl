@@ -15,8 +15,9 @@ struct PeakParams {
     subpixel: u32,
     exclusion: u32,
     max_shift: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // Window size behind each plane (linear correlation: half the plane); 0: the plane size.
+    window_x: u32,
+    window_y: u32,
 }
 
 struct WindowStats {
@@ -194,10 +195,10 @@ fn gauss2d(nb: array<array<f32, 3>, 3>) -> vec3<f32> {
     return vec3<f32>(0.0, 0.0, 0.0);
 }
 
-// Expected overlap of the two windows at shift s along an axis of n samples: fewer pixel pairs
-// overlap at larger shifts, which would tilt the peak toward zero shift.
+// Expected overlap of the two windows at shift s along an axis of n window pixels, at least one
+// pixel: fewer pixel pairs overlap at larger shifts, which would tilt the peak toward zero shift.
 fn overlap(s: i32, n: u32) -> f32 {
-    return 1.0 - f32(abs(s)) / f32(n);
+    return max(1.0 - f32(abs(s)) / f32(n), 1.0 / f32(n));
 }
 
 fn no_correlation() -> PeakResult {
@@ -298,12 +299,14 @@ fn main(
     // 3×3 neighbourhood of the peak, wrapping circularly, divided by the overlap.
     let sx = shift_of(px, nx);
     let sy = shift_of(py, ny);
+    let wx = select(params.window_x, nx, params.window_x == 0u);
+    let wy_n = select(params.window_y, ny, params.window_y == 0u);
     var nb: array<array<f32, 3>, 3>;
     for (var j = 0u; j < 3u; j++) {
-        let wy = overlap(sy + i32(j) - 1, ny);
+        let wy = overlap(sy + i32(j) - 1, wy_n);
         for (var i = 0u; i < 3u; i++) {
             let c = at((px + nx + i - 1u) % nx, (py + ny + j - 1u) % ny);
-            nb[j][i] = c / (wy * overlap(sx + i32(i) - 1, nx));
+            nb[j][i] = c / (wy * overlap(sx + i32(i) - 1, wx));
         }
     }
     var sub = gauss3(nb);

@@ -2,8 +2,10 @@
 //! exact synthetic flows, and statistics of sub-pixel estimates.
 
 use tecpiv::accuracy::{compare, one_window_border};
-use tecpiv::correlate::cpu::{correlation_plane, CpuEngine};
-use tecpiv::correlate::reference::{direct_correlation, ReferenceEngine};
+use tecpiv::correlate::cpu::{correlation_plane, linear_correlation_plane, CpuEngine};
+use tecpiv::correlate::reference::{
+    direct_correlation, direct_linear_correlation, ReferenceEngine,
+};
 use tecpiv::correlate::{CorrelationSettings, Engine, SubPixel};
 use tecpiv::field::Status;
 use tecpiv::grid::{Grid, GridSpec};
@@ -301,4 +303,93 @@ fn thread_count_does_not_change_results() {
         .unwrap();
     assert_eq!(one.u, two.u);
     assert_eq!(one.v, two.v);
+}
+
+#[test]
+fn linear_fft_plane_equals_direct_linear_correlation_on_random_windows() {
+    let mut seed = 7;
+    for &(nx, ny) in &[(16usize, 16usize), (32, 16), (8, 24), (17, 12)] {
+        for _ in 0..3 {
+            let a: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
+            let b: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
+            let fft = linear_correlation_plane(&a, &b, nx, ny);
+            let direct = direct_linear_correlation(&a, &b, nx, ny);
+            assert_eq!(
+                fft.len(),
+                4 * nx * ny,
+                "{nx}×{ny}: plane of twice the window"
+            );
+            let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = fft
+                .iter()
+                .zip(&direct)
+                .map(|(&f, &d)| (f as f64 - d).abs() / scale)
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-4, "{nx}×{ny}: relative difference {worst}");
+            // No wrap-around: the linear plane differs from the circular one.
+            let circular = direct_correlation(&a, &b, nx, ny);
+            assert!((circular[1] - direct[1]).abs() > 1e-3 * scale);
+        }
+    }
+}
+
+#[test]
+fn linear_fft_engine_equals_linear_reference_engine() {
+    let flow = Flow::Uniform { u: 3.41, v: -1.73 };
+    let (a, b) = render_pair(112, 96, &ParticleSettings::default(), &flow, 5);
+    let grid = Grid::new(&GridSpec::square(16, 16), a.width, a.height).unwrap();
+    for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
+        let s = CorrelationSettings {
+            linear: true,
+            ..settings(subpixel)
+        };
+        let fast = CpuEngine::new().correlate(&a, &b, &grid, &s).unwrap();
+        let slow = ReferenceEngine.correlate(&a, &b, &grid, &s).unwrap();
+        assert_eq!(fast.status, slow.status);
+        for k in 0..fast.len() {
+            assert!(
+                (fast.u[k] - slow.u[k]).abs() < 1e-3 && (fast.v[k] - slow.v[k]).abs() < 1e-3,
+                "{subpixel:?} window {k}: ({}, {}) vs ({}, {})",
+                fast.u[k],
+                fast.v[k],
+                slow.u[k],
+                slow.v[k]
+            );
+            assert!((fast.snr[k] - slow.snr[k]).abs() < 1e-3 * slow.snr[k]);
+        }
+    }
+}
+
+/// Largest |bias| and RMS per component of one pass on a uniform shift over a 512² pair.
+fn uniform_error_at(u: f64, v: f64, window: usize, settings: &CorrelationSettings) -> (f64, f64) {
+    let flow = Flow::Uniform { u, v };
+    let (a, b) = render_pair(512, 512, &ParticleSettings::default(), &flow, 77);
+    let grid = Grid::new(&GridSpec::square(window, window / 2), a.width, a.height).unwrap();
+    let field = CpuEngine::new().correlate(&a, &b, &grid, settings).unwrap();
+    let e = compare(&field, &exact_field(&flow, &grid), 0);
+    assert_eq!(e.invalid, 0);
+    (e.mean_u.abs().max(e.mean_v.abs()), e.rms_u.max(e.rms_v))
+}
+
+#[test]
+fn linear_correlation_recovers_non_integer_shifts_different_in_u_and_v() {
+    let linear = CorrelationSettings {
+        linear: true,
+        ..CorrelationSettings::default()
+    };
+    for &(u, v) in &[(2.63, -1.37), (-0.41, 0.18)] {
+        let (bias, rms) = uniform_error_at(u, v, 32, &linear);
+        println!("linear w=32 u={u} v={v}: |bias| {bias:.4}, RMS {rms:.4} px");
+        assert!(bias <= 0.02 && rms <= 0.05, "u={u} v={v}: {bias} {rms}");
+    }
+    // Beyond half a window in u: outside the circular plane, inside the linear one.
+    let (u, v) = (35.3, -6.6);
+    let (bias, rms) = uniform_error_at(u, v, 64, &linear);
+    let (_, circular_rms) = uniform_error_at(u, v, 64, &CorrelationSettings::default());
+    println!("w=64 u={u} v={v}: linear |bias| {bias:.4}, RMS {rms:.4} px; circular RMS {circular_rms:.2} px");
+    assert!(bias <= 0.05 && rms <= 0.1, "linear: {bias} {rms}");
+    assert!(
+        circular_rms > 5.0,
+        "circular correlation cannot see {u} px in 64"
+    );
 }

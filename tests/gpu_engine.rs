@@ -265,3 +265,60 @@ fn bad_inputs_are_typed_errors() {
         .unwrap();
     assert!(f.status.iter().all(|s| *s == Status::NoCorrelation));
 }
+
+#[test]
+fn linear_correlation_equals_cpu_whole_and_chunked() {
+    let Some(ctx) = gpu_common::context("linear_correlation_equals_cpu_whole_and_chunked") else {
+        return;
+    };
+    let cpu = CpuEngine::new();
+    for (w, s) in [(32usize, 16usize), (64, 32)] {
+        // A uniform shift of 0.3 w in u, beyond the quarter window circular correlation
+        // handles in one pass.
+        let flow = Flow::Uniform {
+            u: 0.3 * w as f64 + 0.57,
+            v: -2.61,
+        };
+        let (a, b) = pair(208, 160, &flow, 40, 13);
+        let grid = Grid::new(&GridSpec::square(w, s), a.width, a.height).unwrap();
+        for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
+            let settings = CorrelationSettings {
+                subpixel,
+                linear: true,
+                ..CorrelationSettings::default()
+            };
+            let c = cpu.correlate(&a, &b, &grid, &settings).unwrap();
+            let what = format!("linear w={w} {subpixel:?}");
+            let whole = engine(&ctx);
+            let g = whole.correlate(&a, &b, &grid, &settings).unwrap();
+            let worst = assert_same(&g, &c, 1e-3, &what);
+            // A binding limit of a few windows' planes forces several chunks.
+            let limit = 6 * (4 * w * w * 8) as u64;
+            let chunked = engine(&ctx).with_binding_limit(limit);
+            let plan = chunked.plan_for(&grid, &settings).unwrap();
+            assert!(
+                plan.chunks.len() >= 4,
+                "{what}: {} chunks",
+                plan.chunks.len()
+            );
+            assert!(plan.largest_binding() <= limit, "{what}");
+            let gc = chunked.correlate(&a, &b, &grid, &settings).unwrap();
+            assert_same(&gc, &c, 1e-3, &format!("{what} chunked"));
+            let rms = rms_error(&g, &flow);
+            println!(
+                "{what}: max |gpu − cpu| = {worst:.2e} px, {} chunks when limited, rms {rms:.3} px",
+                plan.chunks.len()
+            );
+            assert!(rms < 0.1, "{what}: rms {rms}");
+        }
+    }
+    // 256-px windows would need 512-px planes, beyond the GPU FFT: a settings error.
+    let grid = Grid::new(&GridSpec::square(256, 128), 512, 512).unwrap();
+    let linear = CorrelationSettings {
+        linear: true,
+        ..CorrelationSettings::default()
+    };
+    let e = engine(&ctx).plan_for(&grid, &linear).unwrap_err();
+    assert!(matches!(e, tecpiv::Error::Settings(_)), "{e}");
+    assert!(engine(&ctx).plan(&grid).is_ok());
+}

@@ -244,7 +244,8 @@ fn peak_fit_matches_twin() {
                     subpixel,
                     exclusion: 2,
                     max_shift,
-                    _pad: [0; 2],
+                    window_x: 0,
+                    window_y: 0,
                 };
                 let params = buffers::uniform(&ctx, "params", &p);
                 let pl = buffers::storage_init(&ctx, "planes", &planes);

@@ -170,6 +170,10 @@ pub struct CorrelationArgs {
     /// displacements beyond about a tenth of the window.
     #[arg(long)]
     pub window_offset: bool,
+    /// Linear (zero-padded) correlation instead of circular: no particle pairs wrap around the
+    /// window, shifts up to a whole window are seen; about four times the cost.
+    #[arg(long)]
+    pub linear: bool,
 }
 
 /// Enhancement of both frames before correlation (off by default, never stored).
@@ -215,6 +219,7 @@ impl CorrelationArgs {
             peak_exclusion: self.peak_exclusion,
             window_offset: self.window_offset,
             max_shift: 0,
+            linear: self.linear,
         }
     }
 }

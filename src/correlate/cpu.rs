@@ -3,7 +3,7 @@
 //! the memory used beyond the two frames is a few window planes per thread.
 
 use super::fft2d::Fft2dPlan;
-use super::params::{extract_params, field_from_peaks, peak_params};
+use super::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
 use super::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
@@ -99,8 +99,9 @@ fn correlate_all(
     offsets: &[[i32; 2]],
 ) -> Vec<PeakResult> {
     let n = grid.len();
-    let plan = Fft2dPlan::new(grid.window_x, grid.window_y);
-    let mut ep = extract_params(grid, 0, n, 0);
+    let (px, py) = plane_size(grid, settings);
+    let plan = Fft2dPlan::new(px, py);
+    let mut ep = extract_params_for(grid, settings, 0, n, 0);
     ep.use_offsets = u32::from(!offsets.is_empty());
     let pp = peak_params(grid, settings, n);
     let mut peaks: Vec<PeakResult> = (0..n.div_ceil(2))
@@ -156,7 +157,17 @@ fn correlate_pair(
 /// engine computes it: mean-subtracted, packed complex FFT, cross spectrum, inverse FFT. The
 /// engine leaves the plane scaled by nx·ny (unnormalised inverse); this divides it out.
 pub fn correlation_plane(a: &[f32], b: &[f32], nx: usize, ny: usize) -> Vec<f32> {
-    let plan = Fft2dPlan::new(nx, ny);
+    plane_of(a, b, (nx, ny), (nx, ny))
+}
+
+/// As [`correlation_plane`] for linear correlation: the windows zero-padded to 2nx × 2ny, so
+/// the plane (2nx × 2ny) holds shift s at index s mod 2n for |s| < n.
+pub fn linear_correlation_plane(a: &[f32], b: &[f32], nx: usize, ny: usize) -> Vec<f32> {
+    plane_of(a, b, (nx, ny), (2 * nx, 2 * ny))
+}
+
+fn plane_of(a: &[f32], b: &[f32], (nx, ny): (usize, usize), (px, py): (usize, usize)) -> Vec<f32> {
+    let plan = Fft2dPlan::new(px, py);
     let mut s = Scratch::new(&plan);
     let ep = ExtractParams {
         image_width: nx as u32,
@@ -166,18 +177,21 @@ pub fn correlation_plane(a: &[f32], b: &[f32], nx: usize, ny: usize) -> Vec<f32>
         step_y: 1,
         grid_nx: 1,
         n_windows: 1,
+        plane_x: px as u32,
+        plane_y: py as u32,
         ..ExtractParams::default()
     };
+    let n = px * py;
     extract_windows::extract_window(&ep, a, b, 0, [0, 0], &mut s.z[0]);
-    plan.forward_transposed(&mut s.z[0], &mut s.spectra[..nx * ny], &mut s.fft);
+    plan.forward_transposed(&mut s.z[0], &mut s.spectra[..n], &mut s.fft);
     let sp = SpectrumParams {
-        nx: ny as u32,
-        ny: nx as u32,
+        nx: py as u32,
+        ny: px as u32,
         n_windows: 1,
         _pad: 0,
     };
-    cross_spectrum::pack_pair(&sp, &s.spectra[..nx * ny], None, &mut s.packed);
+    cross_spectrum::pack_pair(&sp, &s.spectra[..n], None, &mut s.packed);
     plan.inverse_from_transposed(&mut s.packed, &mut s.plane, &mut s.fft);
-    let scale = 1.0 / (nx * ny) as f32;
+    let scale = 1.0 / n as f32;
     s.plane.iter().map(|c| c.re * scale).collect()
 }

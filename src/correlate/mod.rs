@@ -33,6 +33,11 @@ pub struct CorrelationSettings {
     /// Refinement passes, whose residual is small, use it to ignore spurious far peaks.
     #[serde(default)]
     pub max_shift: usize,
+    /// Linear correlation: each window zero-padded to twice its size before the transform, so
+    /// that no particle pairs wrap around the window (circular correlation does); the plane
+    /// then holds shifts up to a whole window, at four times the cost.
+    #[serde(default)]
+    pub linear: bool,
 }
 
 impl Default for CorrelationSettings {
@@ -42,6 +47,7 @@ impl Default for CorrelationSettings {
             peak_exclusion: 2,
             window_offset: false,
             max_shift: 0,
+            linear: false,
         }
     }
 }

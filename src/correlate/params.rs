@@ -28,14 +28,39 @@ pub fn extract_params(
         first_window: first as u32,
         n_windows: n_windows as u32,
         use_offsets: 0,
+        ..ExtractParams::default()
     }
 }
 
-/// Peak fitting of `n_windows` planes of the grid's window size.
+/// The correlation plane of the grid's windows: the window itself (circular correlation), or
+/// twice it with `linear`, so that zero-padding leaves no wrapped-around pixel pairs.
+pub fn plane_size(grid: &Grid, settings: &CorrelationSettings) -> (usize, usize) {
+    let k = if settings.linear { 2 } else { 1 };
+    (k * grid.window_x, k * grid.window_y)
+}
+
+/// [`extract_params`] writing each window into its correlation plane ([`plane_size`]).
+pub fn extract_params_for(
+    grid: &Grid,
+    settings: &CorrelationSettings,
+    first: usize,
+    n_windows: usize,
+    band_row0: usize,
+) -> ExtractParams {
+    let (px, py) = plane_size(grid, settings);
+    ExtractParams {
+        plane_x: px as u32,
+        plane_y: py as u32,
+        ..extract_params(grid, first, n_windows, band_row0)
+    }
+}
+
+/// Peak fitting of `n_windows` correlation planes ([`plane_size`]) of the grid's windows.
 pub fn peak_params(grid: &Grid, settings: &CorrelationSettings, n_windows: usize) -> PeakParams {
+    let (px, py) = plane_size(grid, settings);
     PeakParams {
-        nx: grid.window_x as u32,
-        ny: grid.window_y as u32,
+        nx: px as u32,
+        ny: py as u32,
         n_windows: n_windows as u32,
         subpixel: match settings.subpixel {
             SubPixel::Gauss3 => peak_fit::SUBPIXEL_GAUSS3,
@@ -43,7 +68,8 @@ pub fn peak_params(grid: &Grid, settings: &CorrelationSettings, n_windows: usize
         },
         exclusion: settings.peak_exclusion as u32,
         max_shift: settings.max_shift as u32,
-        _pad: [0; 2],
+        window_x: grid.window_x as u32,
+        window_y: grid.window_y as u32,
     }
 }
 

@@ -1,5 +1,6 @@
-//! The reference engine: direct spatial circular correlation, O(w⁴) per window. Slow by design;
-//! it shares no transform code with the FFT engines, so it can check them.
+//! The reference engine: direct spatial correlation (circular, or linear when the settings ask),
+//! O(w⁴) per window. Slow by design; it shares no transform code with the FFT engines, so it can
+//! check them.
 
 use super::params::{field_from_peaks, peak_params};
 use super::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
@@ -35,7 +36,34 @@ pub fn direct_correlation(a: &[f32], b: &[f32], nx: usize, ny: usize) -> Vec<f64
     c
 }
 
-/// Correlates by [`direct_correlation`] and fits peaks with the shared peak fit.
+/// C(s) = Σ a(x)·b(x + s) over the pixels x where both x and x + s lie in the (mean-subtracted)
+/// windows, for every shift |s| < n per axis: the linear correlation, with no wrap-around. Stored
+/// as the FFT engines hold it, at index s mod 2n of a 2nx × 2ny plane (shift −n is zero).
+pub fn direct_linear_correlation(a: &[f32], b: &[f32], nx: usize, ny: usize) -> Vec<f64> {
+    let mean = |w: &[f32]| w.iter().map(|&v| v as f64).sum::<f64>() / w.len() as f64;
+    let (ma, mb) = (mean(a), mean(b));
+    let a: Vec<f64> = a.iter().map(|&v| v as f64 - ma).collect();
+    let b: Vec<f64> = b.iter().map(|&v| v as f64 - mb).collect();
+    let (px, py) = (2 * nx, 2 * ny);
+    let mut c = vec![0.0; px * py];
+    let range = |s: i64, n: usize| (0i64.max(-s) as usize)..((n as i64).min(n as i64 - s) as usize);
+    for sy in -(ny as i64 - 1)..ny as i64 {
+        for sx in -(nx as i64 - 1)..nx as i64 {
+            let mut sum = 0.0;
+            for y in range(sy, ny) {
+                let by = (y as i64 + sy) as usize;
+                for x in range(sx, nx) {
+                    sum += a[y * nx + x] * b[by * nx + (x as i64 + sx) as usize];
+                }
+            }
+            let (ix, iy) = (sx.rem_euclid(px as i64), sy.rem_euclid(py as i64));
+            c[iy as usize * px + ix as usize] = sum;
+        }
+    }
+    c
+}
+
+/// Correlates by [`direct_correlation`] (or [`direct_linear_correlation`]) and fits peaks with the shared peak fit.
 #[derive(Clone, Debug, Default)]
 pub struct ReferenceEngine;
 
@@ -74,7 +102,12 @@ impl Engine for ReferenceEngine {
                     (r0 as i64 + o[1] as i64) as usize,
                 );
                 let (wa, wb) = (cut(a, c0, r0), cut(b, cb, rb));
-                let plane: Vec<Complex32> = direct_correlation(&wa, &wb, nx, ny)
+                let direct = if settings.linear {
+                    direct_linear_correlation(&wa, &wb, nx, ny)
+                } else {
+                    direct_correlation(&wa, &wb, nx, ny)
+                };
+                let plane: Vec<Complex32> = direct
                     .iter()
                     .map(|&v| Complex32::new(v as f32, 0.0))
                     .collect();

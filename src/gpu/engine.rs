@@ -7,7 +7,7 @@ use super::context::{AdapterRequest, AdapterSummary, GpuContext};
 use super::deform::GpuDeformer;
 use super::fft::{Fft2dPasses, Twiddles};
 use super::kernels::Pipelines;
-use crate::correlate::params::{extract_params, field_from_peaks, peak_params};
+use crate::correlate::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
 use crate::correlate::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
@@ -18,7 +18,7 @@ use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::kernels_cpu::extract_windows::ExtractParams;
 use crate::kernels_cpu::fft;
 use crate::kernels_cpu::peak_fit::{PeakParams, PeakResult};
-use crate::plan::{ChunkPlan, DeviceLimits};
+use crate::plan::{ChunkPlan, DeviceLimits, DEFAULT_WINDOW_BUDGET};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -98,20 +98,43 @@ impl GpuEngine {
         l
     }
 
-    /// The chunk plan this engine would use for `grid`.
+    /// The chunk plan this engine would use for `grid` (circular correlation).
     pub fn plan(&self, grid: &Grid) -> Result<ChunkPlan> {
-        check_window(grid)?;
-        ChunkPlan::new(grid, &self.limits(), self.window_budget)
+        self.plan_for(grid, &CorrelationSettings::default())
+    }
+
+    /// The chunk plan for `grid` with `settings`: with linear correlation each window's
+    /// buffers hold its zero-padded plane, four times the window, so a chunk holds a quarter
+    /// of the windows.
+    pub fn plan_for(&self, grid: &Grid, settings: &CorrelationSettings) -> Result<ChunkPlan> {
+        let (px, py) = plane_size(grid, settings);
+        check_plane(grid, px, py)?;
+        let factor = ((px * py) / (grid.window_x * grid.window_y)) as u64;
+        let limits = self.limits();
+        let budget = self
+            .window_budget
+            .unwrap_or(DEFAULT_WINDOW_BUDGET)
+            .min(limits.max_bound_buffer())
+            / factor;
+        let mut plan = ChunkPlan::new(grid, &limits, Some(budget))?;
+        plan.windows_bytes *= factor;
+        plan.packed_bytes *= factor;
+        Ok(plan)
     }
 }
 
-fn check_window(grid: &Grid) -> Result<()> {
-    if fft::supported(grid.window_x) && fft::supported(grid.window_y) {
+fn check_plane(grid: &Grid, px: usize, py: usize) -> Result<()> {
+    if fft::supported(px) && fft::supported(py) {
         Ok(())
     } else {
+        let linear = if (px, py) != (grid.window_x, grid.window_y) {
+            format!(" (a linear correlation plane of {px}×{py})")
+        } else {
+            String::new()
+        };
         Err(Error::Settings(format!(
-            "the GPU engine needs power-of-two windows from {} to {} px, not {}×{} \
-             (use --backend cpu for other sizes)",
+            "the GPU engine needs power-of-two correlation planes from {} to {} px, not {}×{} \
+             windows{linear} (use --backend cpu for other sizes)",
             fft::MIN_SIZE,
             fft::MAX_SIZE,
             grid.window_x,
@@ -138,18 +161,19 @@ impl Engine for GpuEngine {
     ) -> Result<VectorField> {
         check_pair(a, b, grid)?;
         check_offsets(grid, offsets)?;
-        let plan = self.plan(grid)?.shifted(grid, offsets, &self.limits())?;
+        let plan = self
+            .plan_for(grid, settings)?
+            .shifted(grid, offsets, &self.limits())?;
+        let (px, py) = plane_size(grid, settings);
         let mut guard = self
             .resources
             .lock()
             .map_err(|_| Error::Gpu("an earlier GPU run panicked".into()))?;
-        let fits = guard
-            .as_ref()
-            .is_some_and(|r| r.fits(&plan, grid.window_x, grid.window_y));
+        let fits = guard.as_ref().is_some_and(|r| r.fits(&plan, px, py));
         if !fits {
             // Free the old buffers before allocating new ones.
             *guard = None;
-            *guard = Some(Resources::new(&self.ctx, &self.pipelines, &plan, grid)?);
+            *guard = Some(Resources::new(&self.ctx, &self.pipelines, &plan, (px, py))?);
         }
         let res = guard.as_mut().expect("resources were just created");
         let scope = self
@@ -212,7 +236,8 @@ struct Pair<'a> {
 
 /// Device buffers and bind groups of one plan's largest chunk.
 struct Resources {
-    window: (usize, usize),
+    /// Correlation plane (the window, or twice it for linear correlation).
+    plane: (usize, usize),
     max_windows: usize,
     band_bytes: u64,
     readback_bytes: u64,
@@ -232,8 +257,12 @@ struct Resources {
 }
 
 impl Resources {
-    fn new(ctx: &GpuContext, p: &Pipelines, plan: &ChunkPlan, grid: &Grid) -> Result<Self> {
-        let (nx, ny) = (grid.window_x, grid.window_y);
+    fn new(
+        ctx: &GpuContext,
+        p: &Pipelines,
+        plan: &ChunkPlan,
+        (nx, ny): (usize, usize),
+    ) -> Result<Self> {
         let twiddles = Twiddles::new(ctx, nx, ny)?;
         let band_a = buffers::storage(ctx, "band a", plan.band_bytes);
         let band_b = buffers::storage(ctx, "band b", plan.band_bytes);
@@ -266,7 +295,7 @@ impl Resources {
         let forward = Fft2dPasses::new(ctx, &p.fft, &twiddles, &windows, false);
         let inverse = Fft2dPasses::new(ctx, &p.fft, &twiddles, &packed, true);
         Ok(Resources {
-            window: (nx, ny),
+            plane: (nx, ny),
             max_windows: plan.max_windows,
             band_bytes: plan.band_bytes,
             readback_bytes: plan.readback_bytes,
@@ -287,7 +316,7 @@ impl Resources {
     }
 
     fn fits(&self, plan: &ChunkPlan, nx: usize, ny: usize) -> bool {
-        self.window == (nx, ny)
+        self.plane == (nx, ny)
             && self.max_windows >= plan.max_windows
             && self.band_bytes >= plan.band_bytes
             && self.readback_bytes >= plan.readback_bytes
@@ -308,7 +337,7 @@ impl Resources {
             offsets,
         } = *pair;
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
-        let (nx, ny) = self.window;
+        let (nx, ny) = self.plane;
         let width = grid.image_width;
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         for chunk in &plan.chunks {
@@ -316,7 +345,7 @@ impl Resources {
             let rows = chunk.band_row0 * width..(chunk.band_row0 + chunk.band_rows) * width;
             buffers::write(ctx, &self.band_a, &a.data[rows.clone()]);
             buffers::write(ctx, &self.band_b, &b.data[rows]);
-            let mut ep = extract_params(grid, chunk.first, n, chunk.band_row0);
+            let mut ep = extract_params_for(grid, settings, chunk.first, n, chunk.band_row0);
             if !offsets.is_empty() {
                 ep.use_offsets = 1;
                 buffers::write(ctx, &self.offsets, &offsets[chunk.first..chunk.first + n]);

@@ -2,9 +2,13 @@
 //! each window's mean and packs them as one complex plane z = a + i·b, so that one complex FFT
 //! transforms both windows.
 //!
+//! For linear correlation each window sits in the top-left corner of a larger plane
+//! (`plane_x × plane_y`, twice the window) whose rest is zero, so that the circular correlation
+//! of the planes is the linear correlation of the windows.
+//!
 //! Bindings: 0 `params` (uniform [`ExtractParams`]), 1 `image_a` and 2 `image_b` (storage,
-//! f32 rows `band_row0 ..` of the frames), 3 `windows` (storage, `n_windows × window_y ×
-//! window_x` complex, row-major), 4 `stats` (storage, one [`WindowStats`] per window),
+//! f32 rows `band_row0 ..` of the frames), 3 `windows` (storage, `n_windows × plane_y ×
+//! plane_x` complex, row-major), 4 `stats` (storage, one [`WindowStats`] per window),
 //! 5 `offsets` (storage, one `vec2<i32>` per window of the chunk: how far frame B's window is
 //! shifted from frame A's, in pixels; read only when `use_offsets` is 1).
 //!
@@ -37,6 +41,23 @@ pub struct ExtractParams {
     pub n_windows: u32,
     /// 1 when binding 5 holds per-window offsets of frame B's windows, 0 for none.
     pub use_offsets: u32,
+    /// Size of the plane each window is written into (zero-padded beyond the window); 0 means
+    /// the window size (circular correlation).
+    pub plane_x: u32,
+    pub plane_y: u32,
+    pub _pad: [u32; 2],
+}
+
+impl ExtractParams {
+    /// The plane each window is written into.
+    #[inline]
+    pub fn plane(&self) -> (usize, usize) {
+        let pick = |plane: u32, window: u32| plane.max(window) as usize;
+        (
+            pick(self.plane_x, self.window_x),
+            pick(self.plane_y, self.window_y),
+        )
+    }
 }
 
 /// Per-window means and variances (population) of A and B; a zero variance marks a blank window.
@@ -70,7 +91,7 @@ pub fn window_origin(p: &ExtractParams, local: usize) -> (usize, usize) {
     )
 }
 
-/// One workgroup's work: window `local` of the chunk into `out` (`window_y × window_x`).
+/// One workgroup's work: window `local` of the chunk into `out` (the plane, `plane_y × plane_x`).
 /// `offset` is frame B's window shift (`offsets[local]`, or zero when `use_offsets` is 0).
 pub fn extract_window(
     p: &ExtractParams,
@@ -95,9 +116,17 @@ pub fn extract_window(
     let n = (wx * wy) as f64;
     let (mean_a, mean_b) = ((sum_a / n) as f32, (sum_b / n) as f32);
     let (mut ss_a, mut ss_b) = (0.0f64, 0.0f64);
-    for r in 0..wy {
+    let (px, py) = p.plane();
+    let zero = Complex32::new(0.0, 0.0);
+    for r in 0..py {
+        let row = &mut out[r * px..(r + 1) * px];
+        if r >= wy {
+            row.fill(zero);
+            continue;
+        }
+        row[wx..].fill(zero);
         let (s, t) = (row_start(r), row_start_b(r));
-        let dst = &mut out[r * wx..(r + 1) * wx];
+        let dst = &mut row[..wx];
         for ((d, &a), &b) in dst
             .iter_mut()
             .zip(&image_a[s..s + wx])
@@ -126,7 +155,8 @@ pub fn run(
     stats: &mut [WindowStats],
     offsets: &[[i32; 2]],
 ) {
-    let size = (p.window_x * p.window_y) as usize;
+    let (px, py) = p.plane();
+    let size = px * py;
     for (local, (out, st)) in windows
         .chunks_exact_mut(size)
         .zip(stats.iter_mut())

@@ -4,7 +4,8 @@
 //! The correlation planes come packed two per complex plane (see `cross_spectrum`): window k is
 //! the real part of plane k / 2 when k is even, the imaginary part when k is odd. Zero shift is
 //! at index 0; indices wrap circularly, so shift s along an axis of n samples sits at index
-//! s mod n and the shifts represented are −n/2 … n/2 − 1.
+//! s mod n and the shifts represented are −n/2 … n/2 − 1. For linear correlation the planes
+//! are twice the window (`window_x`, `window_y`), so shifts up to the window size are seen.
 //!
 //! Bindings: 0 `params` (uniform [`PeakParams`]), 1 `planes` (storage, packed complex planes),
 //! 2 `stats` (storage, `WindowStats` per window, from `extract_windows`), 3 `results`
@@ -33,7 +34,19 @@ pub struct PeakParams {
     pub exclusion: u32,
     /// Largest |shift| searched per axis, in pixels; 0 searches the whole plane.
     pub max_shift: u32,
-    pub _pad: [u32; 2],
+    /// Window size behind each plane (the overlap of the windows at a shift); 0 means the
+    /// plane size (circular correlation).
+    pub window_x: u32,
+    pub window_y: u32,
+}
+
+impl PeakParams {
+    /// The windows whose overlap the peak neighbourhood is divided by.
+    #[inline]
+    pub fn window(&self) -> (usize, usize) {
+        let pick = |w: u32, n: u32| if w == 0 { n } else { w } as usize;
+        (pick(self.window_x, self.nx), pick(self.window_y, self.ny))
+    }
 }
 
 #[repr(C)]
@@ -154,7 +167,8 @@ pub fn fit_window(
             *v = at((px + nx + i - 1) % nx, (py + ny + j - 1) % ny);
         }
     }
-    unbias(&mut nb, shift_of(px, nx), shift_of(py, ny), nx, ny);
+    let (wx, wy) = p.window();
+    unbias(&mut nb, shift_of(px, nx), shift_of(py, ny), wx, wy);
     let (sx, sy) = match p.subpixel {
         SUBPIXEL_GAUSS2D => gauss2d(&nb).unwrap_or_else(|| gauss3(&nb)),
         _ => gauss3(&nb),
@@ -170,18 +184,25 @@ pub fn fit_window(
     }
 }
 
-/// Divides the peak neighbourhood by the expected overlap of the two windows at each shift,
-/// (1 − |sx|/nx)(1 − |sy|/ny): fewer pixel pairs overlap at larger shifts, which tilts the peak
+/// Divides the peak neighbourhood by the expected overlap of the two `nx × ny` windows at each
+/// shift, (1 − |sx|/nx)(1 − |sy|/ny), floored at one pixel (shifts of a whole window have no
+/// overlap and a zero correlation): fewer pixel pairs overlap at larger shifts, which tilts the peak
 /// toward zero and biases the sub-pixel estimate by about −σ²/(w − |d|) otherwise
 /// (Raffel et al., Particle Image Velocimetry, §5.4).
 pub fn unbias(nb: &mut [[f32; 3]; 3], sx: i32, sy: i32, nx: usize, ny: usize) {
-    let weight = |s: i32, n: usize| 1.0 - (s.unsigned_abs() as f32) / n as f32;
+    let weight = |s: i32, n: usize| overlap(s, n);
     for (j, row) in nb.iter_mut().enumerate() {
         let wy = weight(sy + j as i32 - 1, ny);
         for (i, v) in row.iter_mut().enumerate() {
             *v /= wy * weight(sx + i as i32 - 1, nx);
         }
     }
+}
+
+/// Fraction of an axis of `n` window pixels that overlaps at shift `s`, at least 1/n.
+#[inline]
+pub fn overlap(s: i32, n: usize) -> f32 {
+    (1.0 - (s.unsigned_abs() as f32) / n as f32).max(1.0 / n as f32)
 }
 
 /// Three-point fit through (−1, l), (0, c), (+1, r) around a maximum: Gaussian when all three
