@@ -81,13 +81,39 @@ pub struct Provenance {
     pub settings: String,
 }
 
-/// Displacement (pixels per pair) with per-vector quality.
+/// What a field's positions and displacements are measured in.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum Space {
+    /// Pixels of the frames that were correlated: x right, y down (DESIGN §2); positions are
+    /// the grid's window centres.
+    #[default]
+    Pixels,
+    /// A physical plane (the calibration board): x right, y up, positions and displacements
+    /// in one length unit.
+    Physical(PhysicalPositions),
+}
+
+/// Positions of the vectors of a physical field. They are kept per vector because a
+/// calibration that is not affine bends the grid's rows and columns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhysicalPositions {
+    /// Length unit of positions and displacements ("mm").
+    pub unit: String,
+    /// x of every vector, index `iy * nx + ix`.
+    pub x: Vec<f64>,
+    /// y of every vector (up).
+    pub y: Vec<f64>,
+}
+
+/// Displacement (pixels per pair, or mm once calibrated: see [`Space`]) with per-vector
+/// quality.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VectorField {
+    /// The window layout on the correlated frames; in pixels whatever `space` says.
     pub grid: Grid,
-    /// Displacement along +x (right), pixels.
+    /// Displacement along +x (right), in pixels or the physical unit.
     pub u: Vec<f32>,
-    /// Displacement along +y (down), pixels.
+    /// Displacement along +y: down in pixels, up in physical space.
     pub v: Vec<f32>,
     pub status: Vec<Status>,
     /// Set when replacement filled the vector; its status keeps the rejection reason.
@@ -101,6 +127,8 @@ pub struct VectorField {
     /// Time between the two frames (time units), when known.
     pub delta_t: Option<f64>,
     pub provenance: Provenance,
+    /// Units and axes of positions and displacements.
+    pub space: Space,
 }
 
 impl VectorField {
@@ -118,6 +146,7 @@ impl VectorField {
             extra: Vec::new(),
             delta_t: None,
             provenance: Provenance::default(),
+            space: Space::Pixels,
         }
     }
 
@@ -157,6 +186,53 @@ impl VectorField {
 
     pub fn extra(&self, name: &str) -> Option<&ExtraField> {
         self.extra.iter().find(|e| e.name == name)
+    }
+
+    /// Position of vector (ix, iy) in the field's space.
+    pub fn position(&self, ix: usize, iy: usize) -> (f64, f64) {
+        match &self.space {
+            Space::Pixels => (self.grid.x(ix), self.grid.y(iy)),
+            Space::Physical(p) => {
+                let k = self.index(ix, iy);
+                (p.x[k], p.y[k])
+            }
+        }
+    }
+
+    /// Unit of positions and displacements: "pix" in pixel space.
+    pub fn length_unit(&self) -> &str {
+        match &self.space {
+            Space::Pixels => "pix",
+            Space::Physical(p) => &p.unit,
+        }
+    }
+
+    /// The x of each column and the y of each row, when every vector sits at one of them
+    /// (always in pixels; for a rectified or affine calibration in physical space).
+    pub fn axes(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = match &self.space {
+            Space::Pixels => return Some((self.grid.xs(), self.grid.ys())),
+            Space::Physical(p) => p,
+        };
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        if p.x.len() != nx * ny || p.y.len() != nx * ny {
+            return None;
+        }
+        let xs: Vec<f64> = p.x[..nx].to_vec();
+        let ys: Vec<f64> = (0..ny).map(|iy| p.y[iy * nx]).collect();
+        let span = xs
+            .iter()
+            .chain(&ys)
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            .max(1.0);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * span;
+        let on_axes = (0..ny).all(|iy| {
+            (0..nx).all(|ix| {
+                let k = iy * nx + ix;
+                close(p.x[k], xs[ix]) && close(p.y[k], ys[iy])
+            })
+        });
+        on_axes.then_some((xs, ys))
     }
 
     /// Number of vectors with status valid.

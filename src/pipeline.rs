@@ -1,6 +1,8 @@
 //! One image pair from frames in memory to a finished field: enhancement, grid, (multi-pass)
-//! correlation, post-processing, provenance. `tecpiv piv` runs it once; a batch runs it per pair.
+//! correlation, post-processing, provenance. `tecpiv piv` runs it once; a batch makes one
+//! [`Pipeline`] (which loads the calibration once) and runs [`Pipeline::process`] per pair.
 
+use crate::calibration::{self, physical, Calibration, PixelSpace};
 use crate::correlate::multipass::{self, MultipassSettings};
 use crate::correlate::{self, CorrelationSettings, Engine};
 use crate::enhance::{self, EnhanceSettings};
@@ -10,6 +12,7 @@ use crate::grid::{Grid, GridSpec};
 use crate::image::Image;
 use crate::postprocess::{PostReport, PostSettings};
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 
 /// Everything that decides a pair's result, as plain data: written into each output's
 /// provenance as TOML, so that a result says how it was made.
@@ -27,6 +30,28 @@ pub struct PairSettings {
     pub post: PostSettings,
     /// Time between the two frames of a pair (s), stored with the field.
     pub dt: Option<f64>,
+    /// Calibration to physical units (mm, y up), when one is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationUse>,
+}
+
+/// A calibration file and how a pair uses it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationUse {
+    /// TOML written by `tecpiv calibrate`.
+    pub file: PathBuf,
+    /// Rectify both frames before correlation; otherwise correlate the frames as taken and
+    /// map the vectors through the calibration.
+    #[serde(default)]
+    pub rectify: bool,
+    /// Interpolation of the rectified frames.
+    #[serde(default = "bicubic")]
+    pub interpolation: calibration::Interpolation,
+}
+
+fn bicubic() -> calibration::Interpolation {
+    calibration::Interpolation::Bicubic
 }
 
 impl PairSettings {
@@ -64,9 +89,132 @@ impl PairSettings {
     }
 }
 
-/// Enhances both frames, correlates and post-processes one pair; the field carries the
-/// settings in its provenance (input files are the caller's to name).
+/// One pair's processing, set up once for many pairs: settings checked, calibration loaded.
+#[derive(Clone, Debug)]
+pub struct Pipeline {
+    settings: PairSettings,
+    calibration: Option<Calibration>,
+}
+
+impl Pipeline {
+    /// Checks the settings and loads the calibration they name (errors name the file).
+    pub fn new(settings: PairSettings) -> Result<Pipeline> {
+        settings.check()?;
+        let calibration = match &settings.calibration {
+            Some(using) => {
+                let scale = settings
+                    .post
+                    .derivatives
+                    .as_ref()
+                    .and_then(|d| d.scale_px_per_mm);
+                if let Some(scale) = scale {
+                    return Err(Error::Settings(format!(
+                        "a pixel scale ({scale} px/mm) and the calibration {} both set the \
+                         units: give one",
+                        using.file.display()
+                    )));
+                }
+                Some(calibration::load(&using.file)?)
+            }
+            None => None,
+        };
+        Ok(Pipeline {
+            settings,
+            calibration,
+        })
+    }
+
+    pub fn settings(&self) -> &PairSettings {
+        &self.settings
+    }
+
+    pub fn calibration(&self) -> Option<&Calibration> {
+        self.calibration.as_ref()
+    }
+
+    /// Rejects a frame `name` of `width`×`height` px that the calibration was not made for,
+    /// or that the windows do not fit once rectified.
+    pub fn check_frame(&self, width: usize, height: usize, name: &str) -> Result<()> {
+        let (Some(cal), Some(using)) = (&self.calibration, &self.settings.calibration) else {
+            return self.settings.check_frame_size(width, height, name);
+        };
+        if (width, height) != (cal.image_width, cal.image_height) {
+            return Err(Error::Mismatch(format!(
+                "{name} is {width}×{height} px but the calibration {} was made from {}×{} px \
+                 images",
+                using.file.display(),
+                cal.image_width,
+                cal.image_height
+            )));
+        }
+        if using.rectify {
+            let what = format!("{name} rectified with {}", using.file.display());
+            self.settings
+                .check_frame_size(cal.output.width, cal.output.height, &what)
+        } else {
+            self.settings.check_frame_size(width, height, name)
+        }
+    }
+
+    /// Enhances (and rectifies) both frames, correlates and post-processes one pair; a
+    /// calibrated field comes out in mm (y up) with derivatives in board axes. The field
+    /// carries the settings in its provenance (input files are the caller's to name).
+    pub fn process(
+        &self,
+        engine: &dyn Engine,
+        (a, b): (&Image, &Image),
+    ) -> Result<(VectorField, PostReport)> {
+        let settings = &self.settings;
+        let (Some(cal), Some(using)) = (&self.calibration, &settings.calibration) else {
+            return process_pixels(engine, (a, b), settings);
+        };
+        let (ra, rb);
+        let (a, b, space) = if using.rectify {
+            ra = rectified(cal, a, using)?;
+            rb = rectified(cal, b, using)?;
+            (&ra, &rb, PixelSpace::Rectified)
+        } else {
+            (a, b, PixelSpace::Source)
+        };
+        let pixel_post = PairSettings {
+            post: crate::postprocess::PostSettings {
+                derivatives: None,
+                ..settings.post.clone()
+            },
+            ..settings.clone()
+        };
+        let (mut field, mut report) = process_pixels(engine, (a, b), &pixel_post)?;
+        cal.to_physical_in(&mut field, space)?;
+        if let Some(d) = &settings.post.derivatives {
+            physical::physical_derivatives(&mut field, d.dt)?;
+            report.derivatives = crate::derivatives::NAMES.to_vec();
+        }
+        field.provenance.settings = toml::to_string(settings).unwrap_or_default();
+        Ok((field, report))
+    }
+}
+
+/// `image` rectified for `using`, an error naming the calibration file if it does not fit.
+fn rectified(cal: &Calibration, image: &Image, using: &CalibrationUse) -> Result<Image> {
+    cal.rectify(image, using.interpolation)
+        .map_err(|e| match e {
+            Error::Mismatch(m) => Error::Mismatch(format!("{}: {m}", using.file.display())),
+            other => other,
+        })
+}
+
+/// Enhances, correlates and post-processes one pair (calibrations included); for one pair,
+/// the same as `Pipeline::new(settings.clone())?.process(engine, (a, b))`.
 pub fn process_pair(
+    engine: &dyn Engine,
+    (a, b): (&Image, &Image),
+    settings: &PairSettings,
+) -> Result<(VectorField, PostReport)> {
+    Pipeline::new(settings.clone())?.process(engine, (a, b))
+}
+
+/// The pixel pipeline: enhancement, correlation, post-processing, Δt and provenance.
+fn process_pixels(
     engine: &dyn Engine,
     (a, b): (&Image, &Image),
     settings: &PairSettings,

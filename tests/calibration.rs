@@ -433,10 +433,9 @@ fn physical_units_follow_the_board_axes() {
         }
     }
     assert_eq!(cal.to_physical(&mut field).unwrap(), PixelSpace::Source);
-    let (u, v) = (field.extra("u_mm").unwrap(), field.extra("v_mm").unwrap());
-    assert_eq!(u.units, "mm");
-    let xs = field.extra("x_mm").unwrap();
-    let ys = field.extra("y_mm").unwrap();
+    assert_eq!(field.length_unit(), "mm");
+    // A perspective view bends the rows and columns of the grid on the board.
+    assert!(field.axes().is_none());
     for iy in 0..grid.ny {
         for ix in 0..grid.nx {
             let k = field.index(ix, iy);
@@ -445,22 +444,17 @@ fn physical_units_follow_the_board_axes() {
             if !(0.0..=240.0).contains(&w[0]) || !(0.0..=150.0).contains(&w[1]) {
                 continue;
             }
-            assert!((f64::from(xs.values[k]) - w[0]).abs() < 0.2, "x {k}");
-            assert!((f64::from(ys.values[k]) - w[1]).abs() < 0.2, "y {k}");
-            assert!(
-                (u.values[k] - 2.0).abs() < 0.02,
-                "u {} at {w:?}",
-                u.values[k]
-            );
-            assert!(
-                (v.values[k] + 1.5).abs() < 0.02,
-                "v {} at {w:?}",
-                v.values[k]
-            );
-            let vy = field.extra("vy_mm_s").unwrap().values[k];
+            let (x, y) = field.position(ix, iy);
+            assert!((x - w[0]).abs() < 0.2, "x {k}");
+            assert!((y - w[1]).abs() < 0.2, "y {k}");
+            let (u, v) = (field.u[k], field.v[k]);
+            assert!((u - 2.0).abs() < 0.02, "u {u} at {w:?}");
+            assert!((v + 1.5).abs() < 0.02, "v {v} at {w:?}");
+            let vy = field.extra("vy").unwrap().values[k];
             assert!((vy + 3.0).abs() < 0.04, "vy {vy}");
         }
     }
+    assert!(cal.to_physical(&mut field).is_err(), "converted twice");
     // On rectified images: a uniform scale, y flipped.
     let g2 = Grid::new(
         &GridSpec::square(32, 32),
@@ -473,10 +467,14 @@ fn physical_units_follow_the_board_axes() {
     f2.v.iter_mut().for_each(|v| *v = 2.0);
     assert_eq!(cal.to_physical(&mut f2).unwrap(), PixelSpace::Rectified);
     let m = cal.output.mm_per_px as f32;
-    assert!((f2.extra("u_mm").unwrap().values[0] - 4.0 * m).abs() < 1e-6);
-    assert!((f2.extra("v_mm").unwrap().values[0] + 2.0 * m).abs() < 1e-6);
+    assert!((f2.u[0] - 4.0 * m).abs() < 1e-6);
+    assert!((f2.v[0] + 2.0 * m).abs() < 1e-6);
     let want = cal.output.world(g2.x(0), g2.y(0));
-    assert!((f64::from(f2.extra("y_mm").unwrap().values[0]) - want[1]).abs() < 1e-3);
+    assert!((f2.position(0, 0).1 - want[1]).abs() < 1e-9);
+    // Rectified vectors sit on rows and columns; y grows up the board (down the rows).
+    let (xs, ys) = f2.axes().unwrap();
+    assert!((xs[1] - xs[0] - 32.0 * cal.output.mm_per_px).abs() < 1e-9);
+    assert!((ys[0] - ys[1] - 32.0 * cal.output.mm_per_px).abs() < 1e-9);
     // A field from images of another size is refused.
     let mut f3 = VectorField::zeros(Grid::new(&GridSpec::square(32, 32), 100, 100).unwrap());
     assert!(cal.to_physical(&mut f3).is_err());
@@ -725,4 +723,243 @@ fn dslr_sized_16_bit_board_is_found_as_precisely() {
     let max = errs.iter().fold(0.0f64, |a, b| a.max(*b));
     println!("4000×3000 16-bit board: corner error rms {rms:.3} px, max {max:.3} px");
     assert!(rms < 0.1 && max < 0.3, "rms {rms}, max {max}");
+}
+
+/// Particle images of the board plane moved by `shift` mm, seen through the exact homography of
+/// `s` (no lens distortion): particles seeded uniformly over the camera image at 0.028 px⁻²,
+/// diameter 3 px, each drawn where the camera sees its board point before and after.
+fn particle_pair(s: &Synthetic, shift: [f64; 2], seed: u64) -> (Image, Image) {
+    use tecpiv::synth::{splat_particles, Particle};
+    let mut rng = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let margin = 10.0;
+    let (w, h) = (
+        s.width as f64 + 2.0 * margin,
+        s.height as f64 + 2.0 * margin,
+    );
+    let count = (0.028 * w * h) as usize;
+    let (mut a, mut b) = (Vec::with_capacity(count), Vec::with_capacity(count));
+    for _ in 0..count {
+        let p = [uniform() * w - margin, uniform() * h - margin];
+        let (sigma, peak) = (
+            (0.65 + 0.2 * uniform()) as f32,
+            (90.0 + 60.0 * uniform()) as f32,
+        );
+        let world = s.world_of(p);
+        let q = s.pixel_of([world[0] + shift[0], world[1] + shift[1]]);
+        a.push(Particle {
+            x: p[0],
+            y: p[1],
+            sigma,
+            peak,
+        });
+        b.push(Particle {
+            x: q[0],
+            y: q[1],
+            sigma,
+            peak,
+        });
+    }
+    let clamp = |img: Image| {
+        let data = img.data.iter().map(|v| v.clamp(0.0, 255.0)).collect();
+        Image::from_vec(img.width, img.height, data).unwrap()
+    };
+    (
+        clamp(splat_particles(s.width, s.height, &a)),
+        clamp(splat_particles(s.width, s.height, &b)),
+    )
+}
+
+/// Runs `tecpiv piv` and returns (success, stderr).
+fn piv_command(args: &[&std::ffi::OsStr]) -> (bool, Option<i32>, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+        .arg("piv")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn piv_with_calibration_gives_the_board_shift_in_mm() {
+    use netcdf3::FileReader;
+    use tecpiv::field::{Space, Status};
+    let s = Synthetic {
+        kappa: 0.0,
+        ..Synthetic::standard()
+    };
+    let mut opts = CalibrateOptions::new(Board::chessboard("9x6", 30.0).unwrap());
+    opts.method = Some(Method::Homography);
+    let board = s.render(2.0, 3);
+    let cal = calibrate_images(&[(PathBuf::from("board.png"), board)], &opts)
+        .unwrap()
+        .calibration;
+    let dir = tempfile::tempdir().unwrap();
+    let cal_path = dir.path().join("cal.toml");
+    cal.save(&cal_path).unwrap();
+    let shift = [1.5, -1.0];
+    let (a, b) = particle_pair(&s, shift, 11);
+    let (pa, pb) = (dir.path().join("a.tif"), dir.path().join("b.tif"));
+    write_image(&pa, &a, BitDepth::U16).unwrap();
+    write_image(&pb, &b, BitDepth::U16).unwrap();
+    println!(
+        "homography fit {:.3}/{:.3} px, {:.4} mm/px rectified",
+        cal.errors.x_px, cal.errors.y_px, cal.output.mm_per_px
+    );
+    for rectify in [false, true] {
+        let out = dir.path().join(format!("out_{rectify}.nc"));
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            pa.as_os_str(),
+            pb.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            "--window".as_ref(),
+            "32".as_ref(),
+            "--step".as_ref(),
+            "16".as_ref(),
+            "--window-offset".as_ref(),
+            "--dt".as_ref(),
+            "2".as_ref(),
+            "--derivatives".as_ref(),
+            "--calib".as_ref(),
+            cal_path.as_os_str(),
+        ];
+        if rectify {
+            args.push("--rectify".as_ref());
+        }
+        let (ok, _, stderr) = piv_command(&args);
+        assert!(ok, "{stderr}");
+        let field = tecpiv::output::read_field(&out).unwrap();
+        assert_eq!(field.length_unit(), "mm");
+        assert_eq!(
+            field.axes().is_some(),
+            rectify,
+            "rows and columns only when rectified"
+        );
+        let Space::Physical(_) = &field.space else {
+            panic!("not physical")
+        };
+        // Vectors whose window lies well inside the camera's view.
+        let (mut n, mut sum, mut sq, mut worst) = (0usize, [0.0f64; 2], 0.0f64, 0.0f64);
+        let (mut strain, mut speed) = (0.0f64, 0.0f64);
+        let exx = field.extra("exx").unwrap();
+        let vy = field.extra("vy").unwrap();
+        for iy in 0..field.grid.ny {
+            for ix in 0..field.grid.nx {
+                let k = field.index(ix, iy);
+                let (x, y) = field.position(ix, iy);
+                let p = s.pixel_of([x, y]);
+                let inside = p[0] > 40.0
+                    && p[1] > 40.0
+                    && p[0] < s.width as f64 - 40.0
+                    && p[1] < s.height as f64 - 40.0;
+                if !inside || field.status[k] != Status::Valid {
+                    continue;
+                }
+                let e = [
+                    f64::from(field.u[k]) - shift[0],
+                    f64::from(field.v[k]) - shift[1],
+                ];
+                n += 1;
+                sum[0] += e[0];
+                sum[1] += e[1];
+                sq += e[0] * e[0] + e[1] * e[1];
+                worst = worst.max(e[0].abs()).max(e[1].abs());
+                if exx.values[k].is_finite() {
+                    strain += f64::from(exx.values[k]).abs();
+                }
+                speed += f64::from(vy.values[k]);
+            }
+        }
+        let mean = [sum[0] / n as f64, sum[1] / n as f64];
+        let rms = (sq / (2 * n) as f64).sqrt();
+        let (strain, speed) = (strain / n as f64, speed / n as f64);
+        println!(
+            "rectify {rectify}: {n} vectors, mean error ({:.4}, {:.4}) mm, rms {rms:.4} mm, \
+             worst {worst:.4} mm; mean |exx| {strain:.5} 1/s, mean vy {speed:.4} mm/s",
+            mean[0], mean[1]
+        );
+        // At about 1.77 px/mm: a sub-pixel bias of the 3-point fit up to ~0.025 px (0.015 mm),
+        // random errors of 32-px windows ~0.03 px rms (0.02 mm), ~5σ over 1500 vectors for
+        // the worst. The calibration's own scale error (0.12 px over 54 corners) is ~1e-4 mm here.
+        assert!(n > 500, "{n} vectors inside");
+        assert!(mean[0].abs() < 0.015 && mean[1].abs() < 0.015, "{mean:?}");
+        assert!(rms < 0.03, "rms {rms} mm");
+        assert!(worst < 0.15, "worst {worst} mm");
+        // A uniform shift has no strain; velocity is the shift over Δt = 2 s.
+        assert_eq!(exx.units, "1/s");
+        assert!(strain < 0.005, "mean |exx| {strain} 1/s");
+        assert_eq!(vy.units, "mm/s");
+        assert!((speed - shift[1] / 2.0).abs() < 0.01, "vy {speed}");
+        // The file: mm units, and y grows up the image.
+        let mut r = FileReader::open(&out).unwrap();
+        let set = r.data_set();
+        assert_eq!(set.get_var_attr_as_string("u", "units").unwrap(), "mm");
+        assert_eq!(set.get_var_attr_as_string("v", "units").unwrap(), "mm");
+        let (top, bottom) = if rectify {
+            assert_eq!(set.get_var_attr_as_string("x", "units").unwrap(), "mm");
+            assert_eq!(set.get_var_attr_as_string("y", "units").unwrap(), "mm");
+            let ys = r.read_var_f64("y").unwrap();
+            (ys[0], ys[ys.len() - 1])
+        } else {
+            assert_eq!(
+                set.get_var_attr_as_string("x_world", "units").unwrap(),
+                "mm"
+            );
+            let ys = r.read_var_f64("y_world").unwrap();
+            let nx = field.grid.nx;
+            (ys[nx / 2], ys[ys.len() - nx + nx / 2])
+        };
+        assert!(
+            top > bottom + 100.0,
+            "y {top} at the top, {bottom} at the bottom"
+        );
+    }
+    // A calibration file that is not one, and one made for other images.
+    let bad = dir.path().join("broken_cal.toml");
+    std::fs::write(&bad, "method = \"homography\"\n").unwrap();
+    let out = dir.path().join("never.nc");
+    let (ok, code, stderr) = piv_command(&[
+        pa.as_os_str(),
+        pb.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--calib".as_ref(),
+        bad.as_os_str(),
+    ]);
+    assert!(!ok && code == Some(2), "{code:?} {stderr}");
+    assert!(
+        stderr.contains("broken_cal.toml") && stderr.contains("not a tecpiv calibration"),
+        "{stderr}"
+    );
+    let small = dir.path().join("small.png");
+    write_image(
+        &small,
+        &Image::from_vec(400, 300, vec![0.0; 120_000]).unwrap(),
+        BitDepth::U8,
+    )
+    .unwrap();
+    let (ok, _, stderr) = piv_command(&[
+        small.as_os_str(),
+        small.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--calib".as_ref(),
+        cal_path.as_os_str(),
+    ]);
+    assert!(!ok, "{stderr}");
+    assert!(
+        stderr.contains("small.png") && stderr.contains("cal.toml") && stderr.contains("800×600"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
 }

@@ -3,7 +3,7 @@
 
 use netcdf3::{DataType, FileReader};
 use std::path::Path;
-use tecpiv::field::{Provenance, Status, VectorField};
+use tecpiv::field::{PhysicalPositions, Provenance, Space, Status, VectorField};
 use tecpiv::grid::Grid;
 use tecpiv::output::{
     read_field, read_series, sidecar_path, write_field, write_field_as, write_series,
@@ -85,6 +85,7 @@ fn assert_same(a: &VectorField, b: &VectorField) {
     }
     assert_eq!(a.delta_t, b.delta_t);
     assert_eq!(a.provenance, b.provenance);
+    assert_eq!(a.space, b.space);
 }
 
 fn lines(path: &Path) -> Vec<String> {
@@ -563,4 +564,156 @@ fn corrupted_netcdf_headers_never_panic() {
             }
         }
     }
+}
+
+/// The 3×2 field in mm on the board, as a calibration leaves it: positions per vector, y up.
+/// `bend` tilts the rows, as seen through a perspective view.
+fn physical(bend: f64) -> VectorField {
+    let mut f = field();
+    let g = f.grid;
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for iy in 0..g.ny {
+        for ix in 0..g.nx {
+            // 0.25 mm/px about a board origin; row 0 is the highest.
+            x.push(12.0 + 0.25 * g.x(ix));
+            y.push(40.0 - 0.25 * g.y(iy) + bend * ix as f64);
+        }
+    }
+    f.space = Space::Physical(PhysicalPositions {
+        unit: "mm".into(),
+        x,
+        y,
+    });
+    f
+}
+
+#[test]
+fn calibrated_field_round_trips_with_mm_axes_and_y_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = physical(0.0);
+    let (xs, ys) = f.axes().unwrap();
+    assert_eq!(xs, [14.375, 16.375, 18.375]);
+    assert_eq!(ys, [37.375, 35.375]);
+    let nc = dir.path().join("mm.nc");
+    write_field(&nc, &f).unwrap();
+    assert_same(&read_field(&nc).unwrap(), &f);
+    let mut r = FileReader::open(&nc).unwrap();
+    let d = r.data_set();
+    for name in ["x", "y", "u", "v"] {
+        assert_eq!(
+            d.get_var_attr_as_string(name, "units").unwrap(),
+            "mm",
+            "{name}"
+        );
+    }
+    assert!(d
+        .get_var_attr_as_string("y", "long_name")
+        .unwrap()
+        .contains("up"));
+    assert!(d
+        .get_var_attr_as_string("v", "long_name")
+        .unwrap()
+        .contains("up"));
+    assert!(!d.has_var("x_world"));
+    assert_eq!(d.get_var_attr_as_string("snr", "units").unwrap(), "1");
+    assert_eq!(r.read_var_f64("y").unwrap(), [37.375, 35.375]);
+    assert_eq!(r.read_var_f64("x").unwrap(), [14.375, 16.375, 18.375]);
+
+    let csv = dir.path().join("mm.csv");
+    write_field(&csv, &f).unwrap();
+    assert_same(&read_field(&csv).unwrap(), &f);
+    assert_eq!(lines(&csv)[1], "14.375,37.375,1.5,-0.25,0,12.5,3,0,1,0.5");
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sidecar_path(&csv)).unwrap()).unwrap();
+    for c in 0..4 {
+        assert_eq!(side["columns"][c]["units"], "mm");
+    }
+    assert_eq!(
+        side["columns"][1]["long_name"],
+        "board y of the vector (up)"
+    );
+}
+
+#[test]
+fn bent_calibrated_grid_keeps_every_position() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = physical(0.125);
+    assert!(f.axes().is_none());
+    let nc = dir.path().join("bent.nc");
+    write_field(&nc, &f).unwrap();
+    assert_same(&read_field(&nc).unwrap(), &f);
+    let mut r = FileReader::open(&nc).unwrap();
+    let d = r.data_set();
+    assert_eq!(d.get_var_attr_as_string("x", "units").unwrap(), "pix");
+    assert_eq!(d.get_var("x_world").unwrap().dim_names(), ["y", "x"]);
+    assert_eq!(d.get_var_attr_as_string("y_world", "units").unwrap(), "mm");
+    assert_eq!(d.get_var_attr_as_string("u", "units").unwrap(), "mm");
+    assert_eq!(
+        d.get_var_attr_as_string("u", "coordinates").unwrap(),
+        "x_world y_world"
+    );
+    let Space::Physical(p) = &f.space else {
+        unreachable!()
+    };
+    assert_eq!(r.read_var_f64("y_world").unwrap(), p.y);
+    let csv = dir.path().join("bent.csv");
+    write_field(&csv, &f).unwrap();
+    assert_same(&read_field(&csv).unwrap(), &f);
+    // A series of calibrated fields keeps the positions once.
+    let series = dir.path().join("bent_series.nc");
+    write_series(&series, &[f.clone(), f.clone()], &[0.0, 1.0]).unwrap();
+    let back = read_series(&series).unwrap();
+    assert_same(&back.fields[1], &f);
+    let mut other = f.clone();
+    other.space = Space::Pixels;
+    assert!(write_series(&series, &[f.clone(), other], &[0.0, 1.0]).is_err());
+    // Positions that do not match the grid are refused.
+    let mut short = f.clone();
+    if let Space::Physical(p) = &mut short.space {
+        p.x.pop();
+    }
+    let e = write_field(&dir.path().join("short.nc"), &short).unwrap_err();
+    assert!(e.to_string().contains("'x' has 5 values"), "{e}");
+}
+
+#[test]
+fn peer_formats_carry_the_calibrated_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = physical(0.125);
+    let text = |name: &str, format: Format| {
+        let p = dir.path().join(name);
+        write_field_as(&p, &f, format).unwrap();
+        lines(&p)
+    };
+    let tec = text("f.dat", Format::Tecplot);
+    assert!(
+        tec[0].contains("VARIABLES=\"x mm\", \"y mm\", \"u mm\", \"v mm\""),
+        "{}",
+        tec[0]
+    );
+    assert!(
+        tec[1].starts_with("14.375, 37.375, 1.5, -0.25"),
+        "{}",
+        tec[1]
+    );
+    let vtk = text("f.vtk", Format::Vtk);
+    assert_eq!(vtk[1], "tecpiv 0.1.0 displacement field [mm]");
+    assert_eq!(vtk[3], "DATASET STRUCTURED_GRID");
+    assert_eq!(vtk[5], "POINTS 6 double");
+    assert_eq!(vtk[7], "16.375 37.5 0");
+    // OpenPIV's y-up convention is the board's already: nothing is flipped.
+    let openpiv = text("f.txt", Format::OpenPiv);
+    assert_eq!(
+        openpiv[1],
+        "1.4375e+01\t3.7375e+01\t1.5000e+00\t-2.5000e-01\t0.0000e+00\t0.0000e+00"
+    );
+    let pivlab = text("f.pivlab.txt", Format::PivLab);
+    assert!(
+        pivlab[1].contains("calibrated: board axes in mm, y up"),
+        "{}",
+        pivlab[1]
+    );
+    assert!(pivlab[2].starts_with("x [mm],y [mm],u [mm/frame],v [mm/frame]"));
+    let pivpy = text("f.pivpy.txt", Format::PivpyText);
+    assert_eq!(pivpy[1], "14.375\t37.375\t1.5\t-0.25\t1");
 }

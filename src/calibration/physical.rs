@@ -1,13 +1,16 @@
 //! Vector fields in physical units: positions on the board in mm (x right, y up) and
-//! displacements in mm, with v positive upwards; rates in mm/s when the field knows Δt.
+//! displacements in mm with v positive upwards; derivatives with respect to board axes.
 //!
-//! The pixel field stays as it is (`x`, `y`, `u`, `v` in px, y down); the physical quantities
-//! are added as extra per-vector fields with their units, which every writer carries:
-//! `x_mm`, `y_mm`, `u_mm`, `v_mm` and, given Δt, `vx_mm_s`, `vy_mm_s`.
+//! [`Calibration::to_physical_in`] turns a pixel field into a physical one in place: `u`, `v`
+//! become mm, the positions go into [`Space::Physical`] (one per vector, because a projective
+//! or polynomial map bends the grid's rows and columns), and, given Δt, the velocity is added
+//! as extras `vx`, `vy` (mm/s). Validation, replacement and smoothing run before, in pixels,
+//! where their thresholds are set; derivatives run after, with [`physical_derivatives`].
 
 use super::Calibration;
+use crate::derivatives::{self, Axis, Gradient};
 use crate::error::{Error, Result};
-use crate::field::VectorField;
+use crate::field::{PhysicalPositions, Space, Status, VectorField};
 
 /// Which images the PIV ran on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,9 +22,12 @@ pub enum PixelSpace {
     Rectified,
 }
 
+/// Length unit of calibrated fields.
+pub const LENGTH_UNIT: &str = "mm";
+
 impl Calibration {
-    /// Adds physical positions and displacements to `field`, telling from the image size the
-    /// field's grid was laid on whether it came from source or rectified images.
+    /// Converts `field` to physical units, telling from the image size the field's grid was
+    /// laid on whether it came from source or rectified images.
     pub fn to_physical(&self, field: &mut VectorField) -> Result<PixelSpace> {
         let size = (field.grid.image_width, field.grid.image_height);
         let source = size == (self.image_width, self.image_height);
@@ -36,33 +42,52 @@ impl Calibration {
                     size.0, size.1
                 )))
             }
-            (false, false) => {
-                return Err(Error::Mismatch(format!(
-                    "the field is from {}×{} px images; the calibration is for {}×{} px source \
-                     images and {}×{} px rectified ones",
-                    size.0,
-                    size.1,
-                    self.image_width,
-                    self.image_height,
-                    self.output.width,
-                    self.output.height
-                )))
-            }
+            (false, false) => return Err(self.size_mismatch(size, None)),
         };
         self.to_physical_in(field, space)?;
         Ok(space)
     }
 
-    /// Adds physical positions and displacements for a field measured in `space`.
+    fn size_mismatch(&self, size: (usize, usize), space: Option<PixelSpace>) -> Error {
+        let expected = match space {
+            Some(PixelSpace::Source) => format!(
+                "the calibration is for {}×{} px source images",
+                self.image_width, self.image_height
+            ),
+            Some(PixelSpace::Rectified) => format!(
+                "its rectified images are {}×{} px",
+                self.output.width, self.output.height
+            ),
+            None => format!(
+                "the calibration is for {}×{} px source images and {}×{} px rectified ones",
+                self.image_width, self.image_height, self.output.width, self.output.height
+            ),
+        };
+        Error::Mismatch(format!(
+            "the field is from {}×{} px images; {expected}",
+            size.0, size.1
+        ))
+    }
+
+    /// Converts a pixel field measured in `space` to board positions and displacements (mm).
     pub fn to_physical_in(&self, field: &mut VectorField, space: PixelSpace) -> Result<()> {
+        if let Space::Physical(p) = &field.space {
+            return Err(Error::Settings(format!(
+                "the field is already in physical units ({})",
+                p.unit
+            )));
+        }
         let g = field.grid;
+        let size = (g.image_width, g.image_height);
+        let want = match space {
+            PixelSpace::Source => (self.image_width, self.image_height),
+            PixelSpace::Rectified => (self.output.width, self.output.height),
+        };
+        if size != want {
+            return Err(self.size_mismatch(size, Some(space)));
+        }
         let n = field.len();
-        let (mut xs, mut ys, mut us, mut vs) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
+        let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for iy in 0..g.ny {
             for ix in 0..g.nx {
                 let k = field.index(ix, iy);
@@ -84,26 +109,200 @@ impl Calibration {
                     }
                 };
                 let disp = disp.unwrap_or([f64::NAN; 2]);
-                xs.push(pos[0] as f32);
-                ys.push(pos[1] as f32);
-                us.push(disp[0] as f32);
-                vs.push(disp[1] as f32);
+                xs.push(pos[0]);
+                ys.push(pos[1]);
+                field.u[k] = disp[0] as f32;
+                field.v[k] = disp[1] as f32;
             }
         }
-        let rate = field.delta_t.filter(|t| t.is_finite() && *t > 0.0);
-        let rates = rate.map(|dt| {
+        field.space = Space::Physical(PhysicalPositions {
+            unit: LENGTH_UNIT.into(),
+            x: xs,
+            y: ys,
+        });
+        if let Some(dt) = field.delta_t.filter(|t| t.is_finite() && *t > 0.0) {
             let per =
                 |d: &[f32]| -> Vec<f32> { d.iter().map(|x| (f64::from(*x) / dt) as f32).collect() };
-            (per(&us), per(&vs))
-        });
-        field.set_extra("x_mm", "mm", "board x of the vector (right)", xs);
-        field.set_extra("y_mm", "mm", "board y of the vector (up)", ys);
-        field.set_extra("u_mm", "mm", "displacement along board x", us);
-        field.set_extra("v_mm", "mm", "displacement along board y (up)", vs);
-        if let Some((vx, vy)) = rates {
-            field.set_extra("vx_mm_s", "mm/s", "velocity along board x", vx);
-            field.set_extra("vy_mm_s", "mm/s", "velocity along board y (up)", vy);
+            let (vx, vy) = (per(&field.u), per(&field.v));
+            let units = format!("{LENGTH_UNIT}/s");
+            field.set_extra("vx", &units, "velocity along board x (right)", vx);
+            field.set_extra("vy", &units, "velocity along board y (up)", vy);
         }
         Ok(())
+    }
+}
+
+/// The derivative fields of `derivatives::compute` (same names), for a field in physical
+/// space: gradients with respect to board x and y (up), from differences along the grid and
+/// the local Jacobian of the positions (chain rule), so that a bent grid is handled too.
+/// Strains are dimensionless, per pair, or per second given `dt` (else the field's Δt).
+pub fn physical_derivatives(field: &mut VectorField, dt: Option<f64>) -> Result<()> {
+    let Space::Physical(pos) = &field.space else {
+        return Err(Error::Settings(
+            "physical derivatives need a field in physical units".into(),
+        ));
+    };
+    if let Some(x) = dt.filter(|x| !(x.is_finite() && *x > 0.0)) {
+        return Err(Error::Settings(format!(
+            "derivatives: dt = {x} must be a positive number"
+        )));
+    }
+    let dt = dt.or(field.delta_t.filter(|t| t.is_finite() && *t > 0.0));
+    let unit = pos.unit.clone();
+    let (nx, ny, n) = (field.grid.nx, field.grid.ny, field.len());
+    let usable: Vec<bool> = (0..n)
+        .map(|k| {
+            (field.status[k] == Status::Valid || field.interpolated[k])
+                && field.u[k].is_finite()
+                && field.v[k].is_finite()
+                && pos.x[k].is_finite()
+                && pos.y[k].is_finite()
+        })
+        .collect();
+    let placed: Vec<bool> = (0..n)
+        .map(|k| pos.x[k].is_finite() && pos.y[k].is_finite())
+        .collect();
+    let u: Vec<f64> = field.u.iter().map(|&x| f64::from(x)).collect();
+    let v: Vec<f64> = field.v.iter().map(|&x| f64::from(x)).collect();
+    // Differences per grid step; the positions use every placed vector, a smooth map.
+    let along = |values: &[f64], mask: &[bool], axis| {
+        derivatives::gradient(values, mask, nx, ny, axis, 1.0)
+    };
+    let (ui, uj) = (along(&u, &usable, Axis::X), along(&u, &usable, Axis::Y));
+    let (vi, vj) = (along(&v, &usable, Axis::X), along(&v, &usable, Axis::Y));
+    let (xi, xj) = (
+        along(&pos.x, &placed, Axis::X),
+        along(&pos.x, &placed, Axis::Y),
+    );
+    let (yi, yj) = (
+        along(&pos.y, &placed, Axis::X),
+        along(&pos.y, &placed, Axis::Y),
+    );
+    let rate = dt.map_or(1.0, |t| 1.0 / t);
+    let mut columns: Vec<Vec<f32>> = vec![Vec::with_capacity(n); derivatives::NAMES.len()];
+    for k in 0..n {
+        // [du/dX du/dY] = [du/di du/dj] · J⁻¹ with J = ∂(X, Y)/∂(i, j).
+        let det = xi[k] * yj[k] - xj[k] * yi[k];
+        let inv = |a: f64, b: f64| {
+            (
+                (a * yj[k] - b * yi[k]) / det * rate,
+                (b * xi[k] - a * xj[k]) / det * rate,
+            )
+        };
+        let (du_dx, du_dy) = inv(ui[k], uj[k]);
+        let (dv_dx, dv_dy) = inv(vi[k], vj[k]);
+        let q = Gradient {
+            du_dx,
+            du_dy,
+            dv_dx,
+            dv_dy,
+        }
+        .quantities();
+        let (mag, azimuth) = if usable[k] {
+            (u[k].hypot(v[k]) * rate, v[k].atan2(u[k]).to_degrees())
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        let row = [
+            du_dx, du_dy, dv_dx, dv_dy, q.exx, q.eyy, q.exy, q.omega, q.div, q.gmax, q.e1, q.e2,
+            q.theta_p, q.i1, q.i2, mag, azimuth,
+        ];
+        for (col, x) in columns.iter_mut().zip(row) {
+            col.push(x as f32);
+        }
+    }
+    let (per, per2, what) = match dt {
+        Some(_) => ("1/s", "1/s^2", "rate"),
+        None => ("1/pair", "1/pair^2", "per image pair"),
+    };
+    let mag_units = match dt {
+        Some(_) => format!("{unit}/s"),
+        None => unit.clone(),
+    };
+    let describe: [(&str, String); 17] = [
+        (per, "du/dx, gradient of x displacement along board x".into()),
+        (per, "du/dy, gradient of x displacement along board y (up)".into()),
+        (per, "dv/dx, gradient of y displacement (up) along board x".into()),
+        (per, "dv/dy, gradient of y displacement along board y".into()),
+        (per, format!("normal strain {what} exx = du/dx")),
+        (per, format!("normal strain {what} eyy = dv/dy")),
+        (per, format!("shear strain {what} exy = (du/dy + dv/dx)/2 (tensor component)")),
+        (
+            per,
+            "vorticity dv/dx - du/dy in board axes (y up): positive is counterclockwise".into(),
+        ),
+        (per, "divergence du/dx + dv/dy".into()),
+        (
+            per,
+            format!(
+                "maximum (engineering) shear strain {what} e1 - e2 = 2 sqrt(((exx-eyy)/2)^2 + exy^2)"
+            ),
+        ),
+        (per, format!("most extensional principal strain {what} e1")),
+        (per, format!("least extensional principal strain {what} e2")),
+        (
+            "degree",
+            "azimuth of e1 from board +x, counterclockwise (towards +y, up), in (-90, 90]".into(),
+        ),
+        (per, "first strain invariant exx + eyy".into()),
+        (per2, "second strain invariant exx*eyy - exy^2".into()),
+        (&mag_units, "displacement magnitude sqrt(u^2 + v^2)".into()),
+        (
+            "degree",
+            "displacement azimuth atan2(v, u) from board +x, counterclockwise".into(),
+        ),
+    ];
+    for ((name, values), (units, long_name)) in derivatives::NAMES.iter().zip(columns).zip(describe)
+    {
+        field.set_extra(name, units, &long_name, values);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, GridSpec};
+
+    /// A physical field on a sheared, rotated grid with an affine displacement: the
+    /// gradient with respect to board axes is the affine matrix, whatever the grid.
+    #[test]
+    fn derivatives_follow_board_axes_on_a_bent_grid() {
+        let grid = Grid::new(&GridSpec::square(16, 8), 16 + 8 * 6, 16 + 8 * 5).unwrap();
+        let mut f = VectorField::zeros(grid);
+        let (a, b, c, d) = (0.01, -0.004, 0.003, 0.002);
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        for iy in 0..grid.ny {
+            for ix in 0..grid.nx {
+                let (i, j) = (ix as f64, iy as f64);
+                // Positions: x = 3i + 0.5j, y = −2.5j + 0.4i (rows go down the board).
+                let (x, y) = (10.0 + 3.0 * i + 0.5 * j, 50.0 - 2.5 * j + 0.4 * i);
+                let k = f.index(ix, iy);
+                f.u[k] = (0.2 + a * x + b * y) as f32;
+                f.v[k] = (-0.1 + c * x + d * y) as f32;
+                xs.push(x);
+                ys.push(y);
+            }
+        }
+        f.space = Space::Physical(PhysicalPositions {
+            unit: "mm".into(),
+            x: xs,
+            y: ys,
+        });
+        physical_derivatives(&mut f, Some(2.0)).unwrap();
+        let get = |name: &str| f.extra(name).unwrap().values.clone();
+        for (name, want) in [("du_dx", a), ("du_dy", b), ("dv_dx", c), ("dv_dy", d)] {
+            for value in get(name) {
+                assert!(
+                    (f64::from(value) - want / 2.0).abs() < 1e-6,
+                    "{name} {value}"
+                );
+            }
+        }
+        assert_eq!(f.extra("exx").unwrap().units, "1/s");
+        assert_eq!(f.extra("mag").unwrap().units, "mm/s");
+        let omega = get("omega")[7];
+        assert!((f64::from(omega) - (c - b) / 2.0).abs() < 1e-6);
+        assert!(physical_derivatives(&mut VectorField::zeros(grid), None).is_err());
     }
 }

@@ -9,7 +9,7 @@ use crate::enhance::{Background, EnhanceSettings};
 use crate::error::Result;
 use crate::grid::{GridSpec, Roi};
 use crate::output::{self, Format};
-use crate::pipeline::{process_pair, PairSettings};
+use crate::pipeline::{CalibrationUse, PairSettings, Pipeline};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -41,6 +41,35 @@ pub struct PivArgs {
     pub threads: Option<usize>,
     #[command(flatten)]
     pub post: PostArgs,
+    #[command(flatten)]
+    pub calibration: CalibArgs,
+}
+
+/// Physical units from a calibration made by `tecpiv calibrate`.
+#[derive(clap::Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Calibration")]
+pub struct CalibArgs {
+    /// Calibration file (TOML from `tecpiv calibrate`): positions and displacements in mm,
+    /// board axes (y up), derivatives in board axes.
+    #[arg(long, value_name = "FILE")]
+    pub calib: Option<PathBuf>,
+    /// Rectify both frames with the calibration before correlation (vectors on a regular mm
+    /// grid); otherwise the frames are correlated as taken and the vectors mapped.
+    #[arg(long, requires = "calib")]
+    pub rectify: bool,
+    /// Interpolation of the rectified frames.
+    #[arg(long, value_enum, default_value = "bicubic")]
+    pub rectify_interp: crate::calibration::Interpolation,
+}
+
+impl CalibArgs {
+    pub fn settings(&self) -> Option<CalibrationUse> {
+        self.calib.as_ref().map(|file| CalibrationUse {
+            file: file.clone(),
+            rectify: self.rectify,
+            interpolation: self.rectify_interp,
+        })
+    }
 }
 
 /// Multi-pass correlation with window deformation (replaces --window/--step when given).
@@ -271,6 +300,7 @@ impl PivArgs {
             enhance: self.enhance.settings(),
             post: self.post.settings()?,
             dt: self.post.dt,
+            calibration: self.calibration.settings(),
         };
         settings.check()?;
         Ok(settings)
@@ -289,9 +319,9 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         Some(f) => f,
         None => Format::from_path(&args.output)?,
     };
-    let settings = args.pair_settings()?;
+    let pipeline = Pipeline::new(args.pair_settings()?)?;
     let (a, b) = crate::image_io::read_pair(&args.frame_a, &args.frame_b)?;
-    settings.check_frame_size(a.width, a.height, &args.frame_a.display().to_string())?;
+    pipeline.check_frame(a.width, a.height, &args.frame_a.display().to_string())?;
     let choice = choose_engine(&args.backend, args.threads)?;
     eprintln!(
         "engine: {} ({})",
@@ -299,7 +329,7 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         choice.reason
     );
     let start = Instant::now();
-    let (mut field, report) = process_pair(choice.engine.as_ref(), (&a, &b), &settings)?;
+    let (mut field, report) = pipeline.process(choice.engine.as_ref(), (&a, &b))?;
     if report != Default::default() {
         eprintln!("post-processing: {report}");
     }

@@ -1,12 +1,13 @@
 //! CSV: one header line `x,y,u,v,status,snr,peak_ratio,interpolated,chc,<extras…>`, then one line
-//! per vector with x varying fastest, pixel units, numbers in their shortest exact form, `NaN`
-//! for missing values. A CSV file has room for column names only, so provenance, units, Δt and
-//! the exact grid go to a JSON sidecar `<file>.csv.json`; [`read`] uses it when present and
-//! rebuilds the grid from the coordinates otherwise.
+//! per vector with x varying fastest, numbers in their shortest exact form, `NaN` for missing
+//! values. Positions and displacements are in pixels (y down), or for a calibrated field in mm
+//! on the board (y up, v up). A CSV file has room for column names only, so provenance, units,
+//! Δt and the exact grid go to a JSON sidecar `<file>.csv.json`; [`read`] uses it when present
+//! and rebuilds the grid from the coordinates otherwise (pixels).
 
 use super::{grid_infer::infer_grid, numfmt::shortest, write_text};
 use crate::error::{Error, Result};
-use crate::field::{ExtraField, Provenance, Status, VectorField};
+use crate::field::{ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField};
 use crate::grid::Grid;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -54,33 +55,46 @@ struct Sidecar {
 
 const SIDECAR_FORMAT: &str = "tecpiv-csv";
 
-fn fixed_columns() -> Vec<Column> {
+fn fixed_columns(field: &VectorField) -> Vec<Column> {
     let c = |name: &str, units: &str, long_name: &str| Column {
         name: name.into(),
         units: units.into(),
         long_name: long_name.into(),
     };
-    vec![
-        c("x", "pix", "x of the window centre (column, right)"),
-        c("y", "pix", "y of the window centre (row, down)"),
-        c("u", "pix", "displacement along +x"),
-        c("v", "pix", "displacement along +y (down)"),
-        c("status", "1", "vector status code (see status_legend)"),
-        c(
-            "snr",
-            "1",
-            "correlation signal-to-noise ratio (max - mean) / std",
-        ),
-        c("peak_ratio", "1", "first to second correlation peak ratio"),
-        c("interpolated", "1", "1 where replacement filled the vector"),
-        c("chc", "1", "1 valid or interpolated, 0 not"),
-    ]
+    let positions = match &field.space {
+        Space::Pixels => vec![
+            c("x", "pix", "x of the window centre (column, right)"),
+            c("y", "pix", "y of the window centre (row, down)"),
+            c("u", "pix", "displacement along +x"),
+            c("v", "pix", "displacement along +y (down)"),
+        ],
+        Space::Physical(p) => vec![
+            c("x", &p.unit, "board x of the vector (right)"),
+            c("y", &p.unit, "board y of the vector (up)"),
+            c("u", &p.unit, "displacement along board x (right)"),
+            c("v", &p.unit, "displacement along board y (up)"),
+        ],
+    };
+    positions
+        .into_iter()
+        .chain([
+            c("status", "1", "vector status code (see status_legend)"),
+            c(
+                "snr",
+                "1",
+                "correlation signal-to-noise ratio (max - mean) / std",
+            ),
+            c("peak_ratio", "1", "first to second correlation peak ratio"),
+            c("interpolated", "1", "1 where replacement filled the vector"),
+            c("chc", "1", "1 valid or interpolated, 0 not"),
+        ])
+        .collect()
 }
 
 /// Writes the CSV, then its sidecar; if the sidecar fails, the CSV is removed again.
 pub fn write(path: &Path, field: &VectorField) -> Result<()> {
     write_text(path, |w| write_rows(w, field))?;
-    let mut columns = fixed_columns();
+    let mut columns = fixed_columns(field);
     columns.extend(field.extra.iter().map(|e| Column {
         name: e.name.clone(),
         units: e.units.clone(),
@@ -112,13 +126,13 @@ fn write_rows(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     writeln!(w, "{}", header.join(","))?;
     let g = &field.grid;
     for iy in 0..g.ny {
-        let y = g.y(iy);
         for ix in 0..g.nx {
             let k = field.index(ix, iy);
+            let (x, y) = field.position(ix, iy);
             write!(
                 w,
                 "{},{},{},{},{},{},{},{},{}",
-                g.x(ix),
+                x,
                 y,
                 shortest(field.u[k]),
                 shortest(field.v[k]),
@@ -176,10 +190,31 @@ pub fn read(path: &Path) -> Result<VectorField> {
     if rows.is_empty() {
         return Err(bad(2, "no vectors".into()));
     }
-    let (xs, ys) = grid_axes(path, &rows, cx, cy)?;
     let sidecar = read_sidecar(path)?;
-    let grid = match &sidecar {
-        Some(s) => {
+    // A calibrated field's positions need not lie on rows and columns: its grid (in pixels)
+    // comes from the sidecar, the positions from the rows.
+    let physical_unit = sidecar
+        .as_ref()
+        .and_then(|s| s.columns.iter().find(|c| c.name == "x"))
+        .map(|c| c.units.clone())
+        .filter(|u| u != "pix");
+    let grid = match (&sidecar, &physical_unit) {
+        (Some(s), Some(_)) => {
+            if s.grid.len() != rows.len() {
+                return Err(Error::bad_image(
+                    sidecar_path(path),
+                    format!(
+                        "its {}×{} grid does not match the {} vectors of the CSV beside it",
+                        s.grid.nx,
+                        s.grid.ny,
+                        rows.len()
+                    ),
+                ));
+            }
+            s.grid
+        }
+        (Some(s), None) => {
+            let (xs, ys) = grid_axes(path, &rows, cx, cy)?;
             let g = s.grid;
             if g.nx != xs.len() || g.ny != ys.len() || !same(&g.xs(), &xs) || !same(&g.ys(), &ys) {
                 return Err(Error::bad_image(
@@ -189,7 +224,10 @@ pub fn read(path: &Path) -> Result<VectorField> {
             }
             g
         }
-        None => infer_grid(path, &xs, &ys)?,
+        (None, _) => {
+            let (xs, ys) = grid_axes(path, &rows, cx, cy)?;
+            infer_grid(path, &xs, &ys)?
+        }
     };
     let column = |c: usize| rows.iter().map(move |r| r[c]);
     let f32s = |c: Option<usize>| -> Vec<f32> {
@@ -199,6 +237,13 @@ pub fn read(path: &Path) -> Result<VectorField> {
         }
     };
     let mut field = VectorField::zeros(grid);
+    if let Some(unit) = physical_unit {
+        field.space = Space::Physical(PhysicalPositions {
+            unit,
+            x: column(cx).collect(),
+            y: column(cy).collect(),
+        });
+    }
     field.u = f32s(Some(cu));
     field.v = f32s(Some(cv));
     field.snr = f32s(col("snr"));

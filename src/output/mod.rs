@@ -149,9 +149,11 @@ pub fn read_field(path: &Path) -> Result<VectorField> {
 }
 
 /// Names that the fixed columns and variables already use.
-const RESERVED: [&str; 10] = [
+const RESERVED: [&str; 12] = [
     "x",
     "y",
+    "x_world",
+    "y_world",
     "t",
     "u",
     "v",
@@ -180,7 +182,11 @@ fn check_field(path: &Path, field: &VectorField) -> Result<()> {
         ("snr", field.snr.len()),
         ("peak_ratio", field.peak_ratio.len()),
     ];
-    for (name, len) in lengths.into_iter().chain(
+    let positions = match &field.space {
+        crate::field::Space::Physical(p) => vec![("x", p.x.len()), ("y", p.y.len())],
+        crate::field::Space::Pixels => Vec::new(),
+    };
+    for (name, len) in lengths.into_iter().chain(positions).chain(
         field
             .extra
             .iter()

@@ -4,11 +4,16 @@
 //! variables `u`, `v`, `chc`, `status`, `interpolated`, `snr`, `peak_ratio` and every extra
 //! field, each with `units` and `long_name`; float variables have `_FillValue = NaN`. The grid
 //! parameters are global attributes so that [`read`] rebuilds the exact [`Grid`].
+//!
+//! A calibrated field has `x`, `y` in mm (board axes, y up) when its vectors lie on rows and
+//! columns (rectified frames); otherwise `x`, `y` stay the pixel centres in the camera image and
+//! 2-D auxiliary coordinates `x_world`, `y_world` (y, x) give each vector's board position, named
+//! in the `coordinates` attribute of `u` and `v` (CF). `u`, `v` are then in mm, v up.
 
 use super::grid_infer::infer_grid;
 use super::title;
 use crate::error::{Error, Result};
-use crate::field::{ExtraField, Provenance, Status, VectorField};
+use crate::field::{ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField};
 use crate::grid::Grid;
 use crate::image_io::atomic::write_atomically;
 use netcdf3::{DataSet, DataType, DataVector, FileReader, FileWriter, Version};
@@ -85,7 +90,7 @@ fn output_error(path: &Path, what: impl std::fmt::Debug) -> Error {
 pub fn write(path: &Path, field: &VectorField) -> Result<()> {
     let set = define(path, field, None)?;
     write_dataset(path, &set, |w| {
-        write_coords(path, w, &field.grid)?;
+        write_coords(path, w, field)?;
         for (name, values) in per_vector(field) {
             match values {
                 Values::F32(v) => w.write_var_f32(name, &v),
@@ -135,11 +140,12 @@ where
     }
     let set = define(path, template, Some((times.len(), time_units)))?;
     write_dataset(path, &set, |w| {
-        write_coords(path, w, &template.grid)?;
+        write_coords(path, w, template)?;
         for (i, &t) in times.iter().enumerate() {
             let field = next(i)?;
             super::check_field(path, &field)?;
             if field.grid != template.grid
+                || field.space != template.space
                 || field.extra.len() != template.extra.len()
                 || field
                     .extra
@@ -148,7 +154,7 @@ where
                     .any(|(a, b)| a.name != b.name)
             {
                 return Err(Error::Mismatch(format!(
-                    "{}: frame {i} has another grid or other extra fields than frame 0",
+                    "{}: frame {i} has another grid, positions or extra fields than frame 0",
                     path.display()
                 )));
             }
@@ -201,10 +207,30 @@ fn per_vector(field: &VectorField) -> Vec<(&str, Values)> {
     out
 }
 
-fn write_coords(path: &Path, w: &mut FileWriter, grid: &Grid) -> Result<()> {
-    w.write_var_f64("x", &grid.xs())
-        .and_then(|_| w.write_var_f64("y", &grid.ys()))
-        .map_err(|e| output_error(path, e))
+/// Names of the 2-D board positions of a calibrated field whose grid is bent.
+const WORLD_VARS: [&str; 2] = ["x_world", "y_world"];
+
+/// The 1-D coordinates of `field` and, when its vectors are not on rows and columns, its
+/// per-vector physical positions.
+fn coordinates(field: &VectorField) -> (Vec<f64>, Vec<f64>, Option<&PhysicalPositions>) {
+    match (field.axes(), &field.space) {
+        (Some((xs, ys)), _) => (xs, ys, None),
+        (None, Space::Physical(p)) => (field.grid.xs(), field.grid.ys(), Some(p)),
+        (None, Space::Pixels) => (field.grid.xs(), field.grid.ys(), None),
+    }
+}
+
+fn write_coords(path: &Path, w: &mut FileWriter, field: &VectorField) -> Result<()> {
+    let (xs, ys, world) = coordinates(field);
+    w.write_var_f64("x", &xs)
+        .and_then(|_| w.write_var_f64("y", &ys))
+        .map_err(|e| output_error(path, e))?;
+    if let Some(p) = world {
+        w.write_var_f64(WORLD_VARS[0], &p.x)
+            .and_then(|_| w.write_var_f64(WORLD_VARS[1], &p.y))
+            .map_err(|e| output_error(path, e))?;
+    }
+    Ok(())
 }
 
 /// The header: dimensions, variables, attributes. `series` = (frames, time units).
@@ -225,19 +251,66 @@ fn define(path: &Path, field: &VectorField, series: Option<(usize, &str)>) -> Re
     };
     d.add_fixed_dim("y", g.ny).map_err(err)?;
     d.add_fixed_dim("x", g.nx).map_err(err)?;
-    for (name, long_name) in [
-        ("y", "y of the window centre (pixel row, down)"),
-        ("x", "x of the window centre (pixel column, right)"),
-    ] {
+    let (_, _, world) = coordinates(field);
+    let physical = matches!(field.space, Space::Physical(_));
+    let axes: [(&str, &str, &str); 2] = match (physical, world) {
+        (true, None) => [
+            (
+                "y",
+                field.length_unit(),
+                "board y of the window centre (up)",
+            ),
+            (
+                "x",
+                field.length_unit(),
+                "board x of the window centre (right)",
+            ),
+        ],
+        (true, Some(_)) => [
+            (
+                "y",
+                "pix",
+                "y of the window centre in the camera image (pixel row, down)",
+            ),
+            (
+                "x",
+                "pix",
+                "x of the window centre in the camera image (pixel column, right)",
+            ),
+        ],
+        (false, _) => [
+            ("y", "pix", "y of the window centre (pixel row, down)"),
+            ("x", "pix", "x of the window centre (pixel column, right)"),
+        ],
+    };
+    for (name, units, long_name) in axes {
         d.add_var_f64(name, &[name]).map_err(err)?;
-        d.add_var_attr_string(name, "units", "pix").map_err(err)?;
+        d.add_var_attr_string(name, "units", units).map_err(err)?;
         d.add_var_attr_string(name, "long_name", long_name)
             .map_err(err)?;
+    }
+    if let Some(p) = world {
+        for (name, long_name) in WORLD_VARS.iter().zip([
+            "board x of the vector (right)",
+            "board y of the vector (up)",
+        ]) {
+            d.add_var_f64(name, &["y", "x"]).map_err(err)?;
+            d.add_var_attr_string(name, "units", &p.unit).map_err(err)?;
+            d.add_var_attr_string(name, "long_name", long_name)
+                .map_err(err)?;
+        }
     }
     let mut vars: Vec<(String, DataType, String, String)> = FIXED_VARS
         .iter()
         .map(|(n, t, u, l)| (n.to_string(), t.clone(), u.to_string(), l.to_string()))
         .collect();
+    if physical {
+        let unit = field.length_unit().to_string();
+        vars[0].2 = unit.clone();
+        vars[0].3 = "displacement along board x (right)".into();
+        vars[1].2 = unit;
+        vars[1].3 = "displacement along board y (up)".into();
+    }
     vars.extend(field.extra.iter().map(|e| {
         (
             e.name.clone(),
@@ -274,6 +347,12 @@ fn define(path: &Path, field: &VectorField, series: Option<(usize, &str)>) -> Re
         .map_err(err)?;
     d.add_var_attr_string("chc", "flag_meanings", "unusable usable")
         .map_err(err)?;
+    if world.is_some() {
+        for name in ["u", "v"] {
+            d.add_var_attr_string(name, "coordinates", WORLD_VARS.join(" "))
+                .map_err(err)?;
+        }
+    }
 
     let p = &field.provenance;
     d.add_global_attr_string("title", title(field))
@@ -505,9 +584,42 @@ pub fn read_series(path: &Path) -> Result<Series> {
     if xs.len() != nx || ys.len() != ny {
         return Err(bad("coordinates x, y do not match their dimensions".into()));
     }
+    let x_units = set.get_var_attr_as_string("x", "units");
+    let pixel_axes = x_units
+        .as_deref()
+        .is_none_or(|u| matches!(u.trim(), "pix" | "px" | "pixel" | "pixels" | ""));
     let grid = match grid_from_attrs(&set) {
         Some(g) if g.nx == nx && g.ny == ny => g,
-        _ => infer_grid(path, &xs, &ys)?,
+        _ if pixel_axes => infer_grid(path, &xs, &ys)?,
+        _ => {
+            return Err(bad(format!(
+                "x is in {} but the grid attributes (grid_window_x, …) that give the pixel \
+                 grid are missing",
+                x_units.unwrap_or_default()
+            )))
+        }
+    };
+    let world = WORLD_VARS
+        .iter()
+        .all(|n| dims_of(n).is_some_and(|d| d == ["y", "x"]));
+    let space = if world {
+        let unit = set
+            .get_var_attr_as_string(WORLD_VARS[0], "units")
+            .unwrap_or_default();
+        let x = read_f64(path, &mut r, WORLD_VARS[0], None)?;
+        let y = read_f64(path, &mut r, WORLD_VARS[1], None)?;
+        if x.len() != nx * ny || y.len() != nx * ny {
+            return Err(bad("x_world, y_world do not match the grid".into()));
+        }
+        Space::Physical(PhysicalPositions { unit, x, y })
+    } else if pixel_axes {
+        Space::Pixels
+    } else {
+        Space::Physical(PhysicalPositions {
+            unit: x_units.unwrap_or_default(),
+            x: (0..nx * ny).map(|k| xs[k % nx]).collect(),
+            y: (0..nx * ny).map(|k| ys[k / nx]).collect(),
+        })
     };
     let times = match (is_series, set.has_var("t")) {
         (true, true) => read_f64(path, &mut r, "t", None)?,
@@ -521,6 +633,7 @@ pub fn read_series(path: &Path) -> Result<Series> {
         .get_var_names()
         .into_iter()
         .filter(|n| !FIXED_VARS.iter().any(|(f, ..)| f == n))
+        .filter(|n| !(world && WORLD_VARS.contains(&n.as_str())))
         .filter(|n| dims_of(n).as_ref() == Some(&field_dims))
         .filter(|n| !matches!(set.var_data_type(n), Some(DataType::U8)))
         .collect();
@@ -599,6 +712,7 @@ pub fn read_series(path: &Path) -> Result<Series> {
         }
         field.delta_t = delta_t;
         field.provenance = provenance.clone();
+        field.space = space.clone();
         fields.push(field);
     }
     Ok(Series {

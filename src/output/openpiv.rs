@@ -3,16 +3,16 @@
 //! OpenPIV saves after `tools.transform_coordinates`, which reverses the y coordinates within
 //! the grid (y up: the top row gets the largest y) and negates v; this writer does the same.
 //! `flags`: 0 valid, 1 invalid, 2 interpolated; `mask`: 1 where the vector is masked.
+//! A calibrated field is already in board axes (y up, v up, mm) and is written as it is.
 
 use super::numfmt::c_exp;
-use crate::field::{Status, VectorField};
+use crate::field::{Space, Status, VectorField};
 use std::io::Write;
 
 pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     writeln!(w, "# x\ty\tu\tv\tflags\tmask")?;
     let g = &field.grid;
     for iy in 0..g.ny {
-        let y_up = g.y(g.ny - 1 - iy);
         for ix in 0..g.nx {
             let k = field.index(ix, iy);
             let flags = if field.interpolated[k] {
@@ -27,14 +27,14 @@ pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
             } else {
                 0.0
             };
-            let cells = [
-                g.x(ix),
-                y_up,
-                field.u[k] as f64,
-                -(field.v[k] as f64),
-                flags,
-                mask,
-            ];
+            let (x, y_up, v_up) = match field.space {
+                Space::Pixels => (g.x(ix), g.y(g.ny - 1 - iy), -(field.v[k] as f64)),
+                Space::Physical(_) => {
+                    let (x, y) = field.position(ix, iy);
+                    (x, y, field.v[k] as f64)
+                }
+            };
+            let cells = [x, y_up, field.u[k] as f64, v_up, flags, mask];
             let text: Vec<String> = cells.iter().map(|&c| c_exp(c, 4)).collect();
             writeln!(w, "{}", text.join("\t"))?;
         }

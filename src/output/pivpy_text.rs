@@ -1,7 +1,7 @@
 //! Five whitespace-separated columns `x y u v chc` with a `#` header line: pivpy's OpenPIV reader
 //! takes column 5 as `chc` (1 = usable) and misreads OpenPIV's own six-column files, whose
-//! column 5 is a flag with 0 = valid. tecpiv's coordinates (pixels, y down), x varying fastest,
-//! numbers in their shortest exact form.
+//! column 5 is a flag with 0 = valid. tecpiv's coordinates (pixels, y down; or mm on the board,
+//! y up, for a calibrated field), x varying fastest, numbers in their shortest exact form.
 
 use super::numfmt::shortest;
 use crate::field::VectorField;
@@ -11,13 +11,13 @@ pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     writeln!(w, "# x\ty\tu\tv\tchc")?;
     let g = &field.grid;
     for iy in 0..g.ny {
-        let y = g.y(iy);
         for ix in 0..g.nx {
             let k = field.index(ix, iy);
+            let (x, y) = field.position(ix, iy);
             writeln!(
                 w,
                 "{}\t{}\t{}\t{}\t{}",
-                g.x(ix),
+                x,
                 y,
                 shortest(field.u[k]),
                 shortest(field.v[k]),

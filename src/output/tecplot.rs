@@ -2,18 +2,24 @@
 //! TSI Insight writes it (`TITLE=… VARIABLES=… ZONE I=nx, J=ny, F=POINT`), so that pivpy's .vec
 //! reader takes it too (variable names "name units", comma-separated rows, column 5 = chc).
 //! I (x) varies fastest. Tecplot ASCII has no NaN: non-finite values are written as 0 and the
-//! `chc`/`status` columns mark the vectors, as PIVlab's Tecplot export does.
+//! `chc`/`status` columns mark the vectors, as PIVlab's Tecplot export does. A calibrated field
+//! is written in its unit (`"x mm"`, board axes, y up), its positions per point.
 
 use super::numfmt::shortest;
 use crate::field::VectorField;
 use std::io::Write;
 
 pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
+    let unit: String = field
+        .length_unit()
+        .chars()
+        .filter(|c| !c.is_whitespace() && *c != '"')
+        .collect();
     let mut vars = vec![
-        "\"x pix\"".to_string(),
-        "\"y pix\"".into(),
-        "\"u pix\"".into(),
-        "\"v pix\"".into(),
+        format!("\"x {unit}\""),
+        format!("\"y {unit}\""),
+        format!("\"u {unit}\""),
+        format!("\"v {unit}\""),
         "\"chc\"".into(),
         "\"status\"".into(),
         "\"interpolated\"".into(),
@@ -43,13 +49,13 @@ pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     )?;
     let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
     for iy in 0..g.ny {
-        let y = g.y(iy);
         for ix in 0..g.nx {
             let k = field.index(ix, iy);
+            let (x, y) = field.position(ix, iy);
             write!(
                 w,
                 "{}, {}, {}, {}, {}, {}, {}, {}, {}",
-                g.x(ix),
+                x,
                 y,
                 shortest(finite(field.u[k])),
                 shortest(finite(field.v[k])),

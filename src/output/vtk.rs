@@ -2,21 +2,45 @@
 //! SPACING give every point exactly. Point data: VECTORS `displacement` (u, v, 0), then SCALARS
 //! `chc`, `status`, `interpolated` (int) and `snr`, `peak_ratio` and every extra (float). Points
 //! in VTK order, x fastest; tecpiv's coordinates (pixels, y down). NaN is written as `nan`.
+//! A calibrated field (mm, board axes, y up) is a STRUCTURED_GRID with every point's position,
+//! because a non-affine calibration bends the grid.
 
 use super::numfmt::shortest;
-use crate::field::VectorField;
+use crate::field::{Space, VectorField};
 use std::io::Write;
 
 pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     let g = &field.grid;
     let n = g.len();
     writeln!(w, "# vtk DataFile Version 3.0")?;
-    writeln!(w, "{} [pix]", super::title(field))?;
+    writeln!(w, "{} [{}]", super::title(field), field.length_unit())?;
     writeln!(w, "ASCII")?;
-    writeln!(w, "DATASET STRUCTURED_POINTS")?;
-    writeln!(w, "DIMENSIONS {} {} 1", g.nx, g.ny)?;
-    writeln!(w, "ORIGIN {} {} 0", g.x(0), g.y(0))?;
-    writeln!(w, "SPACING {} {} 1", g.step_x, g.step_y)?;
+    match field.space {
+        Space::Pixels => {
+            writeln!(w, "DATASET STRUCTURED_POINTS")?;
+            writeln!(w, "DIMENSIONS {} {} 1", g.nx, g.ny)?;
+            writeln!(w, "ORIGIN {} {} 0", g.x(0), g.y(0))?;
+            writeln!(w, "SPACING {} {} 1", g.step_x, g.step_y)?;
+        }
+        Space::Physical(_) => {
+            writeln!(w, "DATASET STRUCTURED_GRID")?;
+            writeln!(w, "DIMENSIONS {} {} 1", g.nx, g.ny)?;
+            writeln!(w, "POINTS {n} double")?;
+            for iy in 0..g.ny {
+                for ix in 0..g.nx {
+                    let (x, y) = field.position(ix, iy);
+                    let num = |c: f64| {
+                        if c.is_nan() {
+                            "nan".to_string()
+                        } else {
+                            c.to_string()
+                        }
+                    };
+                    writeln!(w, "{} {} 0", num(x), num(y))?;
+                }
+            }
+        }
+    }
     writeln!(w, "POINT_DATA {n}")?;
     writeln!(w, "VECTORS displacement float")?;
     let vtk_num = |v: f32| {
