@@ -4,6 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::image::Image;
+use crate::kernels_cpu::enhance_affine;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -62,9 +63,7 @@ pub fn apply(img: &Image, settings: &EnhanceSettings) -> Result<Image> {
 }
 
 pub fn invert(img: &mut Image) {
-    let (lo, hi) = img.min_max();
-    let sum = lo + hi;
-    img.data.par_iter_mut().for_each(|v| *v = sum - *v);
+    affine(img, enhance_affine::MODE_INVERT);
 }
 
 /// Image minus its Gaussian blur, clipped at zero (particles are brighter than the background).
@@ -78,9 +77,16 @@ pub fn subtract_background(img: &mut Image, bg: &Background) {
 
 /// Linear stretch of [min, max] to [0, 1]; a constant image becomes 0.
 pub fn normalize(img: &mut Image) {
+    affine(img, enhance_affine::MODE_NORMALIZE);
+}
+
+/// The grey-level maps of the `enhance_affine` kernel, with its coefficients.
+fn affine(img: &mut Image, mode: u32) {
     let (lo, hi) = img.min_max();
-    let scale = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
-    img.data.par_iter_mut().for_each(|v| *v = (*v - lo) * scale);
+    let (offset, scale) = enhance_affine::coefficients(mode, lo, hi);
+    img.data
+        .par_iter_mut()
+        .for_each(|v| *v = (*v - offset) * scale);
 }
 
 /// Normalised Gaussian weights for offsets −r … r, r = window / 2.
