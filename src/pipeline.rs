@@ -164,17 +164,31 @@ impl Pipeline {
         engine: &dyn Engine,
         (a, b): (&Image, &Image),
     ) -> Result<(VectorField, PostReport)> {
+        let (mut field, mut report) = self.process_pixels(engine, (a, b))?;
+        self.to_physical(&mut field, &mut report)?;
+        Ok((field, report))
+    }
+
+    /// The pixel half of [`Pipeline::process`]: rectification when asked, enhancement,
+    /// correlation, validation, replacement and smoothing; with a calibration, derivatives are
+    /// left to [`Pipeline::to_physical`]. For work that needs pixel displacements first
+    /// (accumulating a series), then converting.
+    pub fn process_pixels(
+        &self,
+        engine: &dyn Engine,
+        (a, b): (&Image, &Image),
+    ) -> Result<(VectorField, PostReport)> {
         let settings = &self.settings;
         let (Some(cal), Some(using)) = (&self.calibration, &settings.calibration) else {
             return process_pixels(engine, (a, b), settings);
         };
         let (ra, rb);
-        let (a, b, space) = if using.rectify {
+        let (a, b) = if using.rectify {
             ra = rectified(cal, a, using)?;
             rb = rectified(cal, b, using)?;
-            (&ra, &rb, PixelSpace::Rectified)
+            (&ra, &rb)
         } else {
-            (a, b, PixelSpace::Source)
+            (a, b)
         };
         let pixel_post = PairSettings {
             post: crate::postprocess::PostSettings {
@@ -183,14 +197,28 @@ impl Pipeline {
             },
             ..settings.clone()
         };
-        let (mut field, mut report) = process_pixels(engine, (a, b), &pixel_post)?;
-        cal.to_physical_in(&mut field, space)?;
-        if let Some(d) = &settings.post.derivatives {
-            physical::physical_derivatives(&mut field, d.dt)?;
-            report.derivatives = crate::derivatives::NAMES.to_vec();
-        }
+        let (mut field, report) = process_pixels(engine, (a, b), &pixel_post)?;
         field.provenance.settings = toml::to_string(settings).unwrap_or_default();
         Ok((field, report))
+    }
+
+    /// Converts a pixel field from [`Pipeline::process_pixels`] to mm on the board and adds
+    /// the derivatives in board axes; nothing to do without a calibration.
+    pub fn to_physical(&self, field: &mut VectorField, report: &mut PostReport) -> Result<()> {
+        let (Some(cal), Some(using)) = (&self.calibration, &self.settings.calibration) else {
+            return Ok(());
+        };
+        let space = if using.rectify {
+            PixelSpace::Rectified
+        } else {
+            PixelSpace::Source
+        };
+        cal.to_physical_in(field, space)?;
+        if let Some(d) = &self.settings.post.derivatives {
+            physical::physical_derivatives(field, d.dt)?;
+            report.derivatives = crate::derivatives::NAMES.to_vec();
+        }
+        Ok(())
     }
 }
 
