@@ -14,7 +14,7 @@ mod select;
 mod store;
 
 pub use cumulate::{cumulate, CumulateReport};
-pub use progress::{human, Progress};
+pub use progress::{human, peak_memory_mib, Progress};
 pub use reader::FrameSource;
 pub use select::{parse_pairs, parse_shard, Selection};
 pub use store::{Store, SERIES_NAME};

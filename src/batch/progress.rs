@@ -85,8 +85,29 @@ impl Progress {
     }
 }
 
+/// Peak resident memory of this process so far (VmHWM), in MiB; `None` off Linux. Printed
+/// with the batch summary, for sizing a cluster job's memory request.
+pub fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn peak_memory_is_known_on_linux() {
+        if cfg!(target_os = "linux") {
+            assert!(super::peak_memory_mib().is_some_and(|m| m > 0.0));
+        }
+    }
+
     #[test]
     fn durations_read_naturally() {
         assert_eq!(super::human(12.4), "12s");

@@ -34,11 +34,6 @@ impl Selection {
             }
         }
     }
-
-    /// True when the selection is the whole series (so that the series file can follow).
-    pub fn is_all(self, total: usize) -> bool {
-        self.range(total).is_ok_and(|r| r == (0..total))
-    }
 }
 
 /// `K/N` with 1 ≤ K ≤ N.
@@ -134,8 +129,5 @@ mod tests {
         }
         assert_eq!(parse_pairs("3:").unwrap().range(10).unwrap(), 3..10);
         assert!(parse_pairs("3:11").unwrap().range(10).is_err());
-        assert!(Selection::All.is_all(5));
-        assert!(!parse_shard("1/2").unwrap().is_all(5));
-        assert!(parse_shard("1/1").unwrap().is_all(5));
     }
 }

@@ -76,17 +76,22 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
     };
     let report = batch::run(&project, choice.engine.as_ref(), options)?;
     eprintln!("{}", report.summary());
+    if let Some(mib) = batch::peak_memory_mib() {
+        eprintln!("peak memory (VmHWM) after the pairs: {mib:.0} MiB");
+    }
     let mut code = if report.failed.is_empty() {
         EXIT_OK
     } else {
         EXIT_PARTIAL
     };
-    let series = project.output.series && !args.no_series && selection.is_all(total);
-    if series
-        && (!report.computed.is_empty()
-            || !project.output.directory.join(batch::SERIES_NAME).is_file())
-    {
+    // Only a run over the whole series writes it; after shards, `tecpiv cumulate` does.
+    let series = project.output.series && !args.no_series && selection == Selection::All;
+    let stale = !project.output.directory.join(batch::SERIES_NAME).is_file();
+    if series && (!report.computed.is_empty() || stale) {
         code = code.max(cumulate(&project)?);
+        if let Some(mib) = batch::peak_memory_mib() {
+            eprintln!("peak memory (VmHWM) after the series: {mib:.0} MiB");
+        }
     }
     Ok(code)
 }
