@@ -176,3 +176,47 @@ fn bad_multipass_settings_are_errors() {
     let e = multipass::run(&CpuEngine::new(), &a, &b, &too_big, &corr).unwrap_err();
     assert!(e.to_string().contains("larger than"), "{e}");
 }
+
+#[test]
+fn symmetric_deformation_reports_displacements_of_frame_a_particles() {
+    // Solid rotation by 0.02 rad: 5 px at r = 250. Measured halfway between the frames, the
+    // displacement would differ from the frame-A one by (R − I)·d / 2, radial, about 0.05 px at
+    // r = 250; converted to frame A, no radial bias is left.
+    let (w, h) = (512usize, 512usize);
+    let flow = Flow::SolidRotation {
+        cx: 255.5,
+        cy: 255.5,
+        angle_rad: 0.02,
+    };
+    let (a, b) = render_pair(w, h, &ParticleSettings::default(), &flow, 53);
+    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0).unwrap();
+    s.deformation = Deformation::Symmetric;
+    let (field, _) = multipass::run(
+        &CpuEngine::new(),
+        &a,
+        &b,
+        &s,
+        &CorrelationSettings::default(),
+    )
+    .unwrap();
+    let exact = exact_field(&flow, &field.grid);
+    let g = field.grid;
+    let (mut radial, mut n) = (0.0f64, 0usize);
+    for k in 0..field.len() {
+        let (dx, dy) = (g.x(k % g.nx) - 255.5, g.y(k / g.nx) - 255.5);
+        let r = (dx * dx + dy * dy).sqrt();
+        if (150.0..230.0).contains(&r) && field.status[k] == Status::Valid {
+            let (eu, ev) = (
+                (field.u[k] - exact.u[k]) as f64,
+                (field.v[k] - exact.v[k]) as f64,
+            );
+            radial += (eu * dx + ev * dy) / r;
+            n += 1;
+        }
+    }
+    let radial = radial / n as f64;
+    let e = compare(&field, &exact, one_window_border(&field));
+    println!("rotation, symmetric 64→32: mean radial error {radial:+.4} px over {n} vectors; {e}");
+    assert!(n > 100);
+    assert!(radial.abs() < 0.01, "radial bias {radial}");
+}

@@ -203,7 +203,41 @@ pub fn run(
             break;
         }
     }
+    if settings.deformation == Deformation::Symmetric {
+        to_frame_a(&mut field, settings)?;
+    }
     Ok((field, reports))
+}
+
+/// Symmetric deformation measures, at each vector position x, the displacement of the particle
+/// that is at x halfway between the frames: d_m(x) = d(x − d_m(x)/2). The convention (DESIGN
+/// §2) is the displacement of the particle at x in frame A, d(x) = d_m(x + d(x)/2); the two
+/// differ by about (d·∇)d / 2 — 0.05 px at the edge of a 5-px Rankine core of radius 256.
+/// Each vector is moved by that difference of the filled field, found by fixed-point
+/// iteration, so that its own measurement (and status) is kept.
+fn to_frame_a(field: &mut VectorField, settings: &MultipassSettings) -> Result<()> {
+    let smooth = predictor(field, settings)?;
+    let g = field.grid;
+    let p = deform_params(
+        &smooth,
+        g.image_width,
+        g.image_height,
+        1.0,
+        settings.interpolation,
+    );
+    for k in 0..field.len() {
+        if !(field.u[k].is_finite() && field.v[k].is_finite()) {
+            continue;
+        }
+        let (x, y) = (g.x(k % g.nx) as f32, g.y(k / g.nx) as f32);
+        let (mut du, mut dv) = (smooth.u[k], smooth.v[k]);
+        for _ in 0..4 {
+            (du, dv) = deform::predictor_at(&p, &smooth.u, &smooth.v, x + du / 2.0, y + dv / 2.0);
+        }
+        field.u[k] += du - smooth.u[k];
+        field.v[k] += dv - smooth.v[k];
+    }
+    Ok(())
 }
 
 fn report(pass: &Pass, field: &VectorField, mean_change: Option<f64>) -> PassReport {

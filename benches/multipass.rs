@@ -1,0 +1,135 @@
+//! Cost of multi-pass correlation with window deformation against one pass at the final window.
+//!
+//! `cargo bench --bench multipass`: a Rankine pair (DESIGN §5 at 1024², radius 256 px, 5 px at
+//! most), passes 128 → 64 → 32 at 50 % overlap with the default deformation (symmetric, cubic
+//! B-spline, last pass repeated up to twice), against a single pass at w = 32 on the same grid,
+//! both on the CPU engine in the same run. Prints the median time of each, their ratio, the
+//! passes run, and the RMS error of both against the exact vortex.
+
+use std::time::Instant;
+use tecpiv::accuracy::{compare, one_window_border};
+use tecpiv::correlate::cpu::CpuEngine;
+use tecpiv::correlate::multipass::{self, MultipassSettings};
+use tecpiv::correlate::{CorrelationSettings, Engine};
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
+
+fn median_seconds(repeats: usize, mut f: impl FnMut()) -> f64 {
+    f(); // warm-up: FFT plans, thread pool, caches
+    let mut t: Vec<f64> = (0..repeats)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+fn main() {
+    let size = 1024;
+    let flow = Flow::Rankine {
+        cx: size as f64 / 2.0,
+        cy: size as f64 / 2.0,
+        radius: size as f64 / 4.0,
+        max_displacement: 5.0,
+    };
+    let (a, b) = render_pair(size, size, &ParticleSettings::default(), &flow, 1);
+    let engine = CpuEngine::new();
+    let corr = CorrelationSettings::default();
+    let grid = Grid::new(&GridSpec::square(32, 16), size, size).unwrap();
+    let settings = MultipassSettings::from_windows(&[128, 64, 32], 50.0).unwrap();
+    let repeats = 11;
+
+    let single_s = median_seconds(repeats, || {
+        engine.correlate(&a, &b, &grid, &corr).unwrap();
+    });
+    let multi_s = median_seconds(repeats, || {
+        multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
+    });
+
+    let single = engine.correlate(&a, &b, &grid, &corr).unwrap();
+    let (multi, reports) = multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
+    assert_eq!(multi.grid, grid);
+    let exact = exact_field(&flow, &grid);
+    let border = one_window_border(&single);
+    let (e1, em) = (
+        compare(&single, &exact, border),
+        compare(&multi, &exact, border),
+    );
+    let passes: Vec<String> = reports.iter().map(|r| format!("{}", r.window.0)).collect();
+    println!(
+        "Rankine {size}², CPU engine on {} threads, median of {repeats}",
+        rayon::current_num_threads()
+    );
+    println!(
+        "  single pass w=32 s=16: {:.4} s, {} vectors, RMS {:.4} px",
+        single_s,
+        grid.len(),
+        e1.rms
+    );
+    println!(
+        "  multi-pass {} (symmetric, B-spline): {:.4} s, RMS {:.4} px",
+        passes.join("→"),
+        multi_s,
+        em.rms
+    );
+    println!(
+        "  multi-pass / single pass: {:.2}× the time",
+        multi_s / single_s
+    );
+    breakdown(&engine, &a, &b, &settings, &corr, single_s, repeats);
+}
+
+/// Time of each ingredient of the multi-pass run, in units of the single pass.
+fn breakdown(
+    engine: &CpuEngine,
+    a: &tecpiv::image::Image,
+    b: &tecpiv::image::Image,
+    settings: &MultipassSettings,
+    corr: &CorrelationSettings,
+    single_s: f64,
+    repeats: usize,
+) {
+    use tecpiv::kernels_cpu::deform::{self, DeformParams};
+    let (w, h) = (a.width, a.height);
+    println!("  ingredients (× single pass):");
+    for p in &settings.passes {
+        let g = Grid::new(&GridSpec::square(p.window.0, p.step.0), w, h).unwrap();
+        let t = median_seconds(repeats, || {
+            engine.correlate(a, b, &g, corr).unwrap();
+        });
+        println!(
+            "    correlation w={} s={} ({} windows): {:.2}",
+            p.window.0,
+            p.step.0,
+            g.len(),
+            t / single_s
+        );
+    }
+    let t = median_seconds(repeats, || {
+        deform::bspline_coefficients(&a.data, w, h);
+    });
+    println!("    B-spline prefilter of one frame: {:.2}", t / single_s);
+    let coarse = Grid::new(&GridSpec::square(64, 32), w, h).unwrap();
+    let field = engine.correlate(a, b, &coarse, corr).unwrap();
+    let p = DeformParams {
+        width: w as u32,
+        height: h as u32,
+        grid_nx: coarse.nx as u32,
+        grid_ny: coarse.ny as u32,
+        grid_x0: coarse.x(0) as f32,
+        grid_y0: coarse.y(0) as f32,
+        grid_dx: coarse.step_x as f32,
+        grid_dy: coarse.step_y as f32,
+        factor: 0.5,
+        interpolation: deform::INTERP_BSPLINE,
+        _pad: [0; 2],
+    };
+    let mut out = vec![0.0; w * h];
+    let t = median_seconds(repeats, || {
+        deform::run(&p, &a.data, &field.u, &field.v, &mut out);
+    });
+    println!("    B-spline deformation of one frame: {:.2}", t / single_s);
+}

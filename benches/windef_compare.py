@@ -1,0 +1,150 @@
+"""Multi-pass window deformation side by side: OpenPIV 0.26 `windef` and tecpiv on the same
+Rankine-vortex images, with the same passes (128 → 64 → 32, 50 % overlap), RMS error of both
+against the exact vortex at each one's own vector positions.
+
+Usage: python benches/windef_compare.py [--size 1024] [--seeds 1,2,3] [--tecpiv PATH]
+
+Needs a Python with openpiv 0.26 (e.g. /work/venv-peers/bin/python) and a release build of
+tecpiv (`cargo build --release`). The images come from `tecpiv synth` (DESIGN.md §5 at reduced
+size: radius = size / 4, 5 px at most, centre in the middle); the truth is the analytic vortex,
+checked first against the exact field `tecpiv synth` writes. Vectors whose centre lies within
+47 px of an edge (one final window and a half) are left out for both codes. windef runs its
+default deformation (symmetric, cubic spline order 3) with its default validation and
+replacement between passes; tecpiv runs `tecpiv piv --passes 128,64,32 --overlap 50` with its
+defaults (symmetric deformation, B-spline, normalised median test and replacement).
+"""
+
+import argparse
+import csv
+import json
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+BORDER = 47.0
+TECPIV_DEFORMATIONS = ("symmetric", "b")
+
+
+def rankine(x, y, size):
+    """Displacement of tecpiv's Rankine vortex (counter-clockwise on screen, y down)."""
+    c, radius, vmax = size / 2.0, size / 4.0, 5.0
+    dx, dy = x - c, y - c
+    r = np.hypot(dx, dy)
+    safe = np.where(r > 0, r, 1.0)
+    speed = np.where(r <= radius, vmax * r / radius, vmax * radius / safe)
+    return speed * dy / safe, -speed * dx / safe
+
+
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
+    return col("x"), col("y"), col("u"), col("v"), col("status")
+
+
+def rms(x, y, u, v, size):
+    keep = (
+        (np.minimum(x, y) >= BORDER)
+        & (np.maximum(x, y) <= size - 1 - BORDER)
+        & np.isfinite(u)
+        & np.isfinite(v)
+    )
+    eu, ev = rankine(x[keep], y[keep], size)
+    err = np.sqrt(np.mean((u[keep] - eu) ** 2 + (v[keep] - ev) ** 2))
+    return float(err), int(keep.sum())
+
+
+def run_windef(frame_a, frame_b):
+    from openpiv import filters, validation, windef
+    from openpiv.settings import PIVSettings
+
+    s = PIVSettings()
+    s.windowsizes = (128, 64, 32)
+    s.overlap = (64, 32, 16)
+    s.num_iterations = 3
+    start = time.perf_counter()
+    # The steps of windef.process_image_pair, in memory and without its file output.
+    x, y, u, v, s2n = windef.first_pass(frame_a, frame_b, s)
+    u = np.ma.masked_array(u, mask=np.zeros_like(u, dtype=bool))
+    v = np.ma.masked_array(v, mask=np.zeros_like(v, dtype=bool))
+    flags = validation.typical_validation(u, v, s2n, s)
+    u, v = filters.replace_outliers(
+        u,
+        v,
+        flags,
+        method=s.filter_method,
+        max_iter=s.max_filter_iteration,
+        kernel_size=s.filter_kernel_size,
+    )
+    for i in range(1, s.num_iterations):
+        x, y, u, v, _, flags = windef.multipass_img_deform(frame_a, frame_b, i, x, y, u, v, s)
+    seconds = time.perf_counter() - start
+    u, v = np.ma.filled(u, np.nan), np.ma.filled(v, np.nan)
+    return x.ravel(), y.ravel(), u.ravel(), v.ravel(), seconds
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--seeds", default="1,2,3")
+    here = pathlib.Path(__file__).resolve().parent.parent
+    ap.add_argument("--tecpiv", default=str(here / "target" / "release" / "tecpiv"))
+    args = ap.parse_args()
+    from openpiv import __version__ as openpiv_version
+    from PIL import Image
+
+    size = args.size
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in [int(s) for s in args.seeds.split(",")]:
+            d = pathlib.Path(tmp) / f"seed{seed}"
+            subprocess.run(
+                [args.tecpiv, "synth", "--flow", "rankine", "--size", f"{size}x{size}",
+                 "--centre", f"{size / 2},{size / 2}", "--radius", str(size / 4),
+                 "--max-displacement", "5", "--seed", str(seed), "--window", "32",
+                 "--step", "16", "-o", str(d)],
+                check=True, capture_output=True,
+            )
+            # The analytic vortex is the one tecpiv rendered.
+            ex, ey, eu, ev, _ = read_csv(d / "exact.csv")
+            au, av = rankine(ex, ey, size)
+            worst = max(np.abs(au - eu).max(), np.abs(av - ev).max())
+            if worst > 1e-4:
+                sys.exit(f"analytic vortex differs from tecpiv's exact field by {worst} px")
+
+            a, b = d / "frame_0000.tif", d / "frame_0001.tif"
+            row = dict(seed=seed)
+            for deform in TECPIV_DEFORMATIONS:
+                out = d / f"tecpiv_{deform}.csv"
+                start = time.perf_counter()
+                subprocess.run(
+                    [args.tecpiv, "piv", str(a), str(b), "--passes", "128,64,32", "--overlap",
+                     "50", "--deform", deform, "--backend", "cpu", "-o", str(out)],
+                    check=True, capture_output=True,
+                )
+                row[f"tecpiv_{deform}_s"] = time.perf_counter() - start
+                tx, ty, tu, tv, _ = read_csv(out)
+                row[f"tecpiv_{deform}_rms"], row["tecpiv_vectors"] = rms(tx, ty, tu, tv, size)
+
+            fa = np.asarray(Image.open(a), dtype=np.float64)
+            fb = np.asarray(Image.open(b), dtype=np.float64)
+            wx, wy, wu, wv, w_seconds = run_windef(fa, fb)
+            w_rms, w_n = rms(wx, wy, wu, wv, size)
+            row.update(windef_rms=w_rms, windef_vectors=w_n, windef_s=w_seconds)
+            results.append(row)
+            print(json.dumps(row))
+    w = np.mean([r["windef_rms"] for r in results])
+    print(f"Rankine {size}², passes 128→64→32 (50 % overlap), {len(results)} seeds, "
+          f"openpiv {openpiv_version}; mean RMS error against the exact vortex:")
+    print(f"  windef (symmetric, spline order 3): {w:.4f} px")
+    for deform in TECPIV_DEFORMATIONS:
+        t = np.mean([r[f"tecpiv_{deform}_rms"] for r in results])
+        verdict = "no higher than" if t <= w else "HIGHER than"
+        print(f"  tecpiv --deform {deform}: {t:.4f} px, {t / w:.2f}× windef ({verdict} windef)")
+
+if __name__ == "__main__":
+    main()
