@@ -132,4 +132,14 @@ fn breakdown(
         deform::run(&p, &a.data, &field.u, &field.v, &mut out);
     });
     println!("    B-spline deformation of one frame: {:.2}", t / single_s);
+    // The same pixels in the shader's per-pixel order, for the gain of the row-wise dispatch.
+    use rayon::prelude::*;
+    let t = median_seconds(repeats, || {
+        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (x, o) in row.iter_mut().enumerate() {
+                *o = deform::deform_pixel(&p, &a.data, &field.u, &field.v, x, y);
+            }
+        });
+    });
+    println!("    (per-pixel kernel order: {:.2})", t / single_s);
 }

@@ -133,14 +133,62 @@ pub fn deform_pixel(
     sample(p, image, fx + p.factor * u, fy + p.factor * v)
 }
 
-/// The whole dispatch, rows in parallel.
+/// The whole dispatch, rows in parallel: [`deform_pixel`] for every pixel, with the work that
+/// is the same along a row done once per row (the predictor's interpolation between grid
+/// rows) and no edge clamping for samples whose taps are all inside the frame. Equal to
+/// [`deform_pixel`] up to f32 rounding.
 pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out: &mut [f32]) {
     let w = p.width as usize;
-    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, o) in row.iter_mut().enumerate() {
-            *o = deform_pixel(p, image, grid_u, grid_v, x, y);
-        }
-    });
+    let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
+    out.par_chunks_mut(w).enumerate().for_each_init(
+        || (vec![0.0f32; nx], vec![0.0f32; nx]),
+        |(ru, rv), (y, row)| {
+            // The predictor along grid row position gy, for every grid column.
+            let gy = ((y as f32 - p.grid_y0) / p.grid_dy).clamp(0.0, (ny - 1) as f32);
+            let j0 = (gy as usize).min(ny.saturating_sub(2));
+            let j1 = (j0 + 1).min(ny - 1);
+            let fy = gy - j0 as f32;
+            for i in 0..nx {
+                ru[i] = grid_u[j0 * nx + i] * (1.0 - fy) + grid_u[j1 * nx + i] * fy;
+                rv[i] = grid_v[j0 * nx + i] * (1.0 - fy) + grid_v[j1 * nx + i] * fy;
+            }
+            let fyp = y as f32;
+            for (x, o) in row.iter_mut().enumerate() {
+                let fxp = x as f32;
+                let gx = ((fxp - p.grid_x0) / p.grid_dx).clamp(0.0, (nx - 1) as f32);
+                let i0 = (gx as usize).min(nx.saturating_sub(2));
+                let i1 = (i0 + 1).min(nx - 1);
+                let fx = gx - i0 as f32;
+                let u = ru[i0] * (1.0 - fx) + ru[i1] * fx;
+                let v = rv[i0] * (1.0 - fx) + rv[i1] * fx;
+                *o = sample_fast(p, image, fxp + p.factor * u, fyp + p.factor * v);
+            }
+        },
+    );
+}
+
+/// [`sample`] without edge clamping where every tap lies inside the frame.
+#[inline]
+fn sample_fast(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
+    let (w, h) = (p.width as usize, p.height as usize);
+    let (x0, y0) = (x.floor(), y.floor());
+    let inside = x0 >= 1.0 && y0 >= 1.0 && (x0 as usize) + 2 < w && (y0 as usize) + 2 < h;
+    if !inside || p.interpolation == INTERP_BILINEAR {
+        return sample(p, image, x, y);
+    }
+    let (tx, ty) = (x - x0, y - y0);
+    let (wx, wy) = if p.interpolation == INTERP_BICUBIC {
+        (keys_weights(tx), keys_weights(ty))
+    } else {
+        (bspline_weights(tx), bspline_weights(ty))
+    };
+    let (i, j) = (x0 as usize - 1, y0 as usize - 1);
+    let mut sum = 0.0;
+    for (b, &wyb) in wy.iter().enumerate() {
+        let r = &image[(j + b) * w + i..(j + b) * w + i + 4];
+        sum += wyb * (wx[0] * r[0] + wx[1] * r[1] + wx[2] * r[2] + wx[3] * r[3]);
+    }
+    sum
 }
 
 /// The buffers must match the frame and grid sizes of `p` (the kernel has no bounds logic).
@@ -290,6 +338,40 @@ mod tests {
         assert!((bilinear - f(x, y)).abs() > 5e-3);
         assert!((bicubic - f(x, y)).abs() < 2e-3, "{bicubic} vs {}", f(x, y));
         assert!((bspline - f(x, y)).abs() < 2e-3, "{bspline} vs {}", f(x, y));
+    }
+
+    #[test]
+    fn the_row_wise_dispatch_equals_the_per_pixel_kernel() {
+        let (w, h) = (40, 30);
+        let img: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 7919) % 255) as f32 + 0.25 * (i % 13) as f32)
+            .collect();
+        let u: Vec<f32> = (0..12).map(|k| 0.7 * (k as f32 - 5.0)).collect();
+        let v: Vec<f32> = (0..12).map(|k| 0.3 * (k as f32 % 4.0) - 0.9).collect();
+        for interp in [INTERP_BILINEAR, INTERP_BICUBIC, INTERP_BSPLINE] {
+            let p = DeformParams {
+                grid_nx: 4,
+                grid_ny: 3,
+                grid_x0: 5.0,
+                grid_y0: 4.0,
+                grid_dx: 10.0,
+                grid_dy: 11.0,
+                factor: -0.5,
+                ..params(w, h, interp)
+            };
+            let mut out = vec![0.0; w * h];
+            run(&p, &img, &u, &v, &mut out);
+            for y in 0..h {
+                for x in 0..w {
+                    let d = deform_pixel(&p, &img, &u, &v, x, y);
+                    let o = out[y * w + x];
+                    assert!(
+                        (o - d).abs() <= 1e-4 * d.abs().max(1.0),
+                        "{interp} ({x},{y}): {o} vs {d}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
