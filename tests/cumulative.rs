@@ -1,0 +1,499 @@
+//! Cumulative displacement and finite strain against analytic truths: a 300-frame shear-zone
+//! series measured by PIV (Eulerian and Lagrangian sums, shear strain), material points in a
+//! Rankine vortex, and the polar decomposition of simple shear and rotation.
+
+use tecpiv::correlate::cpu::CpuEngine;
+use tecpiv::correlate::multipass::{self, Deformation, Interpolation as Deform, Pass};
+use tecpiv::correlate::{CorrelationSettings, Engine};
+use tecpiv::cumulative::{
+    add_finite_strain, missing_increment, polar, write_cumulative_series, Cumulative, Eulerian,
+    Interpolation, Lagrangian, SeriesOptions, Track,
+};
+use tecpiv::field::{Status, VectorField};
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::image::Image;
+use tecpiv::output::read_series;
+use tecpiv::synth::{exact_field, render_series, Axis, Flow, ParticleSettings};
+use tecpiv::Result;
+
+/// Two passes (64 px windows, then 32 px at a 16 px step) with window deformation of frame B
+/// along the predictor: the measured increment is the forward displacement of the material at
+/// each vector, as a [`Flow`] defines it.
+fn piv(engine: &dyn Engine, a: &Image, b: &Image) -> Result<VectorField> {
+    let settings = multipass::MultipassSettings {
+        passes: vec![
+            Pass {
+                window: (64, 64),
+                step: (32, 32),
+            },
+            Pass {
+                window: (32, 32),
+                step: (16, 16),
+            },
+        ],
+        deformation: Deformation::SecondFrame,
+        interpolation: Deform::Bspline,
+        max_repeats: 2,
+        ..Default::default()
+    };
+    Ok(multipass::run(engine, a, b, &settings, &CorrelationSettings::default())?.0)
+}
+
+/// Increments of a rendered series, one pair at a time (frame i + 1 serves pairs i and i + 1).
+fn increments(
+    width: usize,
+    height: usize,
+    flow: &Flow,
+    frames: usize,
+    seed: u64,
+) -> impl Iterator<Item = Result<VectorField>> {
+    let engine = CpuEngine::new();
+    let mut series = render_series(
+        width,
+        height,
+        &ParticleSettings::default(),
+        flow,
+        seed,
+        frames,
+    )
+    .unwrap();
+    let mut prev = series.next();
+    std::iter::from_fn(move || {
+        let a = prev.take()?;
+        let b = series.next()?;
+        let field = piv(&engine, &a, &b);
+        prev = Some(b);
+        Some(field)
+    })
+}
+
+/// Errors of the last frame of a cumulative series of the shear zone `flow` (across y, motion
+/// along x) after `pairs` pairs, relative to the largest exact value: max and RMS of the
+/// Eulerian and Lagrangian displacement, the Eulerian shear strain and the Lagrangian F_xy.
+fn shear_errors(last: &VectorField, flow: &Flow, pairs: usize, v_right: f64) -> [(f64, f64); 4] {
+    let grid = last.grid;
+    let n = pairs as f64;
+    // Exact, analytic: material moves along x with u(y), so after N pairs each point has moved
+    // N·u(y) (Eulerian and Lagrangian alike) and the shear strain du/dy is N times the
+    // Gaussian slope, largest at the centre.
+    let u_of = |y: f64| flow.displacement(0.0, y).0;
+    let slope = |y: f64| flow.gradient(0.0, y).du_dy;
+    let (d_max, g_max) = (
+        n * v_right,
+        n * slope((grid.image_height as f64 - 1.0) / 2.0),
+    );
+    let get = |name: &str| &last.extra(name).unwrap().values;
+    let tracked = get("tracked_pairs");
+    let inner = |k: usize| {
+        let (ix, iy) = (k % grid.nx, k / grid.nx);
+        ix >= 2 && iy >= 2 && ix + 2 < grid.nx && iy + 2 < grid.ny
+    };
+    // Eulerian: windows that never met the particle-free gap, which after N pairs reaches
+    // N·u(y) from the left edge at the window's fastest (bottom) row.
+    let eulerian: Vec<usize> = (0..grid.len())
+        .filter(|&k| {
+            let (c0, r0) = grid.window_origin(k);
+            inner(k) && c0 as f64 >= n * u_of((r0 + grid.window_y - 1) as f64)
+        })
+        .collect();
+    // Lagrangian: material points still followed, and their neighbours (the derivatives).
+    let followed = |k: usize| tracked[k] as usize == pairs;
+    let lagrangian: Vec<usize> = (0..grid.len())
+        .filter(|&k| {
+            inner(k)
+                && [k, k - 1, k + 1, k - grid.nx, k + grid.nx]
+                    .iter()
+                    .all(|&j| followed(j))
+        })
+        .collect();
+    assert!(
+        eulerian.len() > 100 && lagrangian.len() > 100,
+        "{} Eulerian and {} Lagrangian vectors to compare",
+        eulerian.len(),
+        lagrangian.len()
+    );
+    let stats = |keep: &[usize], err: &dyn Fn(usize, f64) -> f64| {
+        let e: Vec<f64> = keep.iter().map(|&k| err(k, grid.y(k / grid.nx))).collect();
+        let max = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        (
+            max,
+            (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt(),
+        )
+    };
+    let disp = |un: &'static str, vn: &'static str| {
+        move |k: usize, y: f64| {
+            (f64::from(get(un)[k]) - n * u_of(y)).hypot(f64::from(get(vn)[k])) / d_max
+        }
+    };
+    [
+        stats(&eulerian, &disp("u_eul", "v_eul")),
+        stats(&lagrangian, &disp("u_lag", "v_lag")),
+        stats(&eulerian, &|k, y| {
+            (2.0 * f64::from(get("eul_exy")[k]) - n * slope(y)) / g_max
+        }),
+        stats(&lagrangian, &|k, y| {
+            (f64::from(get("f_xy")[k]) - n * slope(y)) / g_max
+        }),
+    ]
+}
+
+fn describe(e: &[(f64, f64); 4]) -> String {
+    let names = [
+        "Eulerian displacement",
+        "Lagrangian displacement",
+        "Eulerian shear strain",
+        "Lagrangian F_xy",
+    ];
+    names
+        .iter()
+        .zip(e)
+        .map(|(n, (max, rms))| format!("{n} {:.2} % / {:.2} %", max * 100.0, rms * 100.0))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The paper's 300-frame shear zone at reduced size (768 × 384, w = 32, s = 16): an erf
+/// profile across y, motion along x, no particles injected, so a gap N·u(y) wide opens on the
+/// left. With exact increments the cumulative fields and the strain are within 1 % of the
+/// exact cumulative field; measured by PIV the displacement is, and the strain carries the PIV
+/// error of 32 px windows summed over 299 pairs (about 2 % RMS, 5–8 % at worst).
+#[test]
+fn shear_zone_series_cumulative_displacement_and_strain() {
+    let (width, height, frames) = (768, 384, 300);
+    let pairs = frames - 1;
+    let v_right = 1.5;
+    let flow = Flow::ShearZone {
+        centre: 191.5,
+        width: 384.0,
+        v_left: 0.0,
+        v_right,
+        axis: Axis::Y,
+    };
+    let grid = Grid::new(&GridSpec::square(32, 16), width, height).unwrap();
+    let options = SeriesOptions::default();
+
+    // The cumulative machinery alone: exact increments.
+    let mut state = Cumulative::new(&grid, &options);
+    let mut last = None;
+    for _ in 0..pairs {
+        last = Some(state.push(exact_field(&flow, &grid)).unwrap());
+    }
+    let exact = shear_errors(&last.unwrap(), &flow, pairs, v_right);
+
+    // Measured by PIV, streamed into a series file and read back.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("series.nc");
+    let times: Vec<f64> = (1..=pairs).map(|i| i as f64).collect();
+    let start = std::time::Instant::now();
+    let report = write_cumulative_series(
+        &path,
+        increments(width, height, &flow, frames, 11),
+        &times,
+        &options,
+    )
+    .unwrap();
+    let elapsed = start.elapsed().as_secs_f64();
+    assert_eq!(report.frames, pairs);
+    let series = read_series(&path).unwrap();
+    assert_eq!(series.fields.len(), pairs);
+    assert_eq!(series.times, times);
+    let measured = shear_errors(series.fields.last().unwrap(), &flow, pairs, v_right);
+    println!(
+        "shear zone {width}x{height}, {pairs} pairs of {v_right} px at most; max / RMS error \
+         relative to the largest exact value:\n  exact increments: {}\n  PIV increments \
+         ({elapsed:.1} s): {}",
+        describe(&exact),
+        describe(&measured)
+    );
+    for (i, (max, _)) in exact.iter().enumerate() {
+        assert!(*max < 0.01, "exact increments, quantity {i}: {max}");
+    }
+    for (max, _) in &measured[..2] {
+        assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
+    }
+    // The strain differentiates the summed PIV error of neighbouring vectors: a per-pair bias of
+    // a few thousandths of a pixel that persists while the same particles cross a window.
+    for (max, rms) in &measured[2..] {
+        assert!(*rms < 0.03 && *max < 0.1, "PIV shear strain: {max} / {rms}");
+    }
+    // The gap is real: at the fast side's left edge the Eulerian sum misses most of the motion.
+    let last = series.fields.last().unwrap();
+    let k = (grid.ny - 3) * grid.nx + 2;
+    let want = pairs as f64 * flow.displacement(0.0, grid.y(grid.ny - 3)).0;
+    let got = f64::from(last.extra("u_eul").unwrap().values[k]);
+    assert!(got < 0.8 * want, "in the gap: {got} vs {want}");
+}
+
+/// Material points in a Rankine vortex over 100 pairs: with exact increments the sampling
+/// ends within 0.05 px of the exact paths; measured by PIV within 1.5 px (0.5 px RMS). Points start in
+/// the core and outside it, a window away from the kink of the profile at the core's edge,
+/// which no window of PIV resolves, and where particles stay (the corners empty as they turn).
+#[test]
+fn rankine_material_points_follow_exact_paths() {
+    let (size, pairs) = (384, 100);
+    let (c, radius) = (191.5, 96.0);
+    let flow = Flow::Rankine {
+        cx: c,
+        cy: c,
+        radius,
+        max_displacement: 1.0,
+    };
+    let grid = Grid::new(&GridSpec::square(32, 16), size, size).unwrap();
+    let points: Vec<(f64, f64)> = (0..grid.ny)
+        .flat_map(|iy| (0..grid.nx).map(move |ix| (ix, iy)))
+        .map(|(ix, iy)| (grid.x(ix), grid.y(iy)))
+        .filter(|p| {
+            let r = (p.0 - c).hypot(p.1 - c);
+            (r - radius).abs() >= 32.0 && r <= 150.0
+        })
+        .collect();
+    let exact: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| flow.advect(p.0, p.1, pairs))
+        .collect();
+    let worst = |l: &Lagrangian| {
+        l.positions()
+            .iter()
+            .zip(&exact)
+            .map(|(p, e)| (p.0 - e.0).hypot(p.1 - e.1))
+            .fold(0.0, f64::max)
+    };
+
+    let mut exact_inc = Lagrangian::from_points(points.clone());
+    let mut bilinear =
+        Lagrangian::from_points(points.clone()).with_interpolation(Interpolation::Bilinear);
+    let inc = exact_field(&flow, &grid);
+    for _ in 0..pairs {
+        exact_inc.advance(&inc).unwrap();
+        bilinear.advance(&inc).unwrap();
+    }
+    let (e_cubic, e_lin) = (worst(&exact_inc), worst(&bilinear));
+
+    let mut measured = Lagrangian::from_points(points.clone());
+    for inc in increments(size, size, &flow, pairs + 1, 5) {
+        measured.advance(&inc.unwrap()).unwrap();
+    }
+    assert_eq!(measured.increments(), pairs);
+    assert!(measured.tracks().iter().all(|t| *t == Track::Tracking));
+    let e_piv = worst(&measured);
+    let rms = (measured
+        .positions()
+        .iter()
+        .zip(&exact)
+        .map(|(p, e)| (p.0 - e.0).powi(2) + (p.1 - e.1).powi(2))
+        .sum::<f64>()
+        / points.len() as f64)
+        .sqrt();
+    let turned = {
+        let (p, e) = (points[0], exact[0]);
+        (e.1 - c).atan2(e.0 - c) - (p.1 - c).atan2(p.0 - c)
+    };
+    println!(
+        "Rankine: {} points over {pairs} pairs (outermost turned {:.1} deg); end error: \
+         PIV increments {e_piv:.3} px largest, {rms:.3} px RMS; exact increments bicubic {e_cubic:.4} px, bilinear {e_lin:.4} px",
+        points.len(),
+        turned.to_degrees().abs()
+    );
+    // The PIV error of one pair (≈ 0.02 px RMS for 32 px windows) is nearly the same in the
+    // next pairs, which see the same particles moved a little: it adds up almost linearly.
+    assert!(
+        e_piv < 1.5 && rms < 0.8,
+        "PIV-tracked points end {e_piv} px (RMS {rms} px) from their exact paths"
+    );
+    assert!(e_cubic < 0.05, "bicubic sampling alone: {e_cubic} px");
+    // Path length: the exact path's polyline length.
+    let k = 0;
+    let mut exact_len = 0.0;
+    let (mut x, mut y) = points[k];
+    for _ in 0..pairs {
+        let (u, v) = flow.displacement(x, y);
+        exact_len += u.hypot(v);
+        x += u;
+        y += v;
+    }
+    let got = measured.path_lengths()[k];
+    assert!(
+        (got - exact_len).abs() < 0.01 * exact_len,
+        "path {got} vs {exact_len}"
+    );
+}
+
+/// A field u = (F − I)·X on a grid: the displacement of a homogeneous deformation F.
+fn homogeneous(f: [[f64; 2]; 2]) -> VectorField {
+    let grid = Grid::new(&GridSpec::square(16, 8), 96, 80).unwrap();
+    let mut field = VectorField::zeros(grid);
+    for iy in 0..grid.ny {
+        for ix in 0..grid.nx {
+            let (x, y) = (grid.x(ix) - 40.0, grid.y(iy) - 30.0);
+            let k = field.index(ix, iy);
+            field.u[k] = ((f[0][0] - 1.0) * x + f[0][1] * y) as f32;
+            field.v[k] = (f[1][0] * x + (f[1][1] - 1.0) * y) as f32;
+        }
+    }
+    field
+}
+
+fn close(got: f32, want: f64, tol: f64, what: &str) {
+    assert!(
+        (f64::from(got) - want).abs() <= tol,
+        "{what}: {got} instead of {want}"
+    );
+}
+
+/// Simple shear u = γ·y: the textbook polar decomposition (Ramsay & Huber 1983): rotation
+/// −atan(γ/2), U = [[2, γ], [γ, 2 + γ²]] / √(4 + γ²), s1 = γ/2 + √(1 + γ²/4) = 1/s2,
+/// long axis at ½·atan(2/γ) from the shear direction, γ_max = γ·√(γ² + 4)/2, no area change.
+#[test]
+fn finite_strain_of_simple_shear_is_the_analytic_polar_decomposition() {
+    for gamma in [0.1, 1.0, 2.5] {
+        let mut field = homogeneous([[1.0, gamma], [0.0, 1.0]]);
+        add_finite_strain(&mut field).unwrap();
+        let k = field.index(3, 4);
+        let e = |n: &str| field.extra(n).unwrap().values[k];
+        let root = (4.0 + gamma * gamma).sqrt();
+        let s1 = gamma / 2.0 + (1.0 + gamma * gamma / 4.0).sqrt();
+        let tol = 2e-5 * (1.0 + gamma * gamma);
+        close(
+            e("rotation"),
+            -(gamma / 2.0).atan().to_degrees(),
+            1e-3,
+            "rotation",
+        );
+        close(e("u_xx"), 2.0 / root, tol, "U_xx");
+        close(e("u_xy"), gamma / root, tol, "U_xy");
+        close(e("u_yy"), (2.0 + gamma * gamma) / root, tol, "U_yy");
+        close(e("s1"), s1, tol, "s1");
+        close(e("s2"), 1.0 / s1, tol, "s2");
+        close(
+            e("s1_azimuth"),
+            0.5 * (2.0 / gamma).atan().to_degrees(),
+            1e-3,
+            "axis",
+        );
+        close(
+            e("s1_azimuth_ref"),
+            90.0 - 0.5 * (2.0 / gamma).atan().to_degrees(),
+            1e-3,
+            "reference axis",
+        );
+        close(e("gamma_max"), gamma * root / 2.0, tol, "gamma_max");
+        close(e("ellipticity"), s1 * s1, tol * 4.0, "ellipticity");
+        close(e("area_change"), 0.0, tol, "area change");
+        close(e("f_xy"), gamma, tol, "F_xy");
+    }
+}
+
+/// Rigid rotation from the synthetic flow (counter-clockwise on screen, i.e. negative in image
+/// axes), rotation after stretching, and an area change.
+#[test]
+fn finite_strain_of_rotation_stretch_and_dilation() {
+    let grid = Grid::new(&GridSpec::square(16, 8), 96, 80).unwrap();
+    let a: f64 = 0.4;
+    let mut field = exact_field(
+        &Flow::SolidRotation {
+            cx: 40.0,
+            cy: 30.0,
+            angle_rad: a,
+        },
+        &grid,
+    );
+    add_finite_strain(&mut field).unwrap();
+    let k = field.index(4, 3);
+    let e = |f: &VectorField, n: &str| f.extra(n).unwrap().values[k];
+    close(e(&field, "rotation"), -a.to_degrees(), 1e-3, "rotation");
+    close(e(&field, "s1"), 1.0, 1e-5, "s1");
+    close(e(&field, "s2"), 1.0, 1e-5, "s2");
+    close(e(&field, "gamma_max"), 0.0, 1e-5, "gamma_max");
+
+    // F = R(β)·diag(1.5, 0.8): rotation β, stretches 1.5 and 0.8 along x and y of the
+    // reference, long axis at β in the deformed state, area ratio 1.2.
+    let b: f64 = 0.3;
+    let (s, c) = b.sin_cos();
+    let f = [[1.5 * c, -0.8 * s], [1.5 * s, 0.8 * c]];
+    let mut field = homogeneous(f);
+    add_finite_strain(&mut field).unwrap();
+    close(e(&field, "rotation"), b.to_degrees(), 1e-3, "rotation");
+    close(e(&field, "s1"), 1.5, 1e-5, "s1");
+    close(e(&field, "s2"), 0.8, 1e-5, "s2");
+    close(e(&field, "u_xy"), 0.0, 1e-5, "U_xy");
+    close(
+        e(&field, "s1_azimuth"),
+        b.to_degrees(),
+        1e-3,
+        "deformed axis",
+    );
+    close(e(&field, "s1_azimuth_ref"), 0.0, 1e-3, "reference axis");
+    close(e(&field, "area_change"), 0.2, 1e-5, "area change");
+    // A fold-over (det F < 0) has no polar decomposition.
+    assert!(polar(&[[1.0, 0.0], [0.0, -0.5]]).is_none());
+    let mut field = homogeneous([[1.0, 0.0], [0.0, -0.5]]);
+    add_finite_strain(&mut field).unwrap();
+    assert!(e(&field, "s1").is_nan());
+}
+
+/// The closed form against a naive reference: R = W·Vᵀ and U = V·Σ·Vᵀ from the SVD F = W·Σ·Vᵀ.
+#[test]
+fn polar_decomposition_matches_the_svd() {
+    let mut state = 0x2545F4914F6CDD1Du64;
+    let mut rand = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..200 {
+        let f = [[1.0 + rand(), rand()], [rand(), 1.0 + rand()]];
+        let m = nalgebra::Matrix2::new(f[0][0], f[0][1], f[1][0], f[1][1]);
+        let Some(p) = polar(&f) else {
+            assert!(m.determinant() <= 0.0);
+            continue;
+        };
+        let svd = m.svd(true, true);
+        let (w, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+        let r = w * vt;
+        let u = vt.transpose() * nalgebra::Matrix2::from_diagonal(&svd.singular_values) * vt;
+        assert!((r[(1, 0)].atan2(r[(0, 0)]) - p.rotation).abs() < 1e-9);
+        for (i, j) in [(0, 0), (0, 1), (1, 1)] {
+            assert!((u[(i, j)] - p.stretch[i][j]).abs() < 1e-9);
+        }
+        let sv = svd.singular_values;
+        assert!((sv.max() - p.s1).abs() < 1e-9 && (sv.min() - p.s2).abs() < 1e-9);
+    }
+}
+
+/// Invalid increments are counted and flagged, not summed silently; the wrong grid is an error.
+#[test]
+fn missing_increments_are_counted_and_grids_checked() {
+    let grid = Grid::new(&GridSpec::square(32, 16), 128, 128).unwrap();
+    let flow = Flow::Uniform { u: 0.5, v: 0.25 };
+    let mut eul = Eulerian::new(grid);
+    let mut inc = exact_field(&flow, &grid);
+    eul.add(&inc).unwrap();
+    inc.status[7] = Status::Median;
+    eul.add(&inc).unwrap();
+    eul.add(&missing_increment(&grid)).unwrap();
+    let t = eul.total();
+    assert_eq!((t.u[0], t.v[0]), (1.0, 0.5));
+    assert_eq!((t.u[7], t.status[7]), (0.5, Status::NoCorrelation));
+    assert_eq!(t.extra("eul_missing").unwrap().values[7], 2.0);
+    assert_eq!(eul.missing()[0], 1);
+    let other = Grid::new(&GridSpec::square(32, 32), 128, 128).unwrap();
+    assert!(eul.add(&exact_field(&flow, &other)).is_err());
+
+    // A series whose increments stop early, or that yields an error, writes nothing.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("short.nc");
+    let incs = (0..2).map(|_| Ok(exact_field(&flow, &grid)));
+    let err = write_cumulative_series(&path, incs, &[1.0, 2.0, 3.0], &SeriesOptions::default())
+        .unwrap_err();
+    assert!(err.to_string().contains("3 times"), "{err}");
+    assert!(!path.exists());
+    let incs = vec![
+        Ok(exact_field(&flow, &grid)),
+        Err(tecpiv::Error::bad_image("pair_0001.nc", "truncated")),
+    ];
+    let err =
+        write_cumulative_series(&path, incs, &[1.0, 2.0], &SeriesOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("pair_0001.nc"), "{err}");
+    assert!(!path.exists());
+}
