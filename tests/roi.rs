@@ -223,16 +223,12 @@ fn polygon_mask_counts_pixels_and_window_fractions() {
 
     let g = Grid::new(&GridSpec::square(16, 8), 64, 64).unwrap();
     let fr = m.window_fractions(&g).unwrap();
-    for k in 0..g.len() {
+    for (k, got) in fr.iter().enumerate() {
         let (c0, r0) = g.window_origin(k);
         let cols = (c0.max(11)..(c0 + 16).min(51)).len();
         let rows = (r0.max(21)..(r0 + 16).min(41)).len();
         let want = (cols * rows) as f64 / 256.0;
-        assert!(
-            (fr[k] - want).abs() < 1e-12,
-            "window {k}: {} vs {want}",
-            fr[k]
-        );
+        assert!((got - want).abs() < 1e-12, "window {k}: {got} vs {want}");
     }
     let mut f = VectorField::zeros(g);
     let n = m.apply(&mut f, 0.5).unwrap();
