@@ -10,7 +10,7 @@
 //! use tecpiv::grid::{Grid, GridSpec};
 //! use tecpiv::synth::{exact_field, Flow};
 //! let grid = Grid::new(&GridSpec::square(32, 16), 256, 256).unwrap();
-//! let flow = Flow::Uniform { u: 0.5, v: -0.25 };
+//! let flow = Flow::Uniform { u: 0.5, v: 0.25 };
 //! let (mut eul, mut lag) = (Eulerian::new(grid), Lagrangian::on_grid(&grid));
 //! for _ in 0..4 {
 //!     let inc = exact_field(&flow, &grid);
@@ -18,7 +18,7 @@
 //!     lag.advance(&inc).unwrap();
 //! }
 //! assert_eq!(eul.total().u[0], 2.0);
-//! assert_eq!(lag.displacement_field().unwrap().v[0], -1.0);
+//! assert_eq!(lag.displacement_field().unwrap().v[0], 1.0);
 //! ```
 
 mod eulerian;

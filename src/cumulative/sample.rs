@@ -242,7 +242,8 @@ mod tests {
         // One unusable corner: the others carry the value; all four: no data.
         let x = f.grid.x(3) + 2.0;
         let y = f.grid.y(2) + 2.0;
-        f.status[f.index(3, 2)] = Status::Median;
+        let hole = f.index(3, 2);
+        f.status[hole] = Status::Median;
         let s = Sampler::new(&f).unwrap();
         assert_eq!(value(s.sample(x, y, Interpolation::Bicubic)), (1.0, 2.0));
         for (i, j) in [(4, 2), (3, 3), (4, 3)] {
