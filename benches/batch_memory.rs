@@ -5,6 +5,12 @@
 //! /proc/self/status after the pairs and after the series), cross-checked by sampling
 //! /proc/<pid>/status from here.
 //!
+//! The peak is reached when the reader decodes the next frame while both frames of the current
+//! pair are held; whether a decode's transient buffers overlap that fully depends on the race
+//! between reading and correlating, so a short series does not hit its worst case on every
+//! run. The 10-frame series is therefore run several times (`TECPIV_BATCH_REPEATS`, default 5)
+//! and its largest peak compared with the long series' peak.
+//!
 //! `cargo bench --bench batch_memory` (frames are synthesised once into
 //! `target/bench-data/batch-4000/`, about 3 GB; `TECPIV_BATCH_FRAMES` changes the long
 //! series' length).
@@ -145,7 +151,12 @@ fn main() {
         .unwrap_or(300);
     let dir = data_dir();
     synthesise(&dir, long);
-    let results: Vec<Measured> = [10, long].iter().map(|&n| run(&dir, n)).collect();
+    let repeats: usize = std::env::var("TECPIV_BATCH_REPEATS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5);
+    let mut results: Vec<Measured> = (0..repeats.max(1)).map(|_| run(&dir, 10)).collect();
+    results.push(run(&dir, long));
     println!("| frames | pairs | s | pairs/s | peak MiB after pairs | after series | sampled |");
     println!("|---|---|---|---|---|---|---|");
     for m in &results {
@@ -160,10 +171,16 @@ fn main() {
             m.sampled
         );
     }
-    let (short, long) = (&results[0], &results[1]);
-    let ratio = long.after_series.max(long.after_pairs) / short.after_series.max(short.after_pairs);
+    let peak = |m: &Measured| m.after_series.max(m.after_pairs).max(m.sampled);
+    let (short, long) = results.split_at(results.len() - 1);
+    let short_max = short.iter().map(peak).fold(0.0, f64::max);
+    let short_min = short.iter().map(peak).fold(f64::INFINITY, f64::min);
+    let long_peak = peak(&long[0]);
     println!(
-        "peak memory {}-frame / 10-frame: {ratio:.3} (target ≤ 1.10)",
-        long.frames
+        "peak memory: {}-frame {long_peak:.0} MiB; 10-frame {short_max:.0} MiB (largest of {}, \
+         smallest {short_min:.0}); ratio {:.3} (target ≤ 1.10)",
+        long[0].frames,
+        short.len(),
+        long_peak / short_max
     );
 }

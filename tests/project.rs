@@ -258,3 +258,36 @@ fn init_template_runs_as_is() {
         u_eul.values[mid]
     );
 }
+
+#[test]
+fn calibration_and_output_resolve_against_the_project_file() {
+    let p = parse(
+        "[images]\nlist = [\"a\", \"b\"]\n[calibration]\nfile = \"cal/board.toml\"\nrectify = true\n\
+         [piv]\nwindow = 32\n[output]\ndirectory = \"/scratch/out\"\nformat = \"csv\"\n",
+    )
+    .unwrap();
+    let cal = p.settings.calibration.as_ref().unwrap();
+    assert_eq!(cal.file, Path::new("/data/exp1/cal/board.toml"));
+    assert!(cal.rectify);
+    assert_eq!(p.output.directory, Path::new("/scratch/out"));
+    assert_eq!(p.output.format, tecpiv::output::Format::Csv);
+}
+
+#[test]
+fn run_refuses_a_bad_project_with_exit_code_2_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(
+        &path,
+        "[images]\nlist = [\"a\", \"b\"]\n[piv]\nwindow = 32\nstpe = 8\n",
+    )
+    .unwrap();
+    let out = bin().arg("run").arg(&path).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("bad.toml:5") && stderr.contains("`piv.stpe`"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("results").exists(), "nothing is written");
+}

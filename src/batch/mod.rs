@@ -28,8 +28,9 @@ use crate::project::{Pair, Project};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Frames decoded ahead of the pair being correlated.
-const READ_AHEAD: usize = 1;
+/// Decoded frames queued besides the one the reader holds: none, so that the next frame is
+/// decoded while a pair is correlated and at most three frames are in memory.
+const READ_AHEAD: usize = 0;
 
 /// A pair that produced no result, and why.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,7 +1,10 @@
 //! The frame reader: a thread decodes the frames a batch needs, each once, in the order the
 //! pairs first need them, and hands them over through a bounded channel. The batch keeps a
-//! frame only until its last pair, so frames in memory stay at a handful whatever the length
-//! of the series: the two of the current pair, one waiting in the channel, one being decoded.
+//! frame only until its last pair, so frames in memory stay at three whatever the length of
+//! the series: the two of the current pair and the next one, decoded while the pair is
+//! correlated. With a channel of capacity 0 (a rendezvous) the reader waits holding that
+//! frame instead of starting another, which makes the peak the same at every pair and not
+//! depend on whether decoding or correlation is faster.
 
 use crate::image::Image;
 use crate::image_io::read_image;
@@ -37,7 +40,7 @@ fn first_need_order(pairs: &[Pair]) -> Vec<usize> {
 
 impl FrameSource {
     /// Starts decoding the frames of `pairs` (frame index → path in `paths`), with at most
-    /// `ahead` decoded frames waiting in the channel.
+    /// `ahead` decoded frames waiting in the channel besides the one the reader holds.
     pub fn start(paths: &[PathBuf], pairs: &[Pair], ahead: usize) -> FrameSource {
         let order: Vec<(usize, PathBuf)> = first_need_order(pairs)
             .into_iter()
@@ -134,7 +137,7 @@ mod tests {
             crate::image_io::write_image(p, &img, crate::image_io::BitDepth::U8).unwrap();
         }
         let pairs: Vec<Pair> = (0..3).map(|i| Pair { a: i, b: i + 1 }).collect();
-        let mut src = FrameSource::start(&paths, &pairs, 1);
+        let mut src = FrameSource::start(&paths, &pairs, 0);
         for (pos, &p) in pairs.iter().enumerate() {
             let (a, b) = src.pair(pos, p);
             assert!(a.is_ok());
@@ -149,5 +152,13 @@ mod tests {
             );
         }
         assert_eq!(src.held(), 0);
+        // Against a fixed reference, the reference stays until its last pair.
+        let pairs: Vec<Pair> = (1..3).map(|b| Pair { a: 0, b }).collect();
+        let mut src = FrameSource::start(&paths, &pairs, 0);
+        for (pos, &p) in pairs.iter().enumerate() {
+            let (a, b) = src.pair(pos, p);
+            assert!(a.is_ok() && b.is_ok());
+            assert_eq!(src.held(), usize::from(pos + 1 < pairs.len()));
+        }
     }
 }
