@@ -296,3 +296,74 @@ fn a_stale_temporary_is_never_taken_for_a_result() {
     assert!(!tmp.exists());
     tecpiv::output::read_field(&pairs.join("pair_00000_00001.nc")).unwrap();
 }
+
+#[test]
+fn reference_and_skip_pairings_measure_the_multiples_of_one_step() {
+    let dir = tempfile::tempdir().unwrap();
+    write_frames(dir.path(), 5, 128);
+    let (u, v) = (1.25, -0.5);
+    for (name, pairing, expect) in [
+        (
+            "ref",
+            "mode = \"reference\"\nreference = 1",
+            vec![(1, 2), (1, 3), (1, 4)],
+        ),
+        ("skip", "skip = 1", vec![(0, 2), (2, 4)]),
+    ] {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &path,
+            format!(
+                "dt = 2.0\n[images]\nglob = \"frames/*.tif\"\n[pairing]\n{pairing}\n\
+                 [piv]\nwindow = 32\nstep = 16\nwindow_offset = true\n[output]\ndirectory = \"{name}\"\nseries = true\n"
+            ),
+        )
+        .unwrap();
+        let out = run(&[], &path);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let results = dir.path().join(name);
+        let names: Vec<String> = pair_files(&results)
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        let want: Vec<String> = expect
+            .iter()
+            .map(|(a, b)| format!("pair_{a:05}_{b:05}.nc"))
+            .collect();
+        assert_eq!(names, want);
+        let series = tecpiv::output::read_series(&results.join("series.nc")).unwrap();
+        assert_eq!(series.fields.len(), expect.len());
+        for (k, &(a, b)) in expect.iter().enumerate() {
+            let gap = (b - a) as f32;
+            let f = tecpiv::output::read_field(&results.join("pairs").join(&want[k])).unwrap();
+            assert_eq!(f.delta_t, Some(2.0 * gap as f64));
+            assert_eq!(series.times[k], 2.0 * b as f64);
+            // Interior vectors (one window from the edge) against the exact multiple.
+            for iy in 1..f.grid.ny - 1 {
+                for ix in 1..f.grid.nx - 1 {
+                    let i = iy * f.grid.nx + ix;
+                    assert!(
+                        (f.u[i] - u * gap).abs() < 0.1,
+                        "{name} {a}-{b}: u {}",
+                        f.u[i]
+                    );
+                    assert!(
+                        (f.v[i] - v * gap).abs() < 0.1,
+                        "{name} {a}-{b}: v {}",
+                        f.v[i]
+                    );
+                }
+            }
+            assert_eq!(series.fields[k].u, f.u, "the series holds the pair's field");
+            assert!(
+                series.fields[k].extra("u_eul").is_none(),
+                "no cumulative fields"
+            );
+        }
+    }
+}
