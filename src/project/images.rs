@@ -17,7 +17,7 @@ pub fn resolve(base: &Path, name: &Path) -> PathBuf {
 /// Files matching `pattern` (relative to `base`), in natural order of their paths.
 pub fn expand_glob(project: &Path, base: &Path, pattern: &str) -> Result<Vec<PathBuf>> {
     // The directory is literal even if it holds glob characters; only the pattern matches.
-    let full = if Path::new(pattern).is_absolute() {
+    let full = if Path::new(pattern).is_absolute() || base.as_os_str().is_empty() {
         pattern.to_string()
     } else {
         let dir = glob::Pattern::escape(&base.to_string_lossy());
@@ -40,7 +40,12 @@ pub fn expand_glob(project: &Path, base: &Path, pattern: &str) -> Result<Vec<Pat
     if frames.is_empty() {
         return Err(bad(format!(
             "pattern '{pattern}' matches no file in {}",
-            base.display()
+            if base.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                base
+            }
+            .display()
         )));
     }
     frames.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));

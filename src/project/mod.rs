@@ -83,10 +83,8 @@ impl Project {
     pub fn parse(text: &str, path: &Path) -> Result<Project> {
         let raw: ProjectFile =
             toml::from_str(text).map_err(|e| Error::Settings(keys::describe(path, text, &e)))?;
-        let base = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
+        // Empty for a file in the working directory: names then stay as written.
+        let base = path.parent().unwrap_or(Path::new(""));
         let bad = |key: &str, reason: String| {
             Error::Settings(format!("{}: key `{key}`: {reason}", path.display()))
         };
