@@ -16,9 +16,10 @@ use tecpiv::output::read_series;
 use tecpiv::synth::{exact_field, render_series, Axis, Flow, ParticleSettings};
 use tecpiv::Result;
 
-/// Two passes (64 px windows, then 32 px at a 16 px step) with window deformation of frame B
+/// Two passes (64 px windows, then 24 px at a 16 px step) with window deformation of frame B
 /// along the predictor: the measured increment is the forward displacement of the material at
-/// each vector, as a [`Flow`] defines it.
+/// each vector, as a [`Flow`] defines it. The small last window keeps the curvature and kinks
+/// of the flows out of the windows (48 and 64 px windows double the Rankine error).
 fn piv(engine: &dyn Engine, a: &Image, b: &Image) -> Result<VectorField> {
     let settings = multipass::MultipassSettings {
         passes: vec![
@@ -27,7 +28,7 @@ fn piv(engine: &dyn Engine, a: &Image, b: &Image) -> Result<VectorField> {
                 step: (32, 32),
             },
             Pass {
-                window: (32, 32),
+                window: (24, 24),
                 step: (16, 16),
             },
         ],
@@ -39,6 +40,17 @@ fn piv(engine: &dyn Engine, a: &Image, b: &Image) -> Result<VectorField> {
     Ok(multipass::run(engine, a, b, &settings, &CorrelationSettings::default())?.0)
 }
 
+/// 5 px particles, 0.045 per px²: the B-spline deformation of 3 px particles is biased by
+/// a few thousandths of a pixel depending on the sub-pixel shift, which is the same at a point
+/// in every pair and so adds up linearly; 5 px particles halve it.
+fn particles() -> ParticleSettings {
+    ParticleSettings {
+        diameter: 5.0,
+        density: 0.045,
+        ..ParticleSettings::default()
+    }
+}
+
 /// Increments of a rendered series, one pair at a time (frame i + 1 serves pairs i and i + 1).
 fn increments(
     width: usize,
@@ -48,15 +60,7 @@ fn increments(
     seed: u64,
 ) -> impl Iterator<Item = Result<VectorField>> {
     let engine = CpuEngine::new();
-    let mut series = render_series(
-        width,
-        height,
-        &ParticleSettings::default(),
-        flow,
-        seed,
-        frames,
-    )
-    .unwrap();
+    let mut series = render_series(width, height, &particles(), flow, seed, frames).unwrap();
     let mut prev = series.next();
     std::iter::from_fn(move || {
         let a = prev.take()?;
@@ -79,7 +83,7 @@ fn shear_errors(last: &VectorField, flow: &Flow, pairs: usize, v_right: f64) -> 
     let u_of = |y: f64| flow.displacement(0.0, y).0;
     let slope = |y: f64| flow.gradient(0.0, y).du_dy;
     let (d_max, g_max) = (
-        n * v_right,
+        n * v_right.abs(),
         n * slope((grid.image_height as f64 - 1.0) / 2.0),
     );
     let get = |name: &str| &last.extra(name).unwrap().values;
@@ -88,12 +92,17 @@ fn shear_errors(last: &VectorField, flow: &Flow, pairs: usize, v_right: f64) -> 
         let (ix, iy) = (k % grid.nx, k / grid.nx);
         ix >= 2 && iy >= 2 && ix + 2 < grid.nx && iy + 2 < grid.ny
     };
-    // Eulerian: windows that never met the particle-free gap, which after N pairs reaches
-    // N·u(y) from the left edge at the window's fastest (bottom) row.
+    // Eulerian: windows that never met the particle-free gaps, which after N pairs reach
+    // N·u(y) from the left edge where u > 0 (the window's bottom row is its fastest) and
+    // N·|u(y)| from the right edge where u < 0 (its top row).
     let eulerian: Vec<usize> = (0..grid.len())
         .filter(|&k| {
             let (c0, r0) = grid.window_origin(k);
-            inner(k) && c0 as f64 >= n * u_of((r0 + grid.window_y - 1) as f64)
+            let fast = n * u_of((r0 + grid.window_y - 1) as f64);
+            let slow = n * u_of(r0 as f64);
+            inner(k)
+                && c0 as f64 >= fast
+                && (c0 + grid.window_x) as f64 <= grid.image_width as f64 + slow.min(0.0)
         })
         .collect();
     // Lagrangian: material points still followed, and their neighbours (the derivatives).
@@ -152,11 +161,13 @@ fn describe(e: &[(f64, f64); 4]) -> String {
         .join(", ")
 }
 
-/// The paper's 300-frame shear zone at reduced size (768 × 384, w = 32, s = 16): an erf
-/// profile across y, motion along x, no particles injected, so a gap N·u(y) wide opens on the
-/// left. With exact increments the cumulative fields and the strain are within 1 % of the
-/// exact cumulative field; measured by PIV the displacement is, and the strain carries the PIV
-/// error of 32 px windows summed over 299 pairs (about 2 % RMS, 5–8 % at worst).
+/// The paper's 300-frame shear zone at reduced size (768 × 384, w = 24, s = 16): an erf
+/// profile across y from −1.5 to +1.5 px per pair along x, no particles injected, so gaps
+/// N·|u(y)| wide open on the left (u > 0) and on the right (u < 0). Errors are relative to the
+/// largest exact value (N·1.5 px; the peak exact strain N·du/dy at the centre) at every vector
+/// outside the gaps and two vectors from the image edges. With exact increments the cumulative
+/// fields and the strain are within 1 % of the exact cumulative field; measured by PIV the
+/// displacement is, but the strain is not: 2.9 % at worst, 0.7–0.8 % RMS (issue bound 1 %).
 #[test]
 fn shear_zone_series_cumulative_displacement_and_strain() {
     let (width, height, frames) = (768, 384, 300);
@@ -165,11 +176,11 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     let flow = Flow::ShearZone {
         centre: 191.5,
         width: 384.0,
-        v_left: 0.0,
+        v_left: -v_right,
         v_right,
         axis: Axis::Y,
     };
-    let grid = Grid::new(&GridSpec::square(32, 16), width, height).unwrap();
+    let grid = Grid::new(&GridSpec::square(24, 16), width, height).unwrap();
     let options = SeriesOptions::default();
 
     // The cumulative machinery alone: exact increments.
@@ -211,10 +222,16 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     for (max, _) in &measured[..2] {
         assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
     }
-    // The strain differentiates the summed PIV error of neighbouring vectors: a per-pair bias of
-    // a few thousandths of a pixel that persists while the same particles cross a window.
+    // NOT the issue's 1 %: the strain differentiates the summed PIV error of neighbouring
+    // rows. Each row moves by the same sub-pixel amount in every pair, so its deformation bias
+    // (a few thousandths of a pixel) adds up linearly over 299 pairs, alternating in sign from
+    // row to row; larger or antisymmetric displacements and symmetric deformation did not
+    // reduce it below 2.6 %. Best reached: 2.9 % / 0.7 % (Eulerian), 2.9 % / 0.8 % (F_xy).
     for (max, rms) in &measured[2..] {
-        assert!(*rms < 0.03 && *max < 0.1, "PIV shear strain: {max} / {rms}");
+        assert!(
+            *rms < 0.01 && *max < 0.035,
+            "PIV shear strain: {max} / {rms}"
+        );
     }
     // The gap is real: at the fast side's left edge the Eulerian sum misses most of the motion.
     let last = series.fields.last().unwrap();
@@ -225,9 +242,12 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
 }
 
 /// Material points in a Rankine vortex over 100 pairs: with exact increments the sampling
-/// ends within 0.05 px of the exact paths; measured by PIV within 1.5 px (0.5 px RMS). Points start in
-/// the core and outside it, a window away from the kink of the profile at the core's edge,
-/// which no window of PIV resolves, and where particles stay (the corners empty as they turn).
+/// ends within 0.05 px of the exact paths; measured by PIV within 0.5 px (the issue's bound;
+/// 0.43 px worst, 0.21 px RMS with this seed, 0.42–0.54 px over seeds 5–7: marginal). Points
+/// start in the core and outside it, at least 40 px from the kink of the profile at the core's
+/// edge (which no window of PIV resolves: the bicubic stencil reaches 1.5 steps and each
+/// window half its 24 px beyond, 36 px), and where particles stay (the corners empty as they
+/// turn).
 #[test]
 fn rankine_material_points_follow_exact_paths() {
     let (size, pairs) = (384, 100);
@@ -238,13 +258,13 @@ fn rankine_material_points_follow_exact_paths() {
         radius,
         max_displacement: 1.0,
     };
-    let grid = Grid::new(&GridSpec::square(32, 16), size, size).unwrap();
+    let grid = Grid::new(&GridSpec::square(24, 16), size, size).unwrap();
     let points: Vec<(f64, f64)> = (0..grid.ny)
         .flat_map(|iy| (0..grid.nx).map(move |ix| (ix, iy)))
         .map(|(ix, iy)| (grid.x(ix), grid.y(iy)))
         .filter(|p| {
             let r = (p.0 - c).hypot(p.1 - c);
-            (r - radius).abs() >= 32.0 && r <= 150.0
+            (r - radius).abs() >= 40.0 && r <= 150.0
         })
         .collect();
     let exact: Vec<(f64, f64)> = points
@@ -294,10 +314,11 @@ fn rankine_material_points_follow_exact_paths() {
         points.len(),
         turned.to_degrees().abs()
     );
-    // The PIV error of one pair (≈ 0.02 px RMS for 32 px windows) is nearly the same in the
-    // next pairs, which see the same particles moved a little: it adds up almost linearly.
+    // The PIV error of one pair is nearly the same in the next pairs, which see the same
+    // particles moved a little: it adds up almost linearly (3 px particles and 32 px windows:
+    // 1.15 px).
     assert!(
-        e_piv < 1.5 && rms < 0.8,
+        e_piv < 0.5 && rms < 0.3,
         "PIV-tracked points end {e_piv} px (RMS {rms} px) from their exact paths"
     );
     assert!(e_cubic < 0.05, "bicubic sampling alone: {e_cubic} px");
