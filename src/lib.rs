@@ -35,6 +35,7 @@
 //! ```
 
 pub mod accuracy;
+pub mod batch;
 pub mod calibration;
 pub mod cli;
 pub mod correlate;
@@ -53,6 +54,7 @@ pub mod output;
 pub mod pipeline;
 pub mod plan;
 pub mod postprocess;
+pub mod project;
 pub mod render;
 pub mod replace;
 pub mod roi;

@@ -7,9 +7,11 @@ pub mod backend;
 pub mod calibrate;
 mod demo;
 pub mod import;
+pub mod init;
 pub mod piv;
 pub mod post;
 pub mod render;
+pub mod run;
 pub mod synth;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +45,12 @@ pub enum Command {
     Profile(Box<render::ProfileArgs>),
     /// Animate a series of fields (APNG).
     Animate(Box<render::AnimateArgs>),
+    /// Run the batch of a project file: every pair (or a shard), resumable, then the series.
+    Run(Box<run::RunArgs>),
+    /// Write a commented project file template.
+    Init(init::InitArgs),
+    /// Build the series file (with cumulative fields) from the per-pair files of a project.
+    Cumulate(run::CumulateArgs),
 }
 
 /// Exit code for success.
@@ -76,6 +84,9 @@ where
         Command::Render(args) => render::run_render(args),
         Command::Profile(args) => render::run_profile(args),
         Command::Animate(args) => render::run_animate(args),
+        Command::Run(args) => run::run(args),
+        Command::Init(args) => init::run(args),
+        Command::Cumulate(args) => run::run_cumulate(args),
     }
 }
 
