@@ -1,8 +1,9 @@
 //! `tecpiv demo`: the whole chain on built-in defaults, with its error against the exact field.
 
+use super::backend::{choose_engine, BackendArgs};
 use super::{fatal, EXIT_OK};
 use crate::accuracy::{compare, one_window_border};
-use crate::correlate::{self, cpu::CpuEngine, CorrelationSettings, Engine};
+use crate::correlate::{self, CorrelationSettings};
 use crate::error::Result;
 use crate::grid::{Grid, GridSpec};
 use crate::image_io::{write_image, BitDepth};
@@ -30,6 +31,8 @@ pub struct DemoArgs {
     /// Directory for the frames, the measured and the exact field.
     #[arg(short, long, default_value = "tecpiv-demo")]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub backend: BackendArgs,
 }
 
 pub fn run(args: &DemoArgs) -> i32 {
@@ -66,13 +69,14 @@ fn run_inner(args: &DemoArgs) -> Result<()> {
     write_image(&dir.join("frame_a.tif"), &a, BitDepth::U8)?;
     write_image(&dir.join("frame_b.tif"), &b, BitDepth::U8)?;
 
-    let engine = CpuEngine::new();
+    let choice = choose_engine(&args.backend, None)?;
+    let engine = choice.engine.as_ref();
     let settings = CorrelationSettings {
         window_offset: true,
         ..CorrelationSettings::default()
     };
     let start = Instant::now();
-    let mut field = correlate::run(&engine, &a, &b, &grid, &settings)?;
+    let mut field = correlate::run(engine, &a, &b, &grid, &settings)?;
     let piv_s = start.elapsed().as_secs_f64();
     field.provenance.input_files = vec!["frame_a.tif".into(), "frame_b.tif".into()];
     field.provenance.settings = toml::to_string(&settings).unwrap_or_default();
@@ -91,10 +95,11 @@ fn run_inner(args: &DemoArgs) -> Result<()> {
         args.step
     );
     println!(
-        "rendered in {render_s:.2} s; correlated {} vectors in {piv_s:.3} s on {} ({})",
+        "rendered in {render_s:.2} s; correlated {} vectors in {piv_s:.3} s on {} ({}; {})",
         field.len(),
         info.engine,
-        info.adapter
+        info.adapter,
+        choice.reason
     );
     println!("error against the exact field (border of one window excluded): {error}");
     println!(
