@@ -367,3 +367,129 @@ fn reference_and_skip_pairings_measure_the_multiples_of_one_step() {
         }
     }
 }
+
+/// Pixels (columns or rows) in both [w0, w0 + w) and [m0, m1] (inclusive).
+fn overlap(w0: usize, w: usize, m0: usize, m1: usize) -> usize {
+    let (lo, hi) = (w0.max(m0), (w0 + w).min(m1 + 1));
+    hi.saturating_sub(lo)
+}
+
+#[test]
+fn a_static_polygon_mask_masks_the_vectors_whose_windows_it_covers() {
+    let dir = tempfile::tempdir().unwrap();
+    write_frames(dir.path(), 3, 128);
+    // Pixel centres 0..=40 × 0..=70 inside (edges at half pixels, so none lies on them).
+    let mask = "[mask]\npolygon = \"-0.5,-0.5; 40.5,-0.5; 40.5,70.5; -0.5,70.5\"\n";
+    let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
+    let text = std::fs::read_to_string(&project).unwrap() + mask;
+    std::fs::write(&project, text).unwrap();
+    let out = run(&[], &project);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let plain = write_project(dir.path(), "plain.toml", "plain", "window = 32\nstep = 16");
+    assert_eq!(run(&[], &plain).status.code(), Some(0));
+    let (mut masked, mut kept) = (0, 0);
+    for p in pair_files(&dir.path().join("out")) {
+        let f = tecpiv::output::read_field(&p).unwrap();
+        let name = p.file_name().unwrap();
+        let g = tecpiv::output::read_field(&dir.path().join("plain/pairs").join(name)).unwrap();
+        for k in 0..f.len() {
+            let (c0, r0) = f.grid.window_origin(k);
+            let covered = overlap(c0, 32, 0, 40) * overlap(r0, 32, 0, 70);
+            let want = covered as f64 / (32.0 * 32.0) > 0.5;
+            let is = f.status[k] == tecpiv::field::Status::Masked;
+            assert_eq!(is, want, "{p:?} vector {k} at window ({c0}, {r0})");
+            if want {
+                assert!(f.u[k].is_nan() && f.v[k].is_nan());
+                masked += 1;
+            } else {
+                // Valid vectors are those of the unmasked run: the mask only removes.
+                if f.status[k] == tecpiv::field::Status::Valid {
+                    assert_eq!((f.u[k], f.v[k]), (g.u[k], g.v[k]), "{p:?} vector {k}");
+                }
+                assert!((f.u[k] - 1.25).abs() < 0.2 && (f.v[k] + 0.5).abs() < 0.2);
+                kept += 1;
+            }
+        }
+    }
+    assert!(masked > 0 && kept > masked, "{masked} masked, {kept} kept");
+}
+
+#[test]
+fn followed_regions_end_where_the_uniform_motion_puts_them() {
+    use tecpiv::project::{FollowRegion, Project};
+    let dir = tempfile::tempdir().unwrap();
+    let n = 7;
+    write_frames(dir.path(), n, 128);
+    let (du, dv) = (1.25 * (n - 1) as f64, -0.5 * (n - 1) as f64);
+    let cases = [
+        (
+            "rect",
+            "[roi]\nfollow = \"rectangle\"\nrectangle = [30.0, 40.0, 90.0, 100.0]\n",
+            vec![(30.0, 40.0), (90.0, 100.0)],
+        ),
+        (
+            "poly",
+            "[roi]\nfollow = \"polygon\"\npolygon = \"30,40; 90,45; 60,100\"\nmax_edge = 20.0\n",
+            vec![(30.0, 40.0), (90.0, 45.0), (60.0, 100.0)],
+        ),
+    ];
+    for (name, roi, corners) in cases {
+        let project = write_project(
+            dir.path(),
+            &format!("{name}.toml"),
+            name,
+            "passes = [[64, 16], [32, 8]]",
+        );
+        let text = std::fs::read_to_string(&project).unwrap() + roi;
+        std::fs::write(&project, text).unwrap();
+        let out = run(&[], &project);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report = tecpiv::batch::cumulate(&Project::load(&project).unwrap()).unwrap();
+        let got: Vec<(f64, f64)> = match report.region.unwrap() {
+            FollowRegion::Rectangle([x0, y0, x1, y1]) => vec![(x0, y0), (x1, y1)],
+            FollowRegion::Polygon(p) => {
+                // The vertex nearest where each given one should have gone.
+                let v = p.vertices();
+                let find = |(x, y): (f64, f64)| {
+                    *v.iter()
+                        .min_by(|a, b| {
+                            let d = |q: &&(f64, f64)| (q.0 - x - du).hypot(q.1 - y - dv);
+                            d(a).total_cmp(&d(b))
+                        })
+                        .unwrap()
+                };
+                corners.iter().map(|&c| find(c)).collect()
+            }
+        };
+        for (&(x, y), &(gx, gy)) in corners.iter().zip(&got) {
+            let err = (gx - x - du).hypot(gy - y - dv);
+            eprintln!("{name}: ({x}, {y}) → ({gx:.3}, {gy:.3}), error {err:.4} px");
+            assert!(err < 0.15, "{name}: ({x}, {y}) ended at ({gx}, {gy})");
+        }
+        // Vectors outside the region at each pair's first frame are masked in the series.
+        let series = tecpiv::output::read_series(&dir.path().join(name).join("series.nc")).unwrap();
+        let last = &series.fields[n - 2];
+        let masked = |k: usize| last.status[k] == tecpiv::field::Status::Masked;
+        let far = (0..last.len())
+            .find(|&k| last.grid.x(k % last.grid.nx) > 110.0)
+            .unwrap();
+        assert!(masked(far));
+        let inside = (0..last.len())
+            .find(|&k| {
+                let (x, y) = (last.grid.x(k % last.grid.nx), last.grid.y(k / last.grid.nx));
+                (x - 62.0).abs() < 4.0 && (y - 65.0).abs() < 4.0
+            })
+            .unwrap();
+        assert!(!masked(inside) && (last.u[inside] - 1.25).abs() < 0.1);
+    }
+}

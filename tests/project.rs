@@ -291,3 +291,52 @@ fn run_refuses_a_bad_project_with_exit_code_2_naming_the_key() {
     );
     assert!(!dir.path().join("results").exists(), "nothing is written");
 }
+
+#[test]
+fn mask_and_roi_keys_are_checked_and_named() {
+    let cases: &[(&str, &str)] = &[
+        ("[mask]\npolygn = \"0,0;1,0;1,1\"\n", "mask.polygn"),
+        ("[mask]\npolygon = \"0,0;1,x;1,1\"\n", "mask.polygon"),
+        (
+            "[mask]\nmax_fraction = 1.5\nimage = \"m.png\"\n",
+            "mask.max_fraction",
+        ),
+        ("[mask]\noutside = true\n", "mask"),
+        ("[roi]\nfollow = \"circle\"\n", "roi.follow"),
+        ("[roi]\nfollow = \"rectangle\"\n", "roi.rectangle"),
+        (
+            "[roi]\nfollow = \"rectangle\"\nrectangle = [5.0, 0.0, 1.0, 9.0]\n",
+            "roi.rectangle",
+        ),
+        (
+            "[roi]\nfollow = \"polygon\"\npolygon = \"0,0;1,1\"\n",
+            "roi.polygon",
+        ),
+        (
+            "[pairing]\nmode = \"reference\"\nreference = 0\n[roi]\nfollow = \"polygon\"\n\
+             polygon = \"0,0;9,0;9,9\"\n",
+            "roi.follow",
+        ),
+    ];
+    for (extra, key) in cases {
+        let err = parse(&format!("{MINIMAL}{extra}")).unwrap_err();
+        assert!(err.contains(&format!("`{key}`")), "{extra:?}: {err}");
+        assert!(err.contains("/data/exp1/project.toml"), "{err}");
+    }
+    let p = parse(&format!(
+        "{MINIMAL}[mask]\nimage = \"m.png\"\npolygon = \"0,0;9,0;9,9\"\noutside = true\n\
+         [roi]\nfollow = \"rectangle\"\nrectangle = [1.0, 2.0, 30.0, 40.0]\n"
+    ))
+    .unwrap();
+    let mask = p.mask.unwrap();
+    assert_eq!(mask.image.as_deref(), Some(Path::new("/data/exp1/m.png")));
+    assert!(mask.outside && mask.max_fraction == 0.5);
+    assert_eq!(
+        p.roi,
+        Some(tecpiv::project::FollowRegion::Rectangle([
+            1.0, 2.0, 30.0, 40.0
+        ]))
+    );
+    // The followed region is applied in the series, which it therefore implies.
+    assert!(p.output.series);
+}

@@ -4,12 +4,13 @@
 //! usable file enters as "no correlation" everywhere, so the cumulative fields count it as
 //! missing instead of silently bridging the gap.
 
+use super::masks::Follower;
 use super::store::Store;
 use crate::cumulative::{missing_increment, write_cumulative_series, SeriesOptions, SeriesReport};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::output::{read_field, write_series_with};
-use crate::project::{Pair, Project};
+use crate::project::{FollowRegion, Pair, Project};
 use std::path::PathBuf;
 
 /// What building the series found.
@@ -22,6 +23,8 @@ pub struct CumulateReport {
     pub missing: Vec<(Pair, String)>,
     /// Counts of the cumulative fields, when they were computed.
     pub cumulative: Option<SeriesReport>,
+    /// The followed region of interest at the last frame, when the project has one.
+    pub region: Option<FollowRegion>,
 }
 
 /// A stand-in for a lost pair with the variables of `like` (all missing), so that every time
@@ -56,6 +59,7 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         Some(dt) => (pairs.iter().map(|p| p.b as f64 * dt).collect(), "s"),
         None => (pairs.iter().map(|p| p.b as f64).collect(), "frame"),
     };
+    let mut follower = project.roi.as_ref().map(Follower::new).transpose()?;
     let increments = pairs.iter().map(|&p| {
         let f = store.pair_path(p);
         let read = if store.is_finished(p) {
@@ -63,13 +67,17 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         } else {
             Err(format!("{} is missing", f.display()))
         };
-        Ok(match read {
+        let mut field = match read {
             Ok(field) => field,
             Err(reason) => {
                 missing.push((p, reason));
                 stand_in(&like)
             }
-        })
+        };
+        if let Some(f) = follower.as_mut() {
+            f.step(&mut field)?;
+        }
+        Ok(field)
     });
     let cumulative = if project.output.cumulative {
         let options = SeriesOptions {
@@ -84,12 +92,15 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         write_series_with(&path, &like, &times, units, |_| {
             increments.next().expect("one increment per time")
         })?;
+        drop(increments);
         None
     };
+    let region = follower.as_ref().map(Follower::region).transpose()?;
     Ok(CumulateReport {
         path,
         frames: pairs.len(),
         missing,
         cumulative,
+        region,
     })
 }

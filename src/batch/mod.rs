@@ -8,12 +8,14 @@
 //! [`cumulate`] then builds the series file from the per-pair files.
 
 mod cumulate;
+mod masks;
 mod progress;
 mod reader;
 mod select;
 mod store;
 
 pub use cumulate::{cumulate, CumulateReport};
+pub use masks::{Follower, Masker};
 pub use progress::{human, peak_memory_mib, Progress};
 pub use reader::FrameSource;
 pub use select::{parse_pairs, parse_shard, Selection};
@@ -21,9 +23,11 @@ pub use store::{Store, SERIES_NAME};
 
 use crate::correlate::Engine;
 use crate::error::{Error, Result};
+use crate::field::VectorField;
 use crate::image::Image;
 use crate::output::write_field_as;
-use crate::pipeline::Pipeline;
+use crate::pipeline::{PairSettings, Pipeline};
+use crate::postprocess::PostSettings;
 use crate::project::{Pair, Project};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -111,6 +115,7 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
 
     // Made before any frame is read, so that a bad calibration stops the batch at once.
     let mut pipelines = Pipelines::new(project, pending.first().copied())?;
+    let mut masker = project.mask.as_ref().map(Masker::new).transpose()?;
     let mut frames = FrameSource::start(&project.frames, &pending, READ_AHEAD);
     let mut progress = Progress::new(pending.len(), options.progress);
     let mut bad_reported = std::collections::HashSet::new();
@@ -120,7 +125,11 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         let outcome = match (a, b) {
             (Ok(a), Ok(b)) => pipelines
                 .get(project, pair)
-                .and_then(|p| run_pair(project, p, engine, pair, (&a, &b), &path))
+                .and_then(|p| {
+                    check_pair(project, p, pair, (&a, &b))?;
+                    let field = p.process(engine, masker.as_mut(), (&a, &b))?;
+                    write_pair(project, field, pair, &path)
+                })
                 .map_err(|e| e.to_string()),
             (a, b) => {
                 let mut reasons = Vec::new();
@@ -161,14 +170,14 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
 /// consecutive series), so the calibration is loaded once.
 struct Pipelines {
     gap: usize,
-    pipeline: Option<Pipeline>,
+    current: Option<PairPipeline>,
 }
 
 impl Pipelines {
     fn new(project: &Project, first: Option<Pair>) -> Result<Pipelines> {
         let mut p = Pipelines {
             gap: 0,
-            pipeline: None,
+            current: None,
         };
         if let Some(pair) = first {
             p.get(project, pair)?;
@@ -176,24 +185,72 @@ impl Pipelines {
         Ok(p)
     }
 
-    fn get(&mut self, project: &Project, pair: Pair) -> Result<&Pipeline> {
+    fn get(&mut self, project: &Project, pair: Pair) -> Result<&PairPipeline> {
         let gap = pair.b - pair.a;
-        if self.pipeline.is_none() || gap != self.gap {
-            self.pipeline = Some(Pipeline::new(project.pair_settings(pair))?);
+        if self.current.is_none() || gap != self.gap {
+            let masked = project.mask.is_some();
+            self.current = Some(PairPipeline::new(project.pair_settings(pair), masked)?);
             self.gap = gap;
         }
-        Ok(self.pipeline.as_ref().expect("set above"))
+        Ok(self.current.as_ref().expect("set above"))
     }
 }
 
-/// Correlates one pair and writes its file.
-fn run_pair(
+/// The pair pipeline, with a second one without post-processing where a static mask must go
+/// in between correlation and validation (so that replacement never fills masked vectors and
+/// no filter or derivative uses them).
+struct PairPipeline {
+    full: Pipeline,
+    correlation_only: Option<Pipeline>,
+}
+
+impl PairPipeline {
+    fn new(settings: PairSettings, masked: bool) -> Result<PairPipeline> {
+        let bare = masked.then(|| PairSettings {
+            post: PostSettings::default(),
+            ..settings.clone()
+        });
+        Ok(PairPipeline {
+            full: Pipeline::new(settings)?,
+            correlation_only: bare.map(Pipeline::new).transpose()?,
+        })
+    }
+
+    fn check_frame(&self, width: usize, height: usize, name: &str) -> Result<()> {
+        self.full.check_frame(width, height, name)
+    }
+
+    /// The field of one pair, masked by `mask` when given.
+    fn process(
+        &self,
+        engine: &dyn Engine,
+        mask: Option<&mut Masker>,
+        frames: (&Image, &Image),
+    ) -> Result<VectorField> {
+        let (Some(mask), Some(bare)) = (mask, &self.correlation_only) else {
+            return Ok(self.full.process(engine, frames)?.0);
+        };
+        let (mut field, mut report) = bare.process_pixels(engine, frames)?;
+        mask.apply(&mut field)?;
+        let settings = self.full.settings();
+        let mut post = settings.post.clone();
+        if settings.calibration.is_some() {
+            // Derivatives in board axes come with the conversion to mm.
+            post.derivatives = None;
+        }
+        post.apply(&mut field)?;
+        self.full.to_physical(&mut field, &mut report)?;
+        field.provenance.settings = toml::to_string(settings).unwrap_or_default();
+        Ok(field)
+    }
+}
+
+/// Checks the frames of one pair before it is processed.
+fn check_pair(
     project: &Project,
-    pipeline: &Pipeline,
-    engine: &dyn Engine,
+    pipeline: &PairPipeline,
     pair: Pair,
     (a, b): (&Image, &Image),
-    path: &Path,
 ) -> Result<()> {
     let (fa, fb) = (&project.frames[pair.a], &project.frames[pair.b]);
     if (a.width, a.height) != (b.width, b.height) {
@@ -207,8 +264,12 @@ fn run_pair(
             b.height
         )));
     }
-    pipeline.check_frame(a.width, a.height, &fa.display().to_string())?;
-    let (mut field, _report) = pipeline.process(engine, (a, b))?;
+    pipeline.check_frame(a.width, a.height, &fa.display().to_string())
+}
+
+/// Writes one pair's field under its deterministic name.
+fn write_pair(project: &Project, mut field: VectorField, pair: Pair, path: &Path) -> Result<()> {
+    let (fa, fb) = (&project.frames[pair.a], &project.frames[pair.b]);
     field.provenance.input_files = vec![fa.display().to_string(), fb.display().to_string()];
     write_field_as(path, &field, project.output.format)
 }

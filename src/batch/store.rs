@@ -125,12 +125,19 @@ fn target_of_temporary(name: &str) -> Option<&str> {
 /// What a pair's result depends on besides its frames, as text. Frames are left out so that
 /// a series still being recorded can grow between runs.
 fn record(project: &Project) -> String {
+    // Only with a mask, so that the record of an unmasked project stays as it was.
+    let mask = project
+        .mask
+        .as_ref()
+        .map(|m| format!("mask = {:?}\n", format!("{m:?}")))
+        .unwrap_or_default();
     format!(
         "# What the results in this directory were made from; `tecpiv run` refuses to add\n\
          # results made otherwise.\n\
          pairing = {:?}\n\
          dt = {:?}\n\
          format = {:?}\n\
+         {mask}\
          [settings]\n{}",
         format!("{:?}", project.pairing),
         project.dt.map(|d| d.to_string()).unwrap_or_default(),

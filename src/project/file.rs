@@ -31,8 +31,52 @@ pub struct ProjectFile {
     pub replacement: Option<Replacement>,
     pub smoothing: Option<SmoothSettings>,
     pub derivatives: Option<DerivativeSettings>,
+    /// Static mask of every pair's field.
+    pub mask: Option<MaskSection>,
+    /// A region of interest that follows the model through the series.
+    pub roi: Option<RoiSection>,
     #[serde(default)]
     pub output: OutputSection,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaskSection {
+    /// Mask image (non-zero pixels masked), relative to the project file.
+    pub image: Option<PathBuf>,
+    /// `x0,y0;x1,y1;…` in pixels: the pixels inside are masked.
+    pub polygon: Option<String>,
+    /// Mask the pixels outside the polygon instead (the polygon is the model's outline).
+    #[serde(default)]
+    pub outside: bool,
+    /// A vector is masked when more than this fraction of its window is.
+    #[serde(default = "default_max_fraction")]
+    pub max_fraction: f64,
+}
+
+fn default_max_fraction() -> f64 {
+    0.5
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FollowKind {
+    /// Edges moved by the mean displacement normal to them (TecPIV).
+    Rectangle,
+    /// Vertices tracked as material points.
+    Polygon,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoiSection {
+    pub follow: FollowKind,
+    /// `[x0, y0, x1, y1]` in pixels, with `follow = "rectangle"`.
+    pub rectangle: Option<[f64; 4]>,
+    /// `x0,y0;x1,y1;…` in pixels, with `follow = "polygon"`.
+    pub polygon: Option<String>,
+    /// Longest polygon edge (px) before vertices are inserted, so the outline can bend.
+    pub max_edge: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

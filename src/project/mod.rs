@@ -9,9 +9,11 @@
 mod file;
 mod images;
 mod keys;
+mod region;
 
 pub use file::PairingMode;
 pub use images::natural_cmp;
+pub use region::{FollowRegion, StaticMask};
 
 use crate::correlate::multipass::{MultipassSettings, Pass};
 use crate::correlate::CorrelationSettings;
@@ -68,6 +70,10 @@ pub struct Project {
     pub dt: Option<f64>,
     /// Settings of every pair (`dt` is set per pair by [`Project::pair_settings`]).
     pub settings: PairSettings,
+    /// Static mask of every pair's field (`[mask]`), applied before post-processing.
+    pub mask: Option<StaticMask>,
+    /// Region of interest that follows the model (`[roi]`), applied in the series.
+    pub roi: Option<FollowRegion>,
     pub output: OutputSettings,
 }
 
@@ -190,12 +196,23 @@ impl Project {
             .check()
             .map_err(|e| Error::Settings(format!("{}: {}", path.display(), strip(&e))))?;
 
+        let mask = raw
+            .mask
+            .as_ref()
+            .map(|m| region::mask(m, base, &bad))
+            .transpose()?;
+        let roi = raw
+            .roi
+            .as_ref()
+            .map(|r| region::follow(r, &bad))
+            .transpose()?;
         let o = &raw.output;
         let format: Format = o
             .format
             .parse()
             .map_err(|e: Error| bad("output.format", strip(&e)))?;
-        let series = o.series || o.cumulative;
+        // The followed region is applied where the series is built (pairs in time order).
+        let series = o.series || o.cumulative || roi.is_some();
         if series && !matches!(format, Format::NetCdf | Format::Csv) {
             return Err(bad(
                 "output.format",
@@ -214,12 +231,20 @@ impl Project {
                     .into(),
             ));
         }
+        if roi.is_some() && matches!(pairing, Pairing::Reference { .. }) {
+            return Err(bad(
+                "roi.follow",
+                "a region is advected pair after pair, which needs mode = \"consecutive\"".into(),
+            ));
+        }
         let project = Project {
             path: path.to_path_buf(),
             frames,
             pairing,
             dt: raw.dt,
             settings,
+            mask,
+            roi,
             output: OutputSettings {
                 directory: images::resolve(base, &o.directory),
                 format,

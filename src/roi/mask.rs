@@ -40,6 +40,26 @@ impl PixelMask {
         }
     }
 
+    /// The pixels masked by either mask.
+    pub fn union(&self, other: &PixelMask) -> Result<PixelMask> {
+        if (self.width, self.height) != (other.width, other.height) {
+            return Err(Error::Mismatch(format!(
+                "masks of {}×{} and {}×{} pixels cannot be combined",
+                self.width, self.height, other.width, other.height
+            )));
+        }
+        Ok(PixelMask {
+            width: self.width,
+            height: self.height,
+            masked: self
+                .masked
+                .iter()
+                .zip(&other.masked)
+                .map(|(a, b)| *a || *b)
+                .collect(),
+        })
+    }
+
     pub fn is_masked(&self, col: usize, row: usize) -> bool {
         self.masked[row * self.width + col]
     }
