@@ -20,12 +20,12 @@ use tecpiv::Result;
 /// along the predictor: the measured increment is the forward displacement of the material at
 /// each vector, as a [`Flow`] defines it. The small last window keeps the curvature and kinks
 /// of the flows out of the windows (48 and 64 px windows double the Rankine error).
-fn piv(engine: &dyn Engine, a: &Image, b: &Image) -> Result<VectorField> {
-    let settings = multipass::MultipassSettings {
+fn settings(first_step: usize, max_repeats: usize, tolerance: f64) -> multipass::MultipassSettings {
+    multipass::MultipassSettings {
         passes: vec![
             Pass {
                 window: (64, 64),
-                step: (32, 32),
+                step: (first_step, first_step),
             },
             Pass {
                 window: (24, 24),
@@ -34,10 +34,36 @@ fn piv(engine: &dyn Engine, a: &Image, b: &Image) -> Result<VectorField> {
         ],
         deformation: Deformation::SecondFrame,
         interpolation: Deform::Bspline,
-        max_repeats: 2,
+        max_repeats,
+        tolerance,
         ..Default::default()
-    };
-    Ok(multipass::run(engine, a, b, &settings, &CorrelationSettings::default())?.0)
+    }
+}
+
+/// The Rankine test's passes: first pass at a 32 px step, two repeats at most.
+fn tracking_settings() -> multipass::MultipassSettings {
+    settings(32, 2, multipass::MultipassSettings::default().tolerance)
+}
+
+/// The shear zone's passes, converged. A first pass on a coarser grid than the last leaves,
+/// after bilinear interpolation, an error that alternates between the rows on its nodes and
+/// those halfway (the chord of the curved profile), and every repeat removes only about a
+/// quarter of such a two-step oscillation (a 24 px window averages it to a quarter of its
+/// amplitude): with two repeats it stays at a few thousandths of a pixel, the same in every
+/// pair of a steady flow, and sums over the series. The first pass on the last pass's grid and
+/// six repeats without a tolerance bring the Eulerian strain error from 2.9 % to 1.25 %
+/// (F_xy from 2.9 % to 2.4 %).
+fn shear_settings() -> multipass::MultipassSettings {
+    settings(16, 6, 0.0)
+}
+
+fn piv(
+    engine: &dyn Engine,
+    a: &Image,
+    b: &Image,
+    settings: &multipass::MultipassSettings,
+) -> Result<VectorField> {
+    Ok(multipass::run(engine, a, b, settings, &CorrelationSettings::default())?.0)
 }
 
 /// 5 px particles, 0.045 per px²: the B-spline deformation of 3 px particles is biased by
@@ -58,6 +84,7 @@ fn increments(
     flow: &Flow,
     frames: usize,
     seed: u64,
+    settings: multipass::MultipassSettings,
 ) -> impl Iterator<Item = Result<VectorField>> {
     let engine = CpuEngine::new();
     let mut series = render_series(width, height, &particles(), flow, seed, frames).unwrap();
@@ -65,7 +92,7 @@ fn increments(
     std::iter::from_fn(move || {
         let a = prev.take()?;
         let b = series.next()?;
-        let field = piv(&engine, &a, &b);
+        let field = piv(&engine, &a, &b, &settings);
         prev = Some(b);
         Some(field)
     })
@@ -167,7 +194,8 @@ fn describe(e: &[(f64, f64); 4]) -> String {
 /// largest exact value (N·1.5 px; the peak exact strain N·du/dy at the centre) at every vector
 /// outside the gaps and two vectors from the image edges. With exact increments the cumulative
 /// fields and the strain are within 1 % of the exact cumulative field; measured by PIV the
-/// displacement is, but the strain is not: 2.9 % at worst, 0.7–0.8 % RMS (issue bound 1 %).
+/// displacement is, but the strain is not: 1.25 % (Eulerian) and 2.4 % (Lagrangian) at worst,
+/// 0.5–0.65 % RMS (issue bound 1 %).
 #[test]
 fn shear_zone_series_cumulative_displacement_and_strain() {
     let (width, height, frames) = (768, 384, 300);
@@ -198,7 +226,7 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     let start = std::time::Instant::now();
     let report = write_cumulative_series(
         &path,
-        increments(width, height, &flow, frames, 11),
+        increments(width, height, &flow, frames, 11, shear_settings()),
         &times,
         &options,
     )
@@ -223,13 +251,13 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
         assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
     }
     // NOT the issue's 1 %: the strain differentiates the summed PIV error of neighbouring
-    // rows. Each row moves by the same sub-pixel amount in every pair, so its deformation bias
-    // (a few thousandths of a pixel) adds up linearly over 299 pairs, alternating in sign from
-    // row to row; larger or antisymmetric displacements and symmetric deformation did not
-    // reduce it below 2.6 %. Best reached: 2.9 % / 0.7 % (Eulerian), 2.9 % / 0.8 % (F_xy).
-    for (max, rms) in &measured[2..] {
+    // rows, and in this steady flow a point's error is much the same in every pair, so a few
+    // thousandths of a pixel add up linearly over 299 pairs (see `shear_settings`). Best
+    // reached: 1.25 % / 0.51 % (Eulerian exy), 2.4 % / 0.65 % (Lagrangian F_xy).
+    let bounds = [(0.015, 0.008), (0.03, 0.008)];
+    for ((max, rms), (bound, rms_bound)) in measured[2..].iter().zip(bounds) {
         assert!(
-            *rms < 0.01 && *max < 0.035,
+            *rms < rms_bound && *max < bound,
             "PIV shear strain: {max} / {rms}"
         );
     }
@@ -290,7 +318,7 @@ fn rankine_material_points_follow_exact_paths() {
     let (e_cubic, e_lin) = (worst(&exact_inc), worst(&bilinear));
 
     let mut measured = Lagrangian::from_points(points.clone());
-    for inc in increments(size, size, &flow, pairs + 1, 5) {
+    for inc in increments(size, size, &flow, pairs + 1, 5, tracking_settings()) {
         measured.advance(&inc.unwrap()).unwrap();
     }
     assert_eq!(measured.increments(), pairs);
