@@ -3,7 +3,7 @@
 //! `cargo bench --bench multipass`: a Rankine pair (DESIGN §5 at 1024², radius 256 px, 5 px at
 //! most), passes 128 → 64 → 32 at 50 % overlap with the default deformation (symmetric, cubic
 //! B-spline, last pass repeated up to twice), against a single pass at w = 32 on the same grid,
-//! both on the CPU engine in the same run. Prints the median time of each, their ratio, the
+//! both on the CPU engine in the same run, alternately. Prints the median time of each, their ratio, the
 //! passes run, and the RMS error of both against the exact vortex.
 
 use std::time::Instant;
@@ -27,6 +27,24 @@ fn median_seconds(repeats: usize, mut f: impl FnMut()) -> f64 {
     t[t.len() / 2]
 }
 
+/// Median times of `f` and `g`, run alternately.
+fn interleaved_medians(repeats: usize, mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
+    f();
+    g();
+    let (mut tf, mut tg) = (Vec::new(), Vec::new());
+    for _ in 0..repeats {
+        let start = Instant::now();
+        f();
+        tf.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        g();
+        tg.push(start.elapsed().as_secs_f64());
+    }
+    tf.sort_by(f64::total_cmp);
+    tg.sort_by(f64::total_cmp);
+    (tf[repeats / 2], tg[repeats / 2])
+}
+
 fn main() {
     let size = 1024;
     let flow = Flow::Rankine {
@@ -42,12 +60,16 @@ fn main() {
     let settings = MultipassSettings::from_windows(&[128, 64, 32], 50.0).unwrap();
     let repeats = 11;
 
-    let single_s = median_seconds(repeats, || {
-        engine.correlate(&a, &b, &grid, &corr).unwrap();
-    });
-    let multi_s = median_seconds(repeats, || {
-        multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
-    });
+    // Interleaved, so that both medians see the same load from other processes.
+    let (single_s, multi_s) = interleaved_medians(
+        repeats,
+        || {
+            engine.correlate(&a, &b, &grid, &corr).unwrap();
+        },
+        || {
+            multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
+        },
+    );
 
     let single = engine.correlate(&a, &b, &grid, &corr).unwrap();
     let (multi, reports) = multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
@@ -111,7 +133,11 @@ fn breakdown(
     let t = median_seconds(repeats, || {
         deform::bspline_coefficients(&a.data, w, h);
     });
-    println!("    B-spline prefilter of one frame: {:.2}", t / single_s);
+    println!(
+        "    B-spline prefilter of one frame: {:.2} ({:.1} ms)",
+        t / single_s,
+        t * 1e3
+    );
     let coarse = Grid::new(&GridSpec::square(64, 32), w, h).unwrap();
     let field = engine.correlate(a, b, &coarse, corr).unwrap();
     let p = DeformParams {
@@ -131,7 +157,11 @@ fn breakdown(
     let t = median_seconds(repeats, || {
         deform::run(&p, &a.data, &field.u, &field.v, &mut out);
     });
-    println!("    B-spline deformation of one frame: {:.2}", t / single_s);
+    println!(
+        "    B-spline deformation of one frame: {:.2} ({:.1} ms)",
+        t / single_s,
+        t * 1e3
+    );
     // The same pixels in the shader's per-pixel order, for the gain of the row-wise dispatch.
     use rayon::prelude::*;
     let t = median_seconds(repeats, || {

@@ -34,6 +34,16 @@ pub struct DeformParams {
     pub _pad: [u32; 2],
 }
 
+/// Cell of a position along one grid axis of `n` vectors: the two neighbouring vectors and the
+/// fraction between them, clamped to the outermost ones (the predictor is constant beyond).
+#[inline]
+fn grid_cell(pos: f32, origin: f32, step: f32, n: usize) -> (usize, usize, f32) {
+    let g = ((pos - origin) / step).clamp(0.0, (n - 1) as f32);
+    let i0 = (g as usize).min(n.saturating_sub(2));
+    let i1 = (i0 + 1).min(n - 1);
+    (i0, i1, g - i0 as f32)
+}
+
 /// The predictor at pixel position (x, y): bilinear between grid vectors, clamped at the edges.
 #[inline]
 pub fn predictor_at(
@@ -44,14 +54,8 @@ pub fn predictor_at(
     y: f32,
 ) -> (f32, f32) {
     let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
-    let gx = ((x - p.grid_x0) / p.grid_dx).clamp(0.0, (nx - 1) as f32);
-    let gy = ((y - p.grid_y0) / p.grid_dy).clamp(0.0, (ny - 1) as f32);
-    let (i0, j0) = (
-        (gx as usize).min(nx.saturating_sub(2)),
-        (gy as usize).min(ny.saturating_sub(2)),
-    );
-    let (i1, j1) = ((i0 + 1).min(nx - 1), (j0 + 1).min(ny - 1));
-    let (fx, fy) = (gx - i0 as f32, gy - j0 as f32);
+    let (i0, i1, fx) = grid_cell(x, p.grid_x0, p.grid_dx, nx);
+    let (j0, j1, fy) = grid_cell(y, p.grid_y0, p.grid_dy, ny);
     let lerp2 = |g: &[f32]| {
         let top = g[j0 * nx + i0] * (1.0 - fx) + g[j0 * nx + i1] * fx;
         let bottom = g[j1 * nx + i0] * (1.0 - fx) + g[j1 * nx + i1] * fx;
@@ -77,45 +81,82 @@ fn keys_weights(t: f32) -> [f32; 4] {
     [w(1.0 + t), w(t), w(1.0 - t), w(2.0 - t)]
 }
 
-/// Cubic B-spline basis weights for the four taps around fraction t.
+/// Cubic B-spline basis weights for the four taps around fraction t (multiplications by ⅙
+/// rather than divisions, the weights summing to one by construction).
 #[inline]
 fn bspline_weights(t: f32) -> [f32; 4] {
-    let s = 1.0 - t;
-    [
-        s * s * s / 6.0,
-        (4.0 - 6.0 * t * t + 3.0 * t * t * t) / 6.0,
-        (1.0 + 3.0 * t + 3.0 * t * t - 3.0 * t * t * t) / 6.0,
-        t * t * t / 6.0,
-    ]
+    const SIXTH: f32 = 1.0 / 6.0;
+    let (t2, t3) = (t * t, t * t * t);
+    let w3 = SIXTH * t3;
+    let w0 = SIXTH + 0.5 * (t2 - t) - w3;
+    let w1 = 2.0 / 3.0 - t2 + 0.5 * t3;
+    [w0, w1, 1.0 - w0 - w1 - w3, w3]
 }
 
-/// The image (or coefficient plane) sampled at (x, y).
+/// floor(x) as an integer and the fraction x − floor(x), without a libm call (the baseline
+/// x86-64 target has no rounding instruction).
+#[inline]
+fn split(x: f32) -> (i64, f32) {
+    let i = x as i64;
+    let i = i - (x < i as f32) as i64;
+    (i, x - i as f32)
+}
+
+/// The image (or coefficient plane) sampled at (x, y). Taps outside the frame take the edge
+/// value; samples whose taps are all inside read the image without clamping.
 #[inline]
 pub fn sample(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
+    match p.interpolation {
+        INTERP_BILINEAR => sample_as::<INTERP_BILINEAR>(p, image, x, y),
+        INTERP_BICUBIC => sample_as::<INTERP_BICUBIC>(p, image, x, y),
+        _ => sample_as::<INTERP_BSPLINE>(p, image, x, y),
+    }
+}
+
+/// [`sample`] for one interpolation, fixed at compile time so that row loops carry no branch.
+#[inline(always)]
+fn sample_as<const INTERP: u32>(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
     let (w, h) = (p.width as i64, p.height as i64);
-    let at = |i: i64, j: i64| image[(j.clamp(0, h - 1) * w + i.clamp(0, w - 1)) as usize];
-    let (x0, y0) = (x.floor(), y.floor());
-    let (tx, ty) = (x - x0, y - y0);
-    let (i, j) = (x0 as i64, y0 as i64);
-    if p.interpolation == INTERP_BILINEAR {
-        let top = at(i, j) * (1.0 - tx) + at(i + 1, j) * tx;
-        let bottom = at(i, j + 1) * (1.0 - tx) + at(i + 1, j + 1) * tx;
+    let (i, tx) = split(x);
+    let (j, ty) = split(y);
+    let at =
+        |a: i64, b: i64| image[((j + b).clamp(0, h - 1) * w + (i + a).clamp(0, w - 1)) as usize];
+    if INTERP == INTERP_BILINEAR {
+        let rows: [[f32; 2]; 2] = if i >= 0 && j >= 0 && i + 1 < w && j + 1 < h {
+            let o = (j * w + i) as usize;
+            let (w, image) = (w as usize, &image[o..]);
+            [[image[0], image[1]], [image[w], image[w + 1]]]
+        } else {
+            [[at(0, 0), at(1, 0)], [at(0, 1), at(1, 1)]]
+        };
+        let top = rows[0][0] * (1.0 - tx) + rows[0][1] * tx;
+        let bottom = rows[1][0] * (1.0 - tx) + rows[1][1] * tx;
         return top * (1.0 - ty) + bottom * ty;
     }
-    let (wx, wy) = if p.interpolation == INTERP_BICUBIC {
+    let (wx, wy) = if INTERP == INTERP_BICUBIC {
         (keys_weights(tx), keys_weights(ty))
     } else {
         (bspline_weights(tx), bspline_weights(ty))
     };
-    let mut sum = 0.0;
-    for (b, &wyb) in wy.iter().enumerate() {
-        let mut row = 0.0;
-        for (a, &wxa) in wx.iter().enumerate() {
-            row += wxa * at(i + a as i64 - 1, j + b as i64 - 1);
+    let mut acc = [0.0f32; 4];
+    if i >= 1 && j >= 1 && i + 2 < w && j + 2 < h {
+        let o = ((j - 1) * w + i - 1) as usize;
+        let w = w as usize;
+        let taps = &image[o..o + 3 * w + 4];
+        for (b, &wyb) in wy.iter().enumerate() {
+            let r: &[f32; 4] = taps[b * w..b * w + 4].try_into().unwrap();
+            for a in 0..4 {
+                acc[a] += wyb * r[a];
+            }
         }
-        sum += wyb * row;
+    } else {
+        for (b, &wyb) in wy.iter().enumerate() {
+            for (a, acc) in acc.iter_mut().enumerate() {
+                *acc += wyb * at(a as i64 - 1, b as i64 - 1);
+            }
+        }
     }
-    sum
+    wx[0] * acc[0] + wx[1] * acc[1] + wx[2] * acc[2] + wx[3] * acc[3]
 }
 
 /// One invocation's work: output pixel (x, y).
@@ -133,62 +174,59 @@ pub fn deform_pixel(
     sample(p, image, fx + p.factor * u, fy + p.factor * v)
 }
 
-/// The whole dispatch, rows in parallel: [`deform_pixel`] for every pixel, with the work that
-/// is the same along a row done once per row (the predictor's interpolation between grid
-/// rows) and no edge clamping for samples whose taps are all inside the frame. Equal to
-/// [`deform_pixel`] up to f32 rounding.
+/// The whole dispatch, rows in parallel: [`deform_pixel`] for every pixel, with the predictor's
+/// interpolation split by axis — the grid cell of every column found once, the interpolation
+/// between grid rows done once per row. Equal to [`deform_pixel`] up to f32 rounding.
 pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out: &mut [f32]) {
     let w = p.width as usize;
     let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
-    out.par_chunks_mut(w).enumerate().for_each_init(
-        || (vec![0.0f32; nx], vec![0.0f32; nx]),
-        |(ru, rv), (y, row)| {
-            // The predictor along grid row position gy, for every grid column.
-            let gy = ((y as f32 - p.grid_y0) / p.grid_dy).clamp(0.0, (ny - 1) as f32);
-            let j0 = (gy as usize).min(ny.saturating_sub(2));
-            let j1 = (j0 + 1).min(ny - 1);
-            let fy = gy - j0 as f32;
-            for i in 0..nx {
-                ru[i] = grid_u[j0 * nx + i] * (1.0 - fy) + grid_u[j1 * nx + i] * fy;
-                rv[i] = grid_v[j0 * nx + i] * (1.0 - fy) + grid_v[j1 * nx + i] * fy;
-            }
-            let fyp = y as f32;
-            for (x, o) in row.iter_mut().enumerate() {
-                let fxp = x as f32;
-                let gx = ((fxp - p.grid_x0) / p.grid_dx).clamp(0.0, (nx - 1) as f32);
-                let i0 = (gx as usize).min(nx.saturating_sub(2));
-                let i1 = (i0 + 1).min(nx - 1);
-                let fx = gx - i0 as f32;
-                let u = ru[i0] * (1.0 - fx) + ru[i1] * fx;
-                let v = rv[i0] * (1.0 - fx) + rv[i1] * fx;
-                *o = sample_fast(p, image, fxp + p.factor * u, fyp + p.factor * v);
-            }
-        },
-    );
+    let columns: Vec<(u32, u32, f32)> = (0..w)
+        .map(|x| {
+            let (i0, i1, f) = grid_cell(x as f32, p.grid_x0, p.grid_dx, nx);
+            (i0 as u32, i1 as u32, f)
+        })
+        .collect();
+    out.par_chunks_mut(w)
+        .enumerate()
+        .with_min_len(4)
+        .for_each_init(
+            || (vec![0.0f32; nx], vec![0.0f32; nx]),
+            |(ru, rv), (y, row)| {
+                // The predictor along this pixel row, at every grid column.
+                let (j0, j1, fy) = grid_cell(y as f32, p.grid_y0, p.grid_dy, ny);
+                let (u0, u1) = (&grid_u[j0 * nx..][..nx], &grid_u[j1 * nx..][..nx]);
+                let (v0, v1) = (&grid_v[j0 * nx..][..nx], &grid_v[j1 * nx..][..nx]);
+                for i in 0..nx {
+                    ru[i] = u0[i] * (1.0 - fy) + u1[i] * fy;
+                    rv[i] = v0[i] * (1.0 - fy) + v1[i] * fy;
+                }
+                let row_of = match p.interpolation {
+                    INTERP_BILINEAR => deform_row::<INTERP_BILINEAR>,
+                    INTERP_BICUBIC => deform_row::<INTERP_BICUBIC>,
+                    _ => deform_row::<INTERP_BSPLINE>,
+                };
+                row_of(p, image, ru, rv, &columns, y as f32, row);
+            },
+        );
 }
 
-/// [`sample`] without edge clamping where every tap lies inside the frame.
-#[inline]
-fn sample_fast(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
-    let (w, h) = (p.width as usize, p.height as usize);
-    let (x0, y0) = (x.floor(), y.floor());
-    let inside = x0 >= 1.0 && y0 >= 1.0 && (x0 as usize) + 2 < w && (y0 as usize) + 2 < h;
-    if !inside || p.interpolation == INTERP_BILINEAR {
-        return sample(p, image, x, y);
+/// One output row, given the predictor along it at every grid column.
+#[inline(never)]
+fn deform_row<const INTERP: u32>(
+    p: &DeformParams,
+    image: &[f32],
+    ru: &[f32],
+    rv: &[f32],
+    columns: &[(u32, u32, f32)],
+    y: f32,
+    row: &mut [f32],
+) {
+    for (x, (o, &(i0, i1, fx))) in row.iter_mut().zip(columns).enumerate() {
+        let (i0, i1) = (i0 as usize, i1 as usize);
+        let u = ru[i0] * (1.0 - fx) + ru[i1] * fx;
+        let v = rv[i0] * (1.0 - fx) + rv[i1] * fx;
+        *o = sample_as::<INTERP>(p, image, x as f32 + p.factor * u, y + p.factor * v);
     }
-    let (tx, ty) = (x - x0, y - y0);
-    let (wx, wy) = if p.interpolation == INTERP_BICUBIC {
-        (keys_weights(tx), keys_weights(ty))
-    } else {
-        (bspline_weights(tx), bspline_weights(ty))
-    };
-    let (i, j) = (x0 as usize - 1, y0 as usize - 1);
-    let mut sum = 0.0;
-    for (b, &wyb) in wy.iter().enumerate() {
-        let r = &image[(j + b) * w + i..(j + b) * w + i + 4];
-        sum += wyb * (wx[0] * r[0] + wx[1] * r[1] + wx[2] * r[2] + wx[3] * r[3]);
-    }
-    sum
 }
 
 /// The buffers must match the frame and grid sizes of `p` (the kernel has no bounds logic).
@@ -230,51 +268,98 @@ pub fn run_checked(
 
 /// Cubic B-spline coefficients of an image (Unser's recursive prefilter, pole √3 − 2, mirror
 /// boundaries), so that B-spline sampling interpolates the pixels exactly.
+///
+/// The filter is separable, so columns and rows are filtered in either order. Columns: strips
+/// of contiguous columns in parallel, each filtered row after row (one vectorisable update of
+/// the strip per row). Rows: groups of rows in parallel, each group gathered column by column
+/// into the same strip layout, so that both directions share [`prefilter_strip`].
 pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
-    let mut c = image.to_vec();
-    c.par_chunks_mut(width).for_each(prefilter_line);
-    // Columns: transpose, filter rows, transpose back (keeps memory access contiguous).
-    let mut t = vec![0.0; c.len()];
-    for y in 0..height {
-        for x in 0..width {
-            t[x * height + y] = c[y * width + x];
-        }
+    const STRIP: usize = 64;
+    const GROUP: usize = 8;
+    let mut c = vec![0.0f32; width * height];
+    if width == 0 || height == 0 {
+        return c;
     }
-    t.par_chunks_mut(height).for_each(prefilter_line);
-    for x in 0..width {
-        for y in 0..height {
-            c[y * width + x] = t[x * height + y];
-        }
-    }
+    // Columns, strip by strip, into strip-major buffers (height × strip width).
+    let strips: Vec<Vec<f32>> = (0..width.div_ceil(STRIP))
+        .into_par_iter()
+        .map(|s| {
+            let (x0, x1) = (s * STRIP, ((s + 1) * STRIP).min(width));
+            let lanes = x1 - x0;
+            let mut buf = Vec::with_capacity(lanes * height);
+            for row in image.chunks_exact(width) {
+                buf.extend_from_slice(&row[x0..x1]);
+            }
+            prefilter_strip(&mut buf, lanes);
+            buf
+        })
+        .collect();
+    // Rows, a group at a time: gather from the strips (transposed), filter, scatter back.
+    c.par_chunks_mut(width * GROUP)
+        .enumerate()
+        .for_each(|(g, rows)| {
+            let lanes = rows.len() / width;
+            let mut buf = vec![0.0f32; width * lanes];
+            for (s, strip) in strips.iter().enumerate() {
+                let sw = strip.len() / height;
+                for r in 0..lanes {
+                    let src = &strip[(g * GROUP + r) * sw..][..sw];
+                    for (k, &v) in src.iter().enumerate() {
+                        buf[(s * STRIP + k) * lanes + r] = v;
+                    }
+                }
+            }
+            prefilter_strip(&mut buf, lanes);
+            for (r, row) in rows.chunks_exact_mut(width).enumerate() {
+                for (x, o) in row.iter_mut().enumerate() {
+                    *o = buf[x * lanes + r];
+                }
+            }
+        });
     c
 }
 
-fn prefilter_line(line: &mut [f32]) {
-    let n = line.len();
+/// The recursive prefilter along the slow axis of `buf` (lines of `lanes` independent signals,
+/// signal position k at `buf[k·lanes..(k+1)·lanes]`).
+fn prefilter_strip(buf: &mut [f32], lanes: usize) {
+    let n = buf.len() / lanes;
     if n < 2 {
         return;
     }
-    let z = 3.0f64.sqrt() - 2.0;
-    let gain = (1.0 - z) * (1.0 - 1.0 / z);
-    let mut d: Vec<f64> = line.iter().map(|&v| v as f64 * gain).collect();
+    let z64 = 3.0f64.sqrt() - 2.0;
+    let z = z64 as f32;
+    let gain = ((1.0 - z64) * (1.0 - 1.0 / z64)) as f32;
+    for v in buf.iter_mut() {
+        *v *= gain;
+    }
     // Causal initialisation with a truncated mirror sum.
-    let horizon = n.min(((1e-7f64).ln() / z.abs().ln()).ceil() as usize);
+    let horizon = n.min(((1e-7f64).ln() / z64.abs().ln()).ceil() as usize);
+    let (first, rest) = buf.split_at_mut(lanes);
     let mut zn = z;
-    let mut sum = d[0];
-    for &v in d.iter().take(horizon).skip(1) {
-        sum += zn * v;
+    for line in rest.chunks_exact(lanes).take(horizon - 1) {
+        for (f, &v) in first.iter_mut().zip(line) {
+            *f += zn * v;
+        }
         zn *= z;
     }
-    d[0] = sum;
     for k in 1..n {
-        d[k] += z * d[k - 1];
+        let (done, todo) = buf.split_at_mut(k * lanes);
+        let prev = &done[(k - 1) * lanes..];
+        for (c, &p) in todo[..lanes].iter_mut().zip(prev) {
+            *c += z * p;
+        }
     }
-    d[n - 1] = (z / (z * z - 1.0)) * (z * d[n - 2] + d[n - 1]);
+    let edge = z / (z * z - 1.0);
+    let (head, last) = buf.split_at_mut((n - 1) * lanes);
+    for (l, &p) in last.iter_mut().zip(&head[(n - 2) * lanes..]) {
+        *l = edge * (z * p + *l);
+    }
     for k in (0..n - 1).rev() {
-        d[k] = z * (d[k + 1] - d[k]);
-    }
-    for (o, v) in line.iter_mut().zip(d) {
-        *o = v as f32;
+        let (todo, done) = buf.split_at_mut((k + 1) * lanes);
+        let next = &done[..lanes];
+        for (c, &q) in todo[k * lanes..].iter_mut().zip(next) {
+            *c = z * (q - *c);
+        }
     }
 }
 
@@ -338,6 +423,42 @@ mod tests {
         assert!((bilinear - f(x, y)).abs() > 5e-3);
         assert!((bicubic - f(x, y)).abs() < 2e-3, "{bicubic} vs {}", f(x, y));
         assert!((bspline - f(x, y)).abs() < 2e-3, "{bspline} vs {}", f(x, y));
+    }
+
+    #[test]
+    fn coefficients_interpolate_every_pixel_of_a_random_frame() {
+        // Sizes that leave partial column strips and row groups; B-spline sampling at a pixel
+        // is the 3×3 stencil [1 4 1]/6 ⊗ [1 4 1]/6 of the coefficients (mirror at the edges).
+        let (w, h) = (150, 37);
+        let img: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 2654435761usize) % 1000) as f32 / 4.0)
+            .collect();
+        let c = bspline_coefficients(&img, w, h);
+        let at = |x: i64, y: i64| {
+            let m = |k: i64, n: i64| {
+                if k < 0 {
+                    -k
+                } else if k >= n {
+                    2 * n - 2 - k
+                } else {
+                    k
+                }
+            };
+            c[(m(y, h as i64) * w as i64 + m(x, w as i64)) as usize] as f64
+        };
+        let k = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0];
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let mut s = 0.0;
+                for (b, kb) in k.iter().enumerate() {
+                    for (a, ka) in k.iter().enumerate() {
+                        s += kb * ka * at(x + a as i64 - 1, y + b as i64 - 1);
+                    }
+                }
+                let e = img[y as usize * w + x as usize] as f64;
+                assert!((s - e).abs() < 2e-3, "({x},{y}): {s} vs {e}");
+            }
+        }
     }
 
     #[test]
