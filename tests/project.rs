@@ -340,3 +340,34 @@ fn mask_and_roi_keys_are_checked_and_named() {
     // The followed region is applied in the series, which it therefore implies.
     assert!(p.output.series);
 }
+
+#[test]
+fn run_refuses_a_calibrated_cumulative_series_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cal.toml");
+    let base = "[images]\nlist = [\"a.tif\", \"b.tif\"]\n[calibration]\nfile = \"board.toml\"\n\
+                [piv]\nwindow = 32\n";
+    std::fs::write(
+        &path,
+        format!("{base}[output]\nseries = true\ncumulative = true\n"),
+    )
+    .unwrap();
+    let out = bin().arg("run").arg(&path).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("`output.cumulative`")
+            && stderr.contains("board.toml")
+            && stderr.contains("mm"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("results").exists(), "nothing is written");
+    // A series of the mm increments alone needs no accumulation and is allowed.
+    let p = Project::parse(&format!("{base}[output]\nseries = true\n"), &path).unwrap();
+    assert!(p.output.series && !p.output.cumulative);
+    let roi = "[roi]\nfollow = \"rectangle\"\nrectangle = [0.0, 0.0, 9.0, 9.0]\n";
+    let err = Project::parse(&format!("{base}{roi}"), &path)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("`roi.follow`"), "{err}");
+}

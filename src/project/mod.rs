@@ -231,6 +231,29 @@ impl Project {
                     .into(),
             ));
         }
+        // Calibrated per-pair fields are in mm on the board, but tracking and the Eulerian
+        // sum sample them on the pixel grid: refuse rather than mix the two.
+        if let Some(c) = &raw.calibration {
+            let why = |what: &str| {
+                format!(
+                    "{what} is not available with [calibration] (file {}) yet: per-pair fields \
+                     are in mm but are accumulated on the pixel grid; run the series without \
+                     [calibration] (pixels) or set {what} = false",
+                    c.file.display()
+                )
+            };
+            if o.cumulative {
+                return Err(bad("output.cumulative", why("output.cumulative")));
+            }
+            if roi.is_some() {
+                return Err(bad(
+                    "roi.follow",
+                    "a followed region is advected on the pixel grid, which a calibrated \
+                     (mm) series does not have yet; remove [roi] or [calibration]"
+                        .into(),
+                ));
+            }
+        }
         if roi.is_some() && matches!(pairing, Pairing::Reference { .. }) {
             return Err(bad(
                 "roi.follow",
