@@ -417,6 +417,23 @@ fn a_static_polygon_mask_masks_the_vectors_whose_windows_it_covers() {
         }
     }
     assert!(masked > 0 && kept > masked, "{masked} masked, {kept} kept");
+    // The same pixels as a mask image give the same per-pair files.
+    let data = (0..128 * 128)
+        .map(|k| f32::from(u8::from(k % 128 <= 40 && k / 128 <= 70)))
+        .collect();
+    let img = tecpiv::image::Image::from_vec(128, 128, data).unwrap();
+    write_image(&dir.path().join("mask.tif"), &img, BitDepth::U8).unwrap();
+    let by_image = write_project(dir.path(), "img.toml", "img", "window = 32\nstep = 16");
+    let text = std::fs::read_to_string(&by_image).unwrap() + "[mask]\nimage = \"mask.tif\"\n";
+    std::fs::write(&by_image, text).unwrap();
+    assert_eq!(run(&[], &by_image).status.code(), Some(0));
+    for p in pair_files(&dir.path().join("out")) {
+        let q = dir.path().join("img/pairs").join(p.file_name().unwrap());
+        assert!(
+            std::fs::read(&p).unwrap() == std::fs::read(&q).unwrap(),
+            "{q:?}"
+        );
+    }
 }
 
 #[test]
