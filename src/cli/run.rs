@@ -116,6 +116,20 @@ fn cumulate(project: &Project) -> Result<i32> {
         r.frames,
         r.missing.len()
     );
+    match &r.region {
+        Some(crate::project::FollowRegion::Rectangle([x0, y0, x1, y1])) => eprintln!(
+            "series: followed rectangle at the last frame [{x0:.2}, {y0:.2}, {x1:.2}, {y1:.2}] px"
+        ),
+        Some(crate::project::FollowRegion::Polygon(p)) => {
+            let (x0, y0, x1, y1) = p.bounds();
+            eprintln!(
+                "series: followed polygon at the last frame: {} vertices within \
+                 [{x0:.2}, {y0:.2}, {x1:.2}, {y1:.2}] px",
+                p.vertices().len()
+            )
+        }
+        None => {}
+    }
     Ok(if r.missing.is_empty() {
         EXIT_OK
     } else {
