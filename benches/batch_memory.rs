@@ -71,18 +71,6 @@ struct Measured {
     sampled: f64,
 }
 
-fn vm_hwm_mib(pid: u32) -> Option<f64> {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let kb: f64 = s
-        .lines()
-        .find(|l| l.starts_with("VmHWM:"))?
-        .split_whitespace()
-        .nth(1)?
-        .parse()
-        .ok()?;
-    Some(kb / 1024.0)
-}
-
 fn reported(stderr: &str, what: &str) -> f64 {
     stderr
         .lines()
@@ -121,7 +109,7 @@ fn run(dir: &Path, frames: usize) -> Measured {
     let reader = std::thread::spawn(move || std::io::read_to_string(stderr_pipe).unwrap());
     let mut sampled: f64 = 0.0;
     while child.try_wait().unwrap().is_none() {
-        if let Some(m) = vm_hwm_mib(pid) {
+        if let Some(m) = tecpiv::batch::peak_memory_mib_of(&pid.to_string()) {
             sampled = sampled.max(m);
         }
         std::thread::sleep(Duration::from_millis(20));

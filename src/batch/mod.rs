@@ -16,7 +16,7 @@ mod store;
 
 pub use cumulate::{cumulate, CumulateReport};
 pub use masks::{Follower, Masker};
-pub use progress::{human, peak_memory_mib, Progress};
+pub use progress::{human, peak_memory_mib, peak_memory_mib_of, Progress};
 pub use reader::FrameSource;
 pub use select::{parse_pairs, parse_shard, Selection};
 pub use store::{Store, SERIES_NAME};

@@ -88,7 +88,13 @@ impl Progress {
 /// Peak resident memory of this process so far (VmHWM), in MiB; `None` off Linux. Printed
 /// with the batch summary, for sizing a cluster job's memory request.
 pub fn peak_memory_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    peak_memory_mib_of("self")
+}
+
+/// Peak resident memory (VmHWM) of process `pid` ("self" for this one), in MiB; `None` off
+/// Linux or when the process is gone.
+pub fn peak_memory_mib_of(pid: &str) -> Option<f64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let kb: f64 = status
         .lines()
         .find(|l| l.starts_with("VmHWM:"))?

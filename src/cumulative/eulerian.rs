@@ -86,10 +86,7 @@ impl Eulerian {
                 };
             }
         }
-        self.delta_t = match (self.delta_t, increment.delta_t) {
-            (Some(t), Some(d)) => Some(t + d),
-            _ => None,
-        };
+        self.delta_t = super::summed_time(self.delta_t, increment.delta_t);
         self.increments += 1;
         Ok(())
     }

@@ -87,10 +87,7 @@ impl Lagrangian {
                 Sample::NoData(status) => *track = Track::NoData { pair, status },
             }
         }
-        self.delta_t = match (self.delta_t, increment.delta_t) {
-            (Some(t), Some(d)) => Some(t + d),
-            _ => None,
-        };
+        self.delta_t = super::summed_time(self.delta_t, increment.delta_t);
         self.increments += 1;
         Ok(())
     }

@@ -35,3 +35,8 @@ pub use series::{
     EULERIAN_NAMES, LAGRANGIAN_NAMES,
 };
 pub use strain::{add_finite_strain, deformation_gradients, polar, Mat2, Polar};
+
+/// Time covered by a cumulative result after one more increment; unknown once any is unknown.
+fn summed_time(total: Option<f64>, increment: Option<f64>) -> Option<f64> {
+    Some(total? + increment?)
+}
