@@ -7,6 +7,7 @@ use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
+use tecpiv::image::Image;
 use tecpiv::image_io::{write_image, BitDepth};
 use tecpiv::synth::{render_series, Flow, ParticleSettings};
 
@@ -509,4 +510,320 @@ fn followed_regions_end_where_the_uniform_motion_puts_them() {
             .unwrap();
         assert!(!masked(inside) && (last.u[inside] - 1.25).abs() < 0.1);
     }
+}
+
+/// A mild perspective view of the board plane, world (mm, y up) → camera pixels.
+fn board_view() -> tecpiv::calibration::homography::Homography {
+    let (a, b, c) = (1.2, 0.1, 60.0);
+    let (d, e, f) = (0.05, -1.2, 250.0);
+    let (g, h) = (2e-4, -1e-4);
+    tecpiv::calibration::homography::Homography([a, b, c, d, e, f, g, h, 1.0])
+}
+
+/// The 9×6 chessboard of 30 mm squares (inner corners at X = 30i, Y = 30j), white paper one
+/// square around, grey beyond, seen through `h` with 3×3 samples per pixel.
+fn render_board(h: &tecpiv::calibration::homography::Homography, w: usize, ht: usize) -> Image {
+    let inv = h.inverse().unwrap();
+    let shade = |p: [f64; 2]| {
+        let (x, y) = (p[0], p[1]);
+        if (-30.0..270.0).contains(&x) && (-30.0..180.0).contains(&y) {
+            let (i, j) = ((x / 30.0).floor() as i64, (y / 30.0).floor() as i64);
+            if (i + j).rem_euclid(2) == 0 {
+                30.0
+            } else {
+                220.0
+            }
+        } else if (-60.0..300.0).contains(&x) && (-60.0..210.0).contains(&y) {
+            220.0
+        } else {
+            110.0
+        }
+    };
+    let mut data = Vec::with_capacity(w * ht);
+    for y in 0..ht {
+        for x in 0..w {
+            let mut acc = 0.0;
+            for s in 0..9 {
+                let p = [
+                    x as f64 + (s % 3) as f64 / 3.0 - 1.0 / 3.0,
+                    y as f64 + (s / 3) as f64 / 3.0 - 1.0 / 3.0,
+                ];
+                acc += shade(inv.apply(p));
+            }
+            data.push((acc / 9.0) as f32);
+        }
+    }
+    Image::from_vec(w, ht, data).unwrap()
+}
+
+/// A calibration from `tecpiv`'s own fit of a rendered board (homography, rectified over the
+/// board), saved to `path`.
+fn board_calibration(path: &Path, w: usize, h: usize) -> tecpiv::calibration::Calibration {
+    use tecpiv::calibration::{calibrate_images, Board, CalibrateOptions, Extent, Method};
+    let mut opts = CalibrateOptions::new(Board::chessboard("9x6", 30.0).unwrap());
+    opts.method = Some(Method::Homography);
+    opts.extent = Extent::Board;
+    let img = render_board(&board_view(), w, h);
+    let cal = calibrate_images(&[(PathBuf::from("board.png"), img)], &opts)
+        .unwrap()
+        .calibration;
+    cal.save(path).unwrap();
+    cal
+}
+
+/// Frames `dir/frames/f<i>.tif` of particles on the board plane moving by `shift` mm per
+/// frame, drawn where the calibration's own map puts their board points in the camera image.
+fn write_board_frames(
+    dir: &Path,
+    cal: &tecpiv::calibration::Calibration,
+    shift: [f64; 2],
+    n: usize,
+) {
+    use tecpiv::synth::{splat_particles, Particle};
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let (w, h) = (cal.image_width, cal.image_height);
+    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+    let mut uniform = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // Seeded over the image and a margin that the motion brings in.
+    let margin = 20.0;
+    let count = (0.03 * (w as f64 + 2.0 * margin) * (h as f64 + 2.0 * margin)) as usize;
+    let seeds: Vec<([f64; 2], f32, f32)> = (0..count)
+        .filter_map(|_| {
+            let p = [
+                uniform() * (w as f64 + 2.0 * margin) - margin,
+                uniform() * (h as f64 + 2.0 * margin) - margin,
+            ];
+            let (sigma, peak) = (0.65 + 0.2 * uniform(), 90.0 + 60.0 * uniform());
+            let world = cal.model.to_world(p)?;
+            Some((world, sigma as f32, peak as f32))
+        })
+        .collect();
+    for i in 0..n {
+        let moved: Vec<Particle> = seeds
+            .iter()
+            .map(|&(world, sigma, peak)| {
+                let t = i as f64;
+                let q = cal
+                    .model
+                    .to_image([world[0] + t * shift[0], world[1] + t * shift[1]]);
+                Particle {
+                    x: q[0],
+                    y: q[1],
+                    sigma,
+                    peak,
+                }
+            })
+            .collect();
+        let img = splat_particles(w, h, &moved);
+        let data = img.data.iter().map(|v| v.clamp(0.0, 255.0)).collect();
+        let img = Image::from_vec(w, h, data).unwrap();
+        write_image(&frames.join(format!("f{i:03}.tif")), &img, BitDepth::U8).unwrap();
+    }
+}
+
+#[test]
+fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
+    use tecpiv::field::{Space, Status};
+    let dir = tempfile::tempdir().unwrap();
+    let cal = board_calibration(&dir.path().join("cal.toml"), 420, 310);
+    let s = cal.output.mm_per_px;
+    // (1.25, 0.83) px per pair in the rectified frames; y up: the particles rise.
+    let shift = [0.75 * s / 0.6, 0.5 * s / 0.6];
+    let n = 5;
+    write_board_frames(dir.path(), &cal, shift, n);
+    let project = dir.path().join("cal_series.toml");
+    std::fs::write(
+        &project,
+        "dt = 0.5\n[images]\nglob = \"frames/*.tif\"\n[calibration]\nfile = \"cal.toml\"\n\
+         rectify = true\n[piv]\nwindow = 32\nstep = 16\nwindow_offset = true\n\
+         [[filters]]\nfilter = \"normalised_median\"\n\
+         [output]\ndirectory = \"out\"\nseries = true\ncumulative = true\n",
+    )
+    .unwrap();
+    let out = run(&[], &project);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let series = tecpiv::output::read_series(&dir.path().join("out/series.nc")).unwrap();
+    assert_eq!(series.fields.len(), n - 1);
+    let last = &series.fields[n - 2];
+    let Space::Physical(pos) = &last.space else {
+        panic!("the series is not in physical units");
+    };
+    assert_eq!(pos.unit, "mm");
+    for name in ["u_eul", "v_eul", "u_lag", "v_lag", "path_length"] {
+        assert_eq!(last.extra(name).unwrap().units, "mm", "{name}");
+    }
+    let pairs = (n - 1) as f64;
+    let want = [pairs * shift[0], pairs * shift[1]];
+    let get = |name: &str| last.extra(name).unwrap().values.clone();
+    let (g, nx) = (last.grid, last.grid.nx);
+    let interior = |k: usize| {
+        let (ix, iy) = (k % nx, k / nx);
+        ix > 0 && iy > 0 && ix + 1 < nx && iy + 1 < g.ny
+    };
+    let report = |name: &str, u: &[f32], v: &[f32], keep: &dyn Fn(usize) -> bool| {
+        let errors: Vec<f64> = (0..last.len())
+            .filter(|&k| interior(k) && keep(k) && u[k].is_finite() && v[k].is_finite())
+            .map(|k| (f64::from(u[k]) - want[0]).hypot(f64::from(v[k]) - want[1]))
+            .collect();
+        let mean = |w: &[f32], t: f64| {
+            let d: Vec<f64> = (0..last.len())
+                .filter(|&k| interior(k) && keep(k) && w[k].is_finite())
+                .map(|k| f64::from(w[k]) - t)
+                .collect();
+            d.iter().sum::<f64>() / d.len() as f64
+        };
+        eprintln!(
+            "{name}: mean error ({:.4}, {:.4}) mm, s = {s:.4} mm/px",
+            mean(u, want[0]),
+            mean(v, want[1])
+        );
+        let mut sorted = errors.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        let p90 = sorted[sorted.len() * 9 / 10];
+        eprintln!(
+            "{name}: {} interior vectors, error median {median:.4} mm, 90th percentile \
+             {p90:.4} mm ({:.3} px), want ({:.3}, {:.3}) mm",
+            errors.len(),
+            p90 / s,
+            want[0],
+            want[1]
+        );
+        (errors.len(), mean(u, want[0]).hypot(mean(v, want[1])), p90)
+    };
+    let missing = get("eul_missing");
+    let eul = report("eulerian", &get("u_eul"), &get("v_eul"), &|k| {
+        missing[k] == 0.0
+    });
+    let lag = report("lagrangian", &get("u_lag"), &get("v_lag"), &|_| true);
+    let total = (nx - 2) * (g.ny - 2);
+    // PIV errors on these images (cf. tests/calibration.rs): a sub-pixel bias of the 3-point
+    // fit up to ~0.03 px per pair and ~0.03 px rms random per pair and component. Over 4
+    // pairs: a mean bias under 0.12 px, and per vector that bias plus 2.15 σ (the 90th
+    // percentile of a 2-D normal) of 0.06 px, under 0.3 px. A wrong sign of v would be off
+    // by 2·2.9 mm, a missing scale by ~0.7 mm.
+    for (name, (count, bias, p90)) in [("eulerian", eul), ("lagrangian", lag)] {
+        assert!(count * 10 >= total * 8, "{name}: {count} of {total}");
+        assert!(bias < 0.03 * pairs * s, "{name}: mean error {bias} mm");
+        assert!(p90 < 0.3 * s, "{name}: 90th percentile {p90} mm");
+    }
+    // The Eulerian total in mm is exactly the sum of the mm increments (f32 rounding).
+    let (ue, ve) = (get("u_eul"), get("v_eul"));
+    for k in (0..last.len()).filter(|&k| missing[k] == 0.0) {
+        let su: f64 = series.fields.iter().map(|f| f64::from(f.u[k])).sum();
+        let sv: f64 = series.fields.iter().map(|f| f64::from(f.v[k])).sum();
+        assert!(
+            (su - f64::from(ue[k])).abs() < 1e-4 && (sv - f64::from(ve[k])).abs() < 1e-4,
+            "vector {k}: sum ({su}, {sv}) mm, u_eul ({}, {})",
+            ue[k],
+            ve[k]
+        );
+    }
+    // A uniform translation: no strain, F = I, in either sign convention.
+    let f_xx = get("f_xx");
+    let valid = (0..last.len())
+        .filter(|&k| interior(k) && last.status[k] == Status::Valid && f_xx[k].is_finite())
+        .count();
+    assert!(valid > 0);
+    for name in ["eul_exy", "eul_omega", "f_xy", "f_yx"] {
+        let v = get(name);
+        let mut a: Vec<f32> = (0..last.len())
+            .filter(|&k| interior(k) && v[k].is_finite())
+            .map(|k| v[k].abs())
+            .collect();
+        a.sort_by(f32::total_cmp);
+        assert!(a[a.len() / 2] < 0.01, "{name}: median |{}|", a[a.len() / 2]);
+    }
+}
+
+/// An affine increment in mm on a rectified grid and its pixel twin: the mm series' Eulerian
+/// strain and finite-strain fields are those of the mm gradient itself (y up).
+#[test]
+fn calibrated_cumulative_fields_follow_the_board_axes() {
+    use tecpiv::cumulative::{Cumulative, SeriesOptions};
+    use tecpiv::field::{PhysicalPositions, Space, VectorField};
+    use tecpiv::grid::{Grid, GridSpec};
+    let grid = Grid::new(&GridSpec::square(16, 8), 16 + 8 * 9, 16 + 8 * 7).unwrap();
+    let (s, x0, y0) = (0.4, -3.0, 40.0);
+    // du/dX, du/dY, dv/dX, dv/dY of the mm field.
+    let (a, b, c, d) = (0.004, 0.03, -0.01, -0.006);
+    let mut f = VectorField::zeros(grid);
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for iy in 0..grid.ny {
+        for ix in 0..grid.nx {
+            let (x, y) = (x0 + s * grid.x(ix), y0 - s * grid.y(iy));
+            let k = f.index(ix, iy);
+            f.u[k] = (0.3 + a * x + b * y) as f32;
+            f.v[k] = (0.2 + c * x + d * y) as f32;
+            xs.push(x);
+            ys.push(y);
+        }
+    }
+    f.space = Space::Physical(PhysicalPositions {
+        unit: "mm".into(),
+        x: xs,
+        y: ys,
+    });
+    let mut state = Cumulative::new(&grid, &SeriesOptions::default());
+    let out = state.push(f.clone()).unwrap();
+    assert_eq!(out.u, f.u, "the frame keeps the mm increment");
+    let k = out.index(4, 3);
+    let at = |name: &str| f64::from(out.extra(name).unwrap().values[k]);
+    let close = |name: &str, want: f64| {
+        let got = at(name);
+        assert!((got - want).abs() < 1e-4, "{name}: {got} ≠ {want}");
+    };
+    close("u_eul", f64::from(f.u[k]));
+    close("v_eul", f64::from(f.v[k]));
+    close("u_lag", f64::from(f.u[k]));
+    close("v_lag", f64::from(f.v[k]));
+    close("eul_exx", a);
+    close("eul_eyy", d);
+    close("eul_exy", (b + c) / 2.0);
+    close("eul_omega", c - b);
+    close("f_xx", 1.0 + a);
+    close("f_xy", b);
+    close("f_yx", c);
+    close("f_yy", 1.0 + d);
+    // F = R·U in board axes: R turns counterclockwise (y up) by θ.
+    let theta = (c - b).atan2(2.0 + a + d);
+    close("rotation", theta.to_degrees());
+    let (cs, sn) = (theta.cos(), theta.sin());
+    close("area_change", (1.0 + a) * (1.0 + d) - b * c - 1.0);
+    // U = Rᵀ·F, symmetric; its major axis in the reference state, turned by R when deformed.
+    let u = [
+        [cs * (1.0 + a) + sn * c, cs * b + sn * (1.0 + d)],
+        [-sn * (1.0 + a) + cs * c, -sn * b + cs * (1.0 + d)],
+    ];
+    close("u_xy", 0.5 * (u[0][1] + u[1][0]));
+    let axis = 0.5 * (2.0 * u[0][1]).atan2(u[0][0] - u[1][1]);
+    close("s1_azimuth_ref", axis.to_degrees());
+    close("s1_azimuth", (axis + theta).to_degrees());
+    let e = out.extra("rotation").unwrap();
+    assert!(e.long_name.contains("counterclockwise"), "{}", e.long_name);
+    // A later increment in pixels does not mix with the mm ones.
+    assert!(state.push(VectorField::zeros(grid)).is_err());
+    // Positions of frames correlated as taken (a perspective map) cannot be summed in pixels.
+    let mut bent = f;
+    if let Space::Physical(p) = &mut bent.space {
+        for (x, y) in p.x.iter_mut().zip(&p.y) {
+            *x *= 1.0 + 1e-3 * y;
+        }
+    }
+    let err = Cumulative::new(&grid, &SeriesOptions::default())
+        .push(bent)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("rectified"), "{err}");
 }

@@ -342,7 +342,7 @@ fn mask_and_roi_keys_are_checked_and_named() {
 }
 
 #[test]
-fn run_refuses_a_calibrated_cumulative_series_naming_the_key() {
+fn run_refuses_a_calibrated_cumulative_series_without_rectification_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cal.toml");
     let base = "[images]\nlist = [\"a.tif\", \"b.tif\"]\n[calibration]\nfile = \"board.toml\"\n\
@@ -358,10 +358,19 @@ fn run_refuses_a_calibrated_cumulative_series_naming_the_key() {
     assert!(
         stderr.contains("`output.cumulative`")
             && stderr.contains("board.toml")
-            && stderr.contains("mm"),
+            && stderr.contains("mm")
+            && stderr.contains("rectify = true"),
         "{stderr}"
     );
     assert!(!dir.path().join("results").exists(), "nothing is written");
+    // Rectified frames map to mm by a scale and a flip: the cumulative series is allowed.
+    let rectified = base.replace("board.toml\"\n", "board.toml\"\nrectify = true\n");
+    let p = Project::parse(
+        &format!("{rectified}[output]\nseries = true\ncumulative = true\n"),
+        &path,
+    )
+    .unwrap();
+    assert!(p.output.cumulative && p.settings.calibration.as_ref().unwrap().rectify);
     // A series of the mm increments alone needs no accumulation and is allowed.
     let p = Project::parse(&format!("{base}[output]\nseries = true\n"), &path).unwrap();
     assert!(p.output.series && !p.output.cumulative);

@@ -2,7 +2,8 @@
 //! a time: either the increments alone (dims t, y, x) or, through [`crate::cumulative`], with
 //! their Eulerian and Lagrangian cumulative displacement and finite strain. A pair without a
 //! usable file enters as "no correlation" everywhere, so the cumulative fields count it as
-//! missing instead of silently bridging the gap.
+//! missing instead of silently bridging the gap. Calibrated pairs from rectified frames (mm)
+//! are accumulated in pixels and written back in mm (see [`crate::cumulative`]).
 
 use super::masks::Follower;
 use super::store::Store;
@@ -35,6 +36,7 @@ fn stand_in(like: &VectorField) -> VectorField {
         f.set_extra(&e.name, &e.units, &e.long_name, vec![f32::NAN; like.len()]);
     }
     f.delta_t = like.delta_t;
+    f.space = like.space.clone();
     f
 }
 

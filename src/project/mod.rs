@@ -231,19 +231,21 @@ impl Project {
                     .into(),
             ));
         }
-        // Calibrated per-pair fields are in mm on the board, but tracking and the Eulerian
-        // sum sample them on the pixel grid: refuse rather than mix the two.
+        // Calibrated per-pair fields are in mm on the board. From rectified frames they map
+        // to the pixel grid by a scale and a y flip, so the series accumulates them in pixels
+        // and turns the totals back to mm; through a perspective map it cannot.
         if let Some(c) = &raw.calibration {
-            let why = |what: &str| {
-                format!(
-                    "{what} is not available with [calibration] (file {}) yet: per-pair fields \
-                     are in mm but are accumulated on the pixel grid; run the series without \
-                     [calibration] (pixels) or set {what} = false",
-                    c.file.display()
-                )
-            };
-            if o.cumulative {
-                return Err(bad("output.cumulative", why("output.cumulative")));
+            if o.cumulative && !c.rectify {
+                return Err(bad(
+                    "output.cumulative",
+                    format!(
+                        "cumulative fields with [calibration] (file {}) need rectify = true: \
+                         frames correlated as taken map to mm through a perspective map, which \
+                         the pixel sums cannot follow; set rectify = true, or run the series \
+                         without [calibration] (pixels) or with cumulative = false",
+                        c.file.display()
+                    ),
+                ));
             }
             if roi.is_some() {
                 return Err(bad(
