@@ -101,7 +101,12 @@ pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
             ),
         ));
     }
-    let data = if planar && channels > 1 {
+    let data = if channels == 1 {
+        // The decoded samples are the grey plane already: keep them instead of copying.
+        let mut grey = samples;
+        grey.truncate(n);
+        grey
+    } else if planar {
         let plane = |k: usize| &samples[k * n..(k + 1) * n];
         if rgb {
             let (r, g, b) = (plane(0), plane(1), plane(2));
