@@ -114,7 +114,7 @@ fn breakdown(
     single_s: f64,
     repeats: usize,
 ) {
-    use tecpiv::kernels_cpu::deform::{self, DeformParams};
+    use tecpiv::kernels_cpu::deform;
     let (w, h) = (a.width, a.height);
     println!("  ingredients (× single pass):");
     for p in &settings.passes {
@@ -140,19 +140,7 @@ fn breakdown(
     );
     let coarse = Grid::new(&GridSpec::square(64, 32), w, h).unwrap();
     let field = engine.correlate(a, b, &coarse, corr).unwrap();
-    let p = DeformParams {
-        width: w as u32,
-        height: h as u32,
-        grid_nx: coarse.nx as u32,
-        grid_ny: coarse.ny as u32,
-        grid_x0: coarse.x(0) as f32,
-        grid_y0: coarse.y(0) as f32,
-        grid_dx: coarse.step_x as f32,
-        grid_dy: coarse.step_y as f32,
-        factor: 0.5,
-        interpolation: deform::INTERP_BSPLINE,
-        _pad: [0; 2],
-    };
+    let p = multipass::deform_params(&field, w, h, 0.5, multipass::Interpolation::Bspline);
     let mut out = vec![0.0; w * h];
     let t = median_seconds(repeats, || {
         deform::run(&p, &a.data, &field.u, &field.v, &mut out);

@@ -15,7 +15,7 @@
 //! 5. [`postprocess`] validates, replaces, smooths and differentiates the field.
 //! 6. [`output`] writes the field as CSV or NetCDF (pivpy/xarray layout), atomically.
 //!
-//! [`pipeline::process_pair`] runs steps 2–5 for one pair from [`pipeline::PairSettings`].
+//! [`pipeline::Pipeline`] runs steps 2–5 for one pair from [`pipeline::PairSettings`].
 //!
 //! ## Conventions
 //!

@@ -93,6 +93,9 @@ impl PairSettings {
 #[derive(Clone, Debug)]
 pub struct Pipeline {
     settings: PairSettings,
+    /// With a calibration: the settings of the pixel half, derivatives left to the physical
+    /// half (they are taken in board axes there).
+    pixel_settings: PairSettings,
     calibration: Option<Calibration>,
 }
 
@@ -118,8 +121,13 @@ impl Pipeline {
             }
             None => None,
         };
+        let mut pixel_settings = settings.clone();
+        if calibration.is_some() {
+            pixel_settings.post.derivatives = None;
+        }
         Ok(Pipeline {
             settings,
+            pixel_settings,
             calibration,
         })
     }
@@ -190,14 +198,7 @@ impl Pipeline {
         } else {
             (a, b)
         };
-        let pixel_post = PairSettings {
-            post: crate::postprocess::PostSettings {
-                derivatives: None,
-                ..settings.post.clone()
-            },
-            ..settings.clone()
-        };
-        let (mut field, report) = process_pixels(engine, (a, b), &pixel_post)?;
+        let (mut field, report) = process_pixels(engine, (a, b), &self.pixel_settings)?;
         field.provenance.settings = toml::to_string(settings).unwrap_or_default();
         Ok((field, report))
     }
@@ -229,16 +230,6 @@ fn rectified(cal: &Calibration, image: &Image, using: &CalibrationUse) -> Result
             Error::Mismatch(m) => Error::Mismatch(format!("{}: {m}", using.file.display())),
             other => other,
         })
-}
-
-/// Enhances, correlates and post-processes one pair (calibrations included); for one pair,
-/// the same as `Pipeline::new(settings.clone())?.process(engine, (a, b))`.
-pub fn process_pair(
-    engine: &dyn Engine,
-    (a, b): (&Image, &Image),
-    settings: &PairSettings,
-) -> Result<(VectorField, PostReport)> {
-    Pipeline::new(settings.clone())?.process(engine, (a, b))
 }
 
 /// The pixel pipeline: enhancement, correlation, post-processing, Δt and provenance.

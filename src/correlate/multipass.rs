@@ -308,7 +308,9 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
     Ok(p)
 }
 
-fn deform_params(
+/// The deformation kernel's parameters for resampling a `width`×`height` frame along
+/// `predictor` by `factor` × its displacement.
+pub fn deform_params(
     predictor: &VectorField,
     width: usize,
     height: usize,
