@@ -2,6 +2,8 @@
 //! recomputing finished pairs and ends byte-identical to an uninterrupted run; shards together
 //! make the same files as one whole run.
 
+mod board_common;
+
 use std::collections::BTreeMap;
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
@@ -50,6 +52,14 @@ fn run(args: &[&str], project: &Path) -> Output {
         .arg(project)
         .output()
         .unwrap()
+}
+
+/// Runs `tecpiv run` and asserts its exit code; its stderr, for the report it prints.
+fn run_expecting(args: &[&str], project: &Path, code: i32) -> String {
+    let out = run(args, project);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(code), "{stderr}");
+    stderr
 }
 
 /// Every file under `dir` (relative name → bytes).
@@ -102,9 +112,7 @@ fn corrupt_frame_fails_only_its_pairs() {
     let bytes = std::fs::read(&frames[3]).unwrap();
     std::fs::write(&frames[3], &bytes[..bytes.len() / 2]).unwrap();
     let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
-    let out = run(&[], &project);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let stderr = run_expecting(&[], &project, 1);
     assert!(
         stderr.contains("f003.tif"),
         "the bad frame is named: {stderr}"
@@ -142,9 +150,7 @@ fn corrupt_frame_fails_only_its_pairs() {
     assert!(series.fields[2].u.iter().all(|u| u.is_nan()));
     assert!(series.fields[4].u.iter().all(|u| u.is_finite()));
     // A rerun skips the three finished pairs and fails the same two again.
-    let again = run(&[], &project);
-    let stderr = String::from_utf8_lossy(&again.stderr);
-    assert_eq!(again.status.code(), Some(1), "{stderr}");
+    let stderr = run_expecting(&[], &project, 1);
     assert!(
         stderr.contains("0 computed") && stderr.contains("3 already finished"),
         "{stderr}"
@@ -195,9 +201,7 @@ fn killed_run_resumes_to_identical_results_without_recomputing() {
     eprintln!("killed after {done} of {} pairs", n - 1);
     assert!(!out_killed.join("series.nc").exists());
 
-    let resumed = run(&[], &killed);
-    let stderr = String::from_utf8_lossy(&resumed.stderr);
-    assert_eq!(resumed.status.code(), Some(0), "{stderr}");
+    let stderr = run_expecting(&[], &killed, 0);
     assert!(
         stderr.contains(&format!("{} computed", n - 1 - done))
             && stderr.contains(&format!("{done} already finished")),
@@ -212,13 +216,7 @@ fn killed_run_resumes_to_identical_results_without_recomputing() {
         );
     }
 
-    let out = run(&[], &whole);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_expecting(&[], &whole, 0);
     assert_same_files(&dir.path().join("whole"), &out_killed);
     // No temporary is left behind.
     assert!(files(&out_killed).keys().all(|k| !k.ends_with(".tmp")));
@@ -234,9 +232,7 @@ fn shards_together_equal_one_whole_run() {
     assert_eq!(run(&[], &whole).status.code(), Some(0));
     let mut seen = 0;
     for k in 1..=3 {
-        let out = run(&["--shard", &format!("{k}/3")], &sharded);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        let stderr = run_expecting(&["--shard", &format!("{k}/3")], &sharded, 0);
         // 10 pairs in blocks of 3, 3, 4; no shard writes the series.
         let expect = [3, 3, 4][k - 1];
         assert!(stderr.contains(&format!("{expect} computed")), "{stderr}");
@@ -271,9 +267,7 @@ fn changed_settings_do_not_mix_with_old_results() {
     let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
     assert_eq!(run(&[], &project).status.code(), Some(0));
     let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 8");
-    let out = run(&[], &project);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = run_expecting(&[], &project, 2);
     assert!(
         stderr.contains("batch.toml") && stderr.contains("other settings"),
         "{stderr}"
@@ -290,9 +284,7 @@ fn a_stale_temporary_is_never_taken_for_a_result() {
     std::fs::create_dir_all(&pairs).unwrap();
     let tmp = pairs.join(".pair_00000_00001.nc.99999.0.tmp");
     std::fs::write(&tmp, b"CDF\x01 partial").unwrap();
-    let out = run(&[], &project);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let stderr = run_expecting(&[], &project, 0);
     assert!(stderr.contains("2 computed"), "{stderr}");
     assert!(!tmp.exists());
     tecpiv::output::read_field(&pairs.join("pair_00000_00001.nc")).unwrap();
@@ -320,13 +312,7 @@ fn reference_and_skip_pairings_measure_the_multiples_of_one_step() {
             ),
         )
         .unwrap();
-        let out = run(&[], &path);
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_expecting(&[], &path, 0);
         let results = dir.path().join(name);
         let names: Vec<String> = pair_files(&results)
             .iter()
@@ -384,13 +370,7 @@ fn a_static_polygon_mask_masks_the_vectors_whose_windows_it_covers() {
     let project = write_project(dir.path(), "p.toml", "out", "window = 32\nstep = 16");
     let text = std::fs::read_to_string(&project).unwrap() + mask;
     std::fs::write(&project, text).unwrap();
-    let out = run(&[], &project);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_expecting(&[], &project, 0);
     let plain = write_project(dir.path(), "plain.toml", "plain", "window = 32\nstep = 16");
     assert_eq!(run(&[], &plain).status.code(), Some(0));
     let (mut masked, mut kept) = (0, 0);
@@ -465,13 +445,7 @@ fn followed_regions_end_where_the_uniform_motion_puts_them() {
         );
         let text = std::fs::read_to_string(&project).unwrap() + roi;
         std::fs::write(&project, text).unwrap();
-        let out = run(&[], &project);
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        run_expecting(&[], &project, 0);
         let report = tecpiv::batch::cumulate(&Project::load(&project).unwrap()).unwrap();
         let got: Vec<(f64, f64)> = match report.region.unwrap() {
             FollowRegion::Rectangle([x0, y0, x1, y1]) => vec![(x0, y0), (x1, y1)],
@@ -524,21 +498,6 @@ fn board_view() -> tecpiv::calibration::homography::Homography {
 /// square around, grey beyond, seen through `h` with 3×3 samples per pixel.
 fn render_board(h: &tecpiv::calibration::homography::Homography, w: usize, ht: usize) -> Image {
     let inv = h.inverse().unwrap();
-    let shade = |p: [f64; 2]| {
-        let (x, y) = (p[0], p[1]);
-        if (-30.0..270.0).contains(&x) && (-30.0..180.0).contains(&y) {
-            let (i, j) = ((x / 30.0).floor() as i64, (y / 30.0).floor() as i64);
-            if (i + j).rem_euclid(2) == 0 {
-                30.0
-            } else {
-                220.0
-            }
-        } else if (-60.0..300.0).contains(&x) && (-60.0..210.0).contains(&y) {
-            220.0
-        } else {
-            110.0
-        }
-    };
     let mut data = Vec::with_capacity(w * ht);
     for y in 0..ht {
         for x in 0..w {
@@ -548,7 +507,7 @@ fn render_board(h: &tecpiv::calibration::homography::Homography, w: usize, ht: u
                     x as f64 + (s % 3) as f64 / 3.0 - 1.0 / 3.0,
                     y as f64 + (s / 3) as f64 / 3.0 - 1.0 / 3.0,
                 ];
-                acc += shade(inv.apply(p));
+                acc += board_common::shade(inv.apply(p));
             }
             data.push((acc / 9.0) as f32);
         }
@@ -646,13 +605,7 @@ fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
          [output]\ndirectory = \"out\"\nseries = true\ncumulative = true\n",
     )
     .unwrap();
-    let out = run(&[], &project);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_expecting(&[], &project, 0);
     let series = tecpiv::output::read_series(&dir.path().join("out/series.nc")).unwrap();
     assert_eq!(series.fields.len(), n - 1);
     let last = &series.fields[n - 2];

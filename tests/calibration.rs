@@ -2,6 +2,9 @@
 //! board) and on synthetic boards rendered here with a known homography, barrel distortion
 //! and noise. Truths: Bouguet's published intrinsics and the rendering's exact maps.
 
+mod board_common;
+
+use board_common::shade;
 use std::path::{Path, PathBuf};
 use tecpiv::calibration::camera::{self, estimate_pose, reprojection_rms, Intrinsics, View};
 use tecpiv::calibration::homography::Homography;
@@ -242,22 +245,6 @@ impl Synthetic {
             }
         }
         Image::from_vec(self.width, self.height, data).unwrap()
-    }
-}
-
-fn shade(w: [f64; 2]) -> f64 {
-    let (x, y) = (w[0], w[1]);
-    if (-30.0..270.0).contains(&x) && (-30.0..180.0).contains(&y) {
-        let (i, j) = ((x / 30.0).floor() as i64, (y / 30.0).floor() as i64);
-        if (i + j).rem_euclid(2) == 0 {
-            30.0
-        } else {
-            220.0
-        }
-    } else if (-60.0..300.0).contains(&x) && (-60.0..210.0).contains(&y) {
-        220.0
-    } else {
-        110.0
     }
 }
 
