@@ -34,7 +34,9 @@ pub use series::{
     missing_increment, write_cumulative_series, Cumulative, SeriesOptions, SeriesReport,
     EULERIAN_NAMES, LAGRANGIAN_NAMES,
 };
-pub use strain::{add_finite_strain, deformation_gradients, polar, Mat2, Polar};
+pub use strain::{
+    add_finite_strain, add_finite_strain_with, deformation_gradients, polar, Mat2, Polar,
+};
 
 /// Time covered by a cumulative result after one more increment; unknown once any is unknown.
 fn summed_time(total: Option<f64>, increment: Option<f64>) -> Option<f64> {

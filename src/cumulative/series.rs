@@ -11,7 +11,8 @@
 use super::eulerian::Eulerian;
 use super::lagrangian::Lagrangian;
 use super::sample::Interpolation;
-use super::strain::add_finite_strain;
+use super::strain::add_finite_strain_with;
+use crate::derivatives::Scheme;
 use crate::error::{Error, Result};
 use crate::field::{ExtraField, Space, Status, VectorField};
 use crate::grid::Grid;
@@ -27,6 +28,10 @@ pub struct SeriesOptions {
     pub finite_strain: bool,
     /// `units` of the time coordinate (e.g. "frame", "s").
     pub time_units: String,
+    /// Finite differences of the Eulerian strain and the deformation gradient. The sums are
+    /// smooth where the per-pair fields are noisy, so the truncation error of second-order
+    /// differences on a coarse grid can dominate: [`Scheme::FourthOrder`] removes it.
+    pub derivatives: Scheme,
 }
 
 impl Default for SeriesOptions {
@@ -35,6 +40,7 @@ impl Default for SeriesOptions {
             interpolation: Interpolation::default(),
             finite_strain: true,
             time_units: "pair".into(),
+            derivatives: Scheme::default(),
         }
     }
 }
@@ -214,6 +220,7 @@ pub struct Cumulative {
     eulerian: Eulerian,
     lagrangian: Lagrangian,
     finite_strain: bool,
+    scheme: Scheme,
     /// Board map of physical increments, fixed by the first one.
     map: Option<Option<LinearMap>>,
 }
@@ -224,6 +231,7 @@ impl Cumulative {
             eulerian: Eulerian::new(*grid),
             lagrangian: Lagrangian::on_grid(grid).with_interpolation(options.interpolation),
             finite_strain: options.finite_strain,
+            scheme: options.derivatives,
             map: None,
         }
     }
@@ -278,7 +286,7 @@ impl Cumulative {
         let mut eul = self.eulerian.total();
         // Strain of the total, not a rate over the summed time.
         eul.delta_t = None;
-        crate::derivatives::compute(&mut eul, None, None)?;
+        crate::derivatives::compute_with(&mut eul, None, None, self.scheme)?;
         add(
             "u_eul",
             "px",
@@ -305,7 +313,7 @@ impl Cumulative {
         }
         let mut lag = self.lagrangian.displacement_field()?;
         if self.finite_strain {
-            add_finite_strain(&mut lag)?;
+            add_finite_strain_with(&mut lag, self.scheme)?;
         }
         // Points not followed to the end have no current displacement to show.
         let stopped: Vec<bool> = lag.status.iter().map(|s| *s != Status::Valid).collect();

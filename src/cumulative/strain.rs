@@ -9,7 +9,7 @@
 //! Where det F ≤ 0 (material folded over itself: a measurement error) every quantity is NaN.
 
 use super::sample::check_lengths;
-use crate::derivatives::{gradient, Axis};
+use crate::derivatives::{gradient_with, Axis, Scheme};
 use crate::error::Result;
 use crate::field::{Status, VectorField};
 
@@ -113,9 +113,9 @@ pub const NAMES: [&str; 15] = [
 ];
 
 /// The deformation gradient at every vector of a cumulative displacement field on its starting
-/// grid, with the finite-difference stencils of [`crate::derivatives`]; None where the
-/// displacement or a derivative is not usable.
-pub fn deformation_gradients(field: &VectorField) -> Result<Vec<Option<Mat2>>> {
+/// grid, with the finite-difference stencils of [`crate::derivatives`] of order `scheme`;
+/// None where the displacement or a derivative is not usable.
+pub fn deformation_gradients(field: &VectorField, scheme: Scheme) -> Result<Vec<Option<Mat2>>> {
     check_lengths(field)?;
     let (nx, ny) = (field.grid.nx, field.grid.ny);
     let usable: Vec<bool> = (0..field.len())
@@ -124,10 +124,9 @@ pub fn deformation_gradients(field: &VectorField) -> Result<Vec<Option<Mat2>>> {
     let u: Vec<f64> = field.u.iter().map(|&x| f64::from(x)).collect();
     let v: Vec<f64> = field.v.iter().map(|&x| f64::from(x)).collect();
     let (hx, hy) = (field.grid.step_x as f64, field.grid.step_y as f64);
-    let dudx = gradient(&u, &usable, nx, ny, Axis::X, hx);
-    let dudy = gradient(&u, &usable, nx, ny, Axis::Y, hy);
-    let dvdx = gradient(&v, &usable, nx, ny, Axis::X, hx);
-    let dvdy = gradient(&v, &usable, nx, ny, Axis::Y, hy);
+    let d = |values: &[f64], axis, h| gradient_with(values, &usable, nx, ny, axis, h, scheme);
+    let (dudx, dudy) = (d(&u, Axis::X, hx), d(&u, Axis::Y, hy));
+    let (dvdx, dvdy) = (d(&v, Axis::X, hx), d(&v, Axis::Y, hy));
     Ok((0..field.len())
         .map(|k| {
             let f = [[1.0 + dudx[k], dudy[k]], [dvdx[k], 1.0 + dvdy[k]]];
@@ -137,9 +136,15 @@ pub fn deformation_gradients(field: &VectorField) -> Result<Vec<Option<Mat2>>> {
 }
 
 /// Adds the finite-strain fields of [`NAMES`] to a cumulative displacement field on its
-/// starting grid (the Lagrangian one: F needs reference coordinates).
+/// starting grid (the Lagrangian one: F needs reference coordinates), with second-order
+/// differences.
 pub fn add_finite_strain(field: &mut VectorField) -> Result<()> {
-    let grads = deformation_gradients(field)?;
+    add_finite_strain_with(field, Scheme::SecondOrder)
+}
+
+/// [`add_finite_strain`] with the finite-difference stencils of `scheme`.
+pub fn add_finite_strain_with(field: &mut VectorField, scheme: Scheme) -> Result<()> {
+    let grads = deformation_gradients(field, scheme)?;
     let mut cols: Vec<Vec<f32>> = vec![Vec::with_capacity(field.len()); NAMES.len()];
     for (k, g) in grads.iter().enumerate() {
         let p = if field.status[k] == Status::Valid || field.interpolated[k] {

@@ -5,14 +5,15 @@
 //! differences where both neighbours are usable (valid or interpolated), second-order
 //! one-sided differences at the edges and beside unusable vectors, first-order one-sided
 //! where only one neighbour is usable, NaN where the vector itself is unusable or it has no
-//! usable neighbour along that axis. Gradients of a displacement in pixels over a spacing in
+//! usable neighbour along that axis. [`Scheme::FourthOrder`] replaces the central difference
+//! by the fourth-order one where two usable vectors lie on each side. Gradients of a displacement in pixels over a spacing in
 //! pixels are the same numbers in any length unit, so the pixel scale changes only the
 //! magnitude; a time step turns strains per image pair into strain rates.
 
 mod gradient;
 mod tensor;
 
-pub use gradient::gradient;
+pub use gradient::{gradient, gradient_with, Scheme};
 pub use tensor::{Gradient, StrainQuantities};
 
 use crate::error::{Error, Result};
@@ -35,11 +36,21 @@ pub enum Axis {
 ///
 /// `scale_px_per_mm` puts the magnitude in mm; `dt` (seconds) turns every quantity into a rate
 /// per second. Without `dt`, `field.delta_t` is used when set; without either, strains are per
-/// image pair.
+/// image pair. Second-order stencils; see [`compute_with`].
 pub fn compute(
     field: &mut VectorField,
     scale_px_per_mm: Option<f64>,
     dt: Option<f64>,
+) -> Result<()> {
+    compute_with(field, scale_px_per_mm, dt, Scheme::SecondOrder)
+}
+
+/// [`compute`] with the finite-difference stencils of `scheme`.
+pub fn compute_with(
+    field: &mut VectorField,
+    scale_px_per_mm: Option<f64>,
+    dt: Option<f64>,
+    scheme: Scheme,
 ) -> Result<()> {
     for (name, value) in [("scale", scale_px_per_mm), ("dt", dt)] {
         if let Some(x) = value {
@@ -65,7 +76,7 @@ pub fn compute(
     let (hx, hy) = (field.grid.step_x as f64, field.grid.step_y as f64);
     let rate = dt.map_or(1.0, |t| 1.0 / t);
     let d = |values: &[f64], axis, h| -> Vec<f64> {
-        gradient(values, &usable, nx, ny, axis, h)
+        gradient_with(values, &usable, nx, ny, axis, h, scheme)
             .into_iter()
             .map(|g| g * rate)
             .collect()
@@ -240,6 +251,40 @@ mod tests {
         f.status.iter_mut().for_each(|s| *s = Status::Median);
         compute(&mut f, None, None).unwrap();
         assert!(f.extra.iter().all(|e| e.values.iter().all(|x| x.is_nan())));
+    }
+
+    #[test]
+    fn fourth_order_is_exact_for_a_quartic_profile_in_the_interior() {
+        // v(x) = a·x⁴ (x from the first vector): dv/dx = 4a·x³, exy half of it.
+        let (nx, ny, step) = (9, 5, 8);
+        let mut f = linear([0.0; 4], nx, ny, step);
+        let a = 1e-8;
+        let x0 = f.grid.x(0);
+        for k in 0..f.len() {
+            f.v[k] = (a * (f.grid.x(k % nx) - x0).powi(4)) as f32;
+        }
+        let mut second = f.clone();
+        compute_with(&mut f, None, None, Scheme::FourthOrder).unwrap();
+        compute(&mut second, None, None).unwrap();
+        for k in 0..f.len() {
+            let ix = k % nx;
+            let x = f.grid.x(ix) - x0;
+            let (got, want) = (f64::from(extra(&f, "dv_dx")[k]), 4.0 * a * x.powi(3));
+            if (2..nx - 2).contains(&ix) {
+                assert!((got - want).abs() < 1e-8, "{k}: {got} vs {want}");
+                assert!(
+                    (f64::from(extra(&f, "exy")[k]) - want / 2.0).abs() < 1e-6,
+                    "{k}"
+                );
+            } else {
+                assert_eq!(
+                    extra(&f, "dv_dx")[k],
+                    extra(&second, "dv_dx")[k],
+                    "edge {k}"
+                );
+            }
+        }
+        assert!(compute_with(&mut f, Some(0.0), None, Scheme::FourthOrder).is_err());
     }
 
     #[test]
