@@ -1,10 +1,13 @@
 //! Cost of multi-pass correlation with window deformation against one pass at the final window.
 //!
 //! `cargo bench --bench multipass`: a Rankine pair (DESIGN §5 at 1024², radius 256 px, 5 px at
-//! most), passes 128 → 64 → 32 at 50 % overlap with the default deformation (symmetric, cubic
-//! B-spline, last pass repeated up to twice), against a single pass at w = 32 on the same grid,
-//! both on the CPU engine in the same run, alternately. Prints the median time of each, their ratio, the
-//! passes run, and the RMS error of both against the exact vortex.
+//! most), passes 128 → 64 → 32 at 50 % overlap with the defaults (coarse predictors: 128, 64
+//! and a first 32 without overlap; frame B deformed, cubic B-spline; the last pass repeated
+//! while it changes the field by 0.025 px or more, twice at most), and the same with every
+//! pass at 50 % overlap (as windef) and with symmetric deformation, against a single pass at
+//! w = 32 on the same grid, all on the CPU engine in the same run, alternately. Prints the
+//! median time of each, their ratio, the passes run, and the RMS error against the exact
+//! vortex.
 
 use std::time::Instant;
 use tecpiv::accuracy::{compare, one_window_border};
@@ -57,50 +60,72 @@ fn main() {
     let engine = CpuEngine::new();
     let corr = CorrelationSettings::default();
     let grid = Grid::new(&GridSpec::square(32, 16), size, size).unwrap();
-    let settings = MultipassSettings::from_windows(&[128, 64, 32], 50.0).unwrap();
+    let settings =
+        MultipassSettings::from_windows(&[128, 64, 32], 50.0, multipass::Predictors::Coarse)
+            .unwrap();
     let repeats = 11;
-
-    // Interleaved, so that both medians see the same load from other processes.
-    let (single_s, multi_s) = interleaved_medians(
-        repeats,
-        || {
-            engine.correlate(&a, &b, &grid, &corr).unwrap();
-        },
-        || {
-            multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
-        },
-    );
-
     let single = engine.correlate(&a, &b, &grid, &corr).unwrap();
-    let (multi, reports) = multipass::run(&engine, &a, &b, &settings, &corr).unwrap();
-    assert_eq!(multi.grid, grid);
     let exact = exact_field(&flow, &grid);
     let border = one_window_border(&single);
-    let (e1, em) = (
-        compare(&single, &exact, border),
-        compare(&multi, &exact, border),
-    );
-    let passes: Vec<String> = reports.iter().map(|r| format!("{}", r.window.0)).collect();
     println!(
         "Rankine {size}², CPU engine on {} threads, median of {repeats}",
         rayon::current_num_threads()
     );
-    println!(
-        "  single pass w=32 s=16: {:.4} s, {} vectors, RMS {:.4} px",
-        single_s,
-        grid.len(),
-        e1.rms
-    );
-    println!(
-        "  multi-pass {} (symmetric, B-spline): {:.4} s, RMS {:.4} px",
-        passes.join("→"),
-        multi_s,
-        em.rms
-    );
-    println!(
-        "  multi-pass / single pass: {:.2}× the time",
-        multi_s / single_s
-    );
+    let mut single_s = 0.0;
+    let variants = [
+        ("defaults", settings.clone()),
+        (
+            "--predictors overlapped",
+            MultipassSettings::from_windows(
+                &[128, 64, 32],
+                50.0,
+                multipass::Predictors::Overlapped,
+            )
+            .unwrap(),
+        ),
+        (
+            "--deform symmetric",
+            MultipassSettings {
+                deformation: multipass::Deformation::Symmetric,
+                ..settings.clone()
+            },
+        ),
+    ];
+    for (i, (name, s)) in variants.iter().enumerate() {
+        // Interleaved, so that both medians see the same load from other processes.
+        let (one, multi_s) = interleaved_medians(
+            repeats,
+            || {
+                engine.correlate(&a, &b, &grid, &corr).unwrap();
+            },
+            || {
+                multipass::run(&engine, &a, &b, s, &corr).unwrap();
+            },
+        );
+        let (multi, reports) = multipass::run(&engine, &a, &b, s, &corr).unwrap();
+        assert_eq!(multi.grid, grid);
+        if i == 0 {
+            single_s = one;
+            let e1 = compare(&single, &exact, border);
+            println!(
+                "  single pass w=32 s=16: {one:.4} s, {} vectors, RMS {:.4} px",
+                grid.len(),
+                e1.rms
+            );
+        }
+        let em = compare(&multi, &exact, border);
+        let passes: Vec<String> = reports
+            .iter()
+            .map(|r| format!("{}/{}", r.window.0, r.step.0))
+            .collect();
+        println!(
+            "  multi-pass, {name} ({}): {multi_s:.4} s, RMS {:.4} px, {:.2}× the single pass \
+             ({one:.4} s beside it)",
+            passes.join(" → "),
+            em.rms,
+            multi_s / one
+        );
+    }
     breakdown(&engine, &a, &b, &settings, &corr, single_s, repeats);
 }
 

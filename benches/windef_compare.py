@@ -11,7 +11,9 @@ checked first against the exact field `tecpiv synth` writes. Vectors whose centr
 47 px of an edge (one final window and a half) are left out for both codes. windef runs its
 default deformation (symmetric, cubic spline order 3) with its default validation and
 replacement between passes; tecpiv runs `tecpiv piv --passes 128,64,32 --overlap 50` with its
-defaults (symmetric deformation, B-spline, normalised median test and replacement).
+defaults (deformation of frame B, B-spline, normalised median test and replacement, coarse
+predictors: 128 and 64 without overlap, 32 once without overlap, then 32 at 50 %), and with
+`--predictors overlapped` (every pass at 50 %, as windef) and `--deform symmetric`.
 """
 
 import argparse
@@ -26,7 +28,8 @@ import time
 import numpy as np
 
 BORDER = 47.0
-TECPIV_DEFORMATIONS = ("symmetric", "b")
+TECPIV_RUNS = (("b", "coarse"), ("b", "overlapped"), ("symmetric", "coarse"),
+               ("symmetric", "overlapped"))
 
 
 def rankine(x, y, size):
@@ -118,17 +121,19 @@ def main():
 
             a, b = d / "frame_0000.tif", d / "frame_0001.tif"
             row = dict(seed=seed)
-            for deform in TECPIV_DEFORMATIONS:
-                out = d / f"tecpiv_{deform}.csv"
+            for deform, predictors in TECPIV_RUNS:
+                name = f"tecpiv_{deform}_{predictors}"
+                out = d / f"{name}.csv"
                 start = time.perf_counter()
                 subprocess.run(
                     [args.tecpiv, "piv", str(a), str(b), "--passes", "128,64,32", "--overlap",
-                     "50", "--deform", deform, "--backend", "cpu", "-o", str(out)],
+                     "50", "--deform", deform, "--predictors", predictors, "--backend", "cpu",
+                     "-o", str(out)],
                     check=True, capture_output=True,
                 )
-                row[f"tecpiv_{deform}_s"] = time.perf_counter() - start
+                row[f"{name}_s"] = time.perf_counter() - start
                 tx, ty, tu, tv, _ = read_csv(out)
-                row[f"tecpiv_{deform}_rms"], row["tecpiv_vectors"] = rms(tx, ty, tu, tv, size)
+                row[f"{name}_rms"], row["tecpiv_vectors"] = rms(tx, ty, tu, tv, size)
 
             fa = np.asarray(Image.open(a), dtype=np.float64)
             fb = np.asarray(Image.open(b), dtype=np.float64)
@@ -141,10 +146,11 @@ def main():
     print(f"Rankine {size}², passes 128→64→32 (50 % overlap), {len(results)} seeds, "
           f"openpiv {openpiv_version}; mean RMS error against the exact vortex:")
     print(f"  windef (symmetric, spline order 3): {w:.4f} px")
-    for deform in TECPIV_DEFORMATIONS:
-        t = np.mean([r[f"tecpiv_{deform}_rms"] for r in results])
+    for deform, predictors in TECPIV_RUNS:
+        t = np.mean([r[f"tecpiv_{deform}_{predictors}_rms"] for r in results])
         verdict = "no higher than" if t <= w else "HIGHER than"
-        print(f"  tecpiv --deform {deform}: {t:.4f} px, {t / w:.2f}× windef ({verdict} windef)")
+        print(f"  tecpiv --deform {deform} --predictors {predictors}: {t:.4f} px, "
+              f"{t / w:.2f}× windef ({verdict} windef)")
 
 if __name__ == "__main__":
     main()

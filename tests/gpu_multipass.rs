@@ -41,7 +41,8 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
         (Deformation::Symmetric, Interpolation::Bspline),
         (Deformation::SecondFrame, Interpolation::Bicubic),
     ] {
-        let mut s = MultipassSettings::from_windows(&[64, 32], 50.0).unwrap();
+        let mut s = MultipassSettings::from_windows(&[64, 32], 50.0, multipass::Predictors::Coarse)
+            .unwrap();
         s.deformation = deformation;
         s.interpolation = interpolation;
         let before = gpu.deformations();

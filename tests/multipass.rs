@@ -2,7 +2,9 @@
 
 use tecpiv::accuracy::{compare, one_window_border};
 use tecpiv::correlate::cpu::CpuEngine;
-use tecpiv::correlate::multipass::{self, Deformation, Interpolation, MultipassSettings};
+use tecpiv::correlate::multipass::{
+    self, Deformation, Interpolation, MultipassSettings, Predictors,
+};
 use tecpiv::correlate::{CorrelationSettings, Engine};
 use tecpiv::field::Status;
 use tecpiv::grid::{Grid, GridSpec};
@@ -31,19 +33,42 @@ fn deformation_halves_the_rankine_error_of_a_single_pass() {
     let border = one_window_border(&single);
     let e1 = compare(&single, &exact, border);
 
-    for (deformation, interpolation) in [
-        (Deformation::Symmetric, Interpolation::Bspline),
-        (Deformation::SecondFrame, Interpolation::Bicubic),
-        (Deformation::Symmetric, Interpolation::Bilinear),
+    for (predictors, deformation, interpolation) in [
+        (
+            Predictors::Coarse,
+            Deformation::SecondFrame,
+            Interpolation::Bspline,
+        ),
+        (
+            Predictors::Overlapped,
+            Deformation::SecondFrame,
+            Interpolation::Bspline,
+        ),
+        (
+            Predictors::Coarse,
+            Deformation::Symmetric,
+            Interpolation::Bspline,
+        ),
+        (
+            Predictors::Coarse,
+            Deformation::SecondFrame,
+            Interpolation::Bicubic,
+        ),
+        (
+            Predictors::Coarse,
+            Deformation::Symmetric,
+            Interpolation::Bilinear,
+        ),
     ] {
-        let mut s = MultipassSettings::from_windows(&[128, 64, 32], 50.0).unwrap();
+        let mut s = MultipassSettings::from_windows(&[128, 64, 32], 50.0, predictors).unwrap();
         s.deformation = deformation;
         s.interpolation = interpolation;
         let (field, reports) = multipass::run(&engine, &a, &b, &s, &corr).unwrap();
         assert_eq!(field.grid, grid, "final pass on the single-pass grid");
         let e = compare(&field, &exact, border);
         println!(
-            "single pass w=32: {e1}\n{deformation:?}/{interpolation:?} 128→64→32: {e}\n{reports:?}"
+            "single pass w=32: {e1}\n{predictors:?}/{deformation:?}/{interpolation:?} 128→64→32: \
+             {e}\n{reports:?}"
         );
         if interpolation == Interpolation::Bilinear {
             // Bilinear resampling blurs 3-px particles: better than one pass, not twice.
@@ -70,7 +95,7 @@ fn a_256_px_shear_zone_keeps_its_peak_strain_at_a_final_window_of_32() {
         axis: Axis::default(),
     };
     let (a, b) = render_pair(768, 512, &ParticleSettings::default(), &flow, 41);
-    let mut s = MultipassSettings::from_windows(&[128, 64, 32], 75.0).unwrap();
+    let mut s = MultipassSettings::from_windows(&[128, 64, 32], 75.0, Predictors::Coarse).unwrap();
     s.deformation = Deformation::Symmetric;
     let (field, _) = multipass::run(
         &CpuEngine::new(),
@@ -131,7 +156,7 @@ fn a_256_px_shear_zone_keeps_its_peak_strain_at_a_final_window_of_32() {
 fn a_uniform_shift_converges_and_the_repeats_stop() {
     let flow = Flow::Uniform { u: 6.3, v: -4.7 };
     let (a, b) = render_pair(384, 320, &ParticleSettings::default(), &flow, 43);
-    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0).unwrap();
+    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap();
     s.max_repeats = 5;
     s.refine_max_shift = 4;
     let (field, reports) = multipass::run(
@@ -172,7 +197,7 @@ fn bad_multipass_settings_are_errors() {
     let corr = CorrelationSettings::default();
     let empty = MultipassSettings::default();
     assert!(multipass::run(&CpuEngine::new(), &a, &b, &empty, &corr).is_err());
-    let too_big = MultipassSettings::from_windows(&[128, 32], 50.0).unwrap();
+    let too_big = MultipassSettings::from_windows(&[128, 32], 50.0, Predictors::Coarse).unwrap();
     let e = multipass::run(&CpuEngine::new(), &a, &b, &too_big, &corr).unwrap_err();
     assert!(e.to_string().contains("larger than"), "{e}");
 }
@@ -189,7 +214,7 @@ fn symmetric_deformation_reports_displacements_of_frame_a_particles() {
         angle_rad: 0.02,
     };
     let (a, b) = render_pair(w, h, &ParticleSettings::default(), &flow, 53);
-    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0).unwrap();
+    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap();
     s.deformation = Deformation::Symmetric;
     let (field, _) = multipass::run(
         &CpuEngine::new(),

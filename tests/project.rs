@@ -147,13 +147,23 @@ fn minimal_project_resolves_paths_and_defaults() {
     assert_eq!(p.pairing, Pairing::Consecutive { skip: 0 });
     assert_eq!(p.pairs(), vec![Pair { a: 0, b: 1 }, Pair { a: 1, b: 2 }]);
     assert!(p.settings.multipass.is_none());
-    // Multi-pass: the grid is the last pass.
-    let p = parse("[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, [32, 8]]\noverlap = 50\n")
-        .unwrap();
-    let m = p.settings.multipass.unwrap();
-    assert_eq!(m.passes[0].step, (32, 32));
-    assert_eq!(m.passes[1].window, (32, 32));
-    assert_eq!((p.settings.grid.window_x, p.settings.grid.step_x), (32, 8));
+    // Multi-pass: the grid is the last pass; by default (coarse predictors) the earlier passes
+    // run without overlap and the last window once without overlap before its own step.
+    let head = "[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, [32, 8]]\noverlap = 50\n";
+    let steps = |text: &str| {
+        let p = parse(text).unwrap();
+        assert_eq!((p.settings.grid.window_x, p.settings.grid.step_x), (32, 8));
+        let m = p.settings.multipass.unwrap();
+        m.passes
+            .iter()
+            .map(|p| (p.window.0, p.step.0))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(steps(head), [(64, 64), (32, 32), (32, 8)]);
+    let overlapped = format!("{head}predictors = \"overlapped\"\n");
+    assert_eq!(steps(&overlapped), [(64, 32), (32, 8)]);
+    let e = parse(&format!("{head}predictors = \"dense\"\n")).unwrap_err();
+    assert!(e.contains("predictors"), "{e}");
 }
 
 #[test]

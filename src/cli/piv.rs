@@ -3,7 +3,9 @@
 use super::backend::{choose_engine, BackendArgs};
 use super::post::PostArgs;
 use super::{fatal, EXIT_OK};
-use crate::correlate::multipass::{Deformation, Interpolation, MultipassSettings, Pass};
+use crate::correlate::multipass::{
+    self, Deformation, Interpolation, MultipassSettings, Predictors,
+};
 use crate::correlate::{CorrelationSettings, SubPixel};
 use crate::enhance::{Background, EnhanceSettings};
 use crate::error::Result;
@@ -80,9 +82,14 @@ pub struct PassArgs {
     /// [default overlap 50 %]; or `W:S` items with explicit steps, e.g. `128:32,64:16,32:8`.
     #[arg(long, value_name = "LIST", value_parser = parse_passes)]
     pub passes: Option<Passes>,
-    /// Frames resampled along the predictor: `symmetric` (A by −d/2, B by +d/2), `b`
-    /// (B by +d, as PIVlab), or `none` (integer window offset only).
-    #[arg(long, value_enum, default_value = "symmetric")]
+    /// Steps of the predicting passes: `coarse` (the passes before the last without
+    /// overlap, and the last window once without overlap before its own grid) or
+    /// `overlapped` (every pass at --overlap, as PIVlab and OpenPIV).
+    #[arg(long, value_enum, default_value = "coarse")]
+    pub predictors: Predictors,
+    /// Frames resampled along the predictor: `b` (B by +d, as PIVlab), `symmetric` (A by
+    /// −d/2, B by +d/2), or `none` (integer window offset only).
+    #[arg(long, value_enum, default_value = "b")]
     pub deform: Deformation,
     /// Interpolation of the deformed frames.
     #[arg(long, value_enum, default_value = "bspline")]
@@ -136,20 +143,9 @@ impl PassArgs {
             return Ok(None);
         };
         let overlap = overlap.unwrap_or(50.0);
-        let passes = passes
-            .0
-            .iter()
-            .map(|&(w, s)| {
-                let s = match s {
-                    Some(s) => s,
-                    None => GridSpec::step_from_overlap(w, overlap)?,
-                };
-                Ok(Pass {
-                    window: (w, w),
-                    step: (s, s),
-                })
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let passes = multipass::schedule(&passes.0, self.predictors, |w| {
+            GridSpec::step_from_overlap(w, overlap)
+        })?;
         let settings = MultipassSettings {
             passes,
             deformation: self.deform,

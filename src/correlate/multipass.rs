@@ -5,6 +5,7 @@
 //! pass is repeated until the mean change falls below a tolerance.
 
 use super::{CorrelationSettings, Engine};
+use crate::cumulative::{Interpolation as SampleInterpolation, Sample, Sampler};
 use crate::error::{Error, Result};
 use crate::field::{Status, VectorField};
 use crate::grid::{Grid, GridSpec, Roi};
@@ -34,6 +35,52 @@ pub enum Deformation {
     /// Frame A at x − d/2 and frame B at x + d/2: the estimate is centred on the window
     /// (second-order accurate in time).
     Symmetric,
+}
+
+/// The steps of the passes that only predict the next one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Predictors {
+    /// Passes before the last without overlap (step = window) unless given a step, and the
+    /// last window run once without overlap before its own grid: each predictor costs a
+    /// quarter of a pass at 50 % overlap, and the last pass starts from a predictor of its own
+    /// window, so it seldom needs repeating.
+    #[default]
+    Coarse,
+    /// Every pass at the overlap given (as PIVlab and OpenPIV's windef).
+    Overlapped,
+}
+
+/// The passes to run for windows with optional explicit steps; `step_of` gives the step of a
+/// window without one (from the overlap asked for), for every pass under
+/// [`Predictors::Overlapped`] and for the last under [`Predictors::Coarse`].
+pub fn schedule(
+    items: &[(usize, Option<usize>)],
+    predictors: Predictors,
+    step_of: impl Fn(usize) -> Result<usize>,
+) -> Result<Vec<Pass>> {
+    let pass = |w: usize, s: usize| Pass {
+        window: (w, w),
+        step: (s, s),
+    };
+    let last = items.len().saturating_sub(1);
+    let mut passes = Vec::with_capacity(items.len() + 1);
+    for (i, &(w, step)) in items.iter().enumerate() {
+        let s = match step {
+            Some(s) => s,
+            None if i < last && predictors == Predictors::Coarse => w,
+            None => step_of(w)?,
+        };
+        let coarse_first = i == last
+            && predictors == Predictors::Coarse
+            && s < w
+            && passes.last() != Some(&pass(w, w));
+        if coarse_first {
+            passes.push(pass(w, w));
+        }
+        passes.push(pass(w, s));
+    }
+    Ok(passes)
 }
 
 /// How deformed frames are sampled between pixels.
@@ -80,7 +127,7 @@ impl Default for MultipassSettings {
     fn default() -> Self {
         MultipassSettings {
             passes: vec![],
-            deformation: Deformation::Symmetric,
+            deformation: Deformation::SecondFrame,
             interpolation: Interpolation::Bspline,
             max_repeats: 2,
             tolerance: 0.025,
@@ -95,18 +142,17 @@ impl Default for MultipassSettings {
 }
 
 impl MultipassSettings {
-    /// Passes with the given window sizes, each with a step of `window · (1 − overlap)`.
-    pub fn from_windows(windows: &[usize], overlap_percent: f64) -> Result<Self> {
-        let passes = windows
-            .iter()
-            .map(|&w| {
-                let s = GridSpec::step_from_overlap(w, overlap_percent)?;
-                Ok(Pass {
-                    window: (w, w),
-                    step: (s, s),
-                })
-            })
-            .collect::<Result<Vec<_>>>()?;
+    /// Passes with the given window sizes, the [`schedule`] of `predictors` with steps of
+    /// `window · (1 − overlap)`.
+    pub fn from_windows(
+        windows: &[usize],
+        overlap_percent: f64,
+        predictors: Predictors,
+    ) -> Result<Self> {
+        let items: Vec<_> = windows.iter().map(|&w| (w, None)).collect();
+        let passes = schedule(&items, predictors, |w| {
+            GridSpec::step_from_overlap(w, overlap_percent)
+        })?;
         Ok(MultipassSettings {
             passes,
             ..MultipassSettings::default()
@@ -134,7 +180,8 @@ pub struct PassReport {
     pub step: (usize, usize),
     pub vectors: usize,
     pub valid: usize,
-    /// Mean change (px) of the valid vectors against the previous repetition of this pass.
+    /// Mean change (px) this pass made to its predictor: the mean length of the residual
+    /// displacement it measured on the valid vectors (none for the first pass).
     pub mean_change: Option<f64>,
 }
 
@@ -166,6 +213,7 @@ pub fn run(
     let first = &settings.passes[0];
     let mut field = engine.correlate(a, b, &grid_of(first)?, correlation)?;
     let mut reports = vec![report(first, &field, None)];
+    let mut change = None;
     let refine = CorrelationSettings {
         max_shift: settings.refine_max_shift,
         window_offset: false,
@@ -174,7 +222,8 @@ pub fn run(
     let last = settings.passes.len() - 1;
     for (i, pass) in settings.passes.iter().enumerate().skip(1) {
         let predictor = predictor(&field, settings)?;
-        field = refine_pass(
+        let c;
+        (field, c) = refine_pass(
             engine,
             &frames,
             &predictor,
@@ -182,26 +231,25 @@ pub fn run(
             settings,
             &refine,
         )?;
-        reports.push(report(pass, &field, None));
+        change = Some(c);
+        reports.push(report(pass, &field, change));
         if i == last {
             break;
         }
     }
     // Repeat the last pass (a single-pass run too: its repeats are a window-offset/deformation
-    // refinement of its own result) until it settles.
+    // refinement of its own result) until the change it makes falls below the tolerance — the
+    // first refinement at the last window counts, so a pass that already settled is not redone.
     let last_pass = &settings.passes[last];
     for _ in 0..settings.max_repeats {
-        if settings.passes.len() == 1 && settings.max_repeats == 0 {
+        if change.is_some_and(|c| c < settings.tolerance) {
             break;
         }
         let predictor = predictor(&field, settings)?;
-        let next = refine_pass(engine, &frames, &predictor, &field.grid, settings, &refine)?;
-        let change = mean_change(&field, &next);
-        field = next;
-        reports.push(report(last_pass, &field, Some(change)));
-        if change < settings.tolerance {
-            break;
-        }
+        let c;
+        (field, c) = refine_pass(engine, &frames, &predictor, &field.grid, settings, &refine)?;
+        change = Some(c);
+        reports.push(report(last_pass, &field, change));
     }
     if settings.deformation == Deformation::Symmetric {
         to_frame_a(&mut field, settings)?;
@@ -298,14 +346,35 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
             p.u[k] = 0.0;
             p.v[k] = 0.0;
         }
+        p.status[k] = Status::Valid;
     }
     if settings.smooth_predictor && p.len() > 1 {
-        for k in 0..p.len() {
-            p.status[k] = Status::Valid;
-        }
         crate::smooth::smoothn(&mut p, None)?;
     }
     Ok(p)
+}
+
+/// The predictor (every vector usable) at the vectors of `grid`: Keys' bicubic interpolation
+/// between its vectors (bilinear in its outermost cells), constant beyond them. The frames are
+/// then deformed along this finer grid: the kernel's bilinear interpolation straight from a
+/// coarser predictor grid would leave its chord error on a curved profile — nothing at its
+/// nodes, most halfway — for the pass to measure, and a window responds to only part of such a
+/// short-wavelength error, so it would stay in the result.
+fn on_grid(predictor: &VectorField, grid: &Grid) -> Result<VectorField> {
+    if predictor.grid == *grid {
+        return Ok(predictor.clone());
+    }
+    let sampler = Sampler::new(predictor)?;
+    let mut out = VectorField::zeros(*grid);
+    for k in 0..grid.len() {
+        let (x, y) = sampler.clamp(grid.x(k % grid.nx), grid.y(k / grid.nx));
+        if let Sample::Value(u, v) = sampler.sample(x, y, SampleInterpolation::Bicubic) {
+            out.u[k] = u as f32;
+            out.v[k] = v as f32;
+        }
+        out.status[k] = Status::Valid;
+    }
+    Ok(out)
 }
 
 /// The deformation kernel's parameters for resampling a `width`×`height` frame along
@@ -333,7 +402,8 @@ pub fn deform_params(
     }
 }
 
-/// One refinement pass on `grid`: predictor + the residual measured between deformed frames.
+/// One refinement pass on `grid`: predictor + the residual measured between deformed frames,
+/// and the mean change it made to the predictor.
 fn refine_pass(
     engine: &dyn Engine,
     frames: &Frames,
@@ -341,21 +411,15 @@ fn refine_pass(
     grid: &Grid,
     settings: &MultipassSettings,
     correlation: &CorrelationSettings,
-) -> Result<VectorField> {
+) -> Result<(VectorField, f64)> {
     let (w, h) = (frames.a.width, frames.a.height);
+    let predictor = &on_grid(predictor, grid)?;
     let base = deform_params(predictor, w, h, 1.0, frames.interpolation);
-    // The predictor at the new vector positions.
-    let at_vectors: Vec<(f32, f32)> = (0..grid.len())
-        .map(|k| {
-            let (ix, iy) = (k % grid.nx, k / grid.nx);
-            deform::predictor_at(
-                &base,
-                &predictor.u,
-                &predictor.v,
-                grid.x(ix) as f32,
-                grid.y(iy) as f32,
-            )
-        })
+    let at_vectors: Vec<(f32, f32)> = predictor
+        .u
+        .iter()
+        .copied()
+        .zip(predictor.v.iter().copied())
         .collect();
     let mut field = match settings.deformation {
         Deformation::None => {
@@ -365,7 +429,10 @@ fn refine_pass(
                     .iter()
                     .map(|&(u, v)| [u.round() as i32, v.round() as i32]),
             );
-            return engine.correlate_shifted(frames.a, frames.b, grid, correlation, &offsets);
+            let field =
+                engine.correlate_shifted(frames.a, frames.b, grid, correlation, &offsets)?;
+            let change = mean_change(&field, &at_vectors);
+            return Ok((field, change));
         }
         Deformation::SecondFrame => {
             let (_, sb) = frames.samples();
@@ -394,19 +461,17 @@ fn refine_pass(
         field.u[k] += pu;
         field.v[k] += pv;
     }
-    Ok(field)
+    let change = mean_change(&field, &at_vectors);
+    Ok((field, change))
 }
 
-/// Mean length of the change of vectors valid in both fields (∞ when none is).
-fn mean_change(before: &VectorField, after: &VectorField) -> f64 {
+/// Mean length of the change a pass made to its predictor (given at the vectors), over its
+/// valid vectors (∞ when none is).
+fn mean_change(field: &VectorField, predicted: &[(f32, f32)]) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
-    for k in 0..after.len() {
-        if before.status[k] == Status::Valid && after.status[k] == Status::Valid {
-            let (du, dv) = (
-                (after.u[k] - before.u[k]) as f64,
-                (after.v[k] - before.v[k]) as f64,
-            );
-            sum += (du * du + dv * dv).sqrt();
+    for (k, &(pu, pv)) in predicted.iter().enumerate() {
+        if field.status[k] == Status::Valid {
+            sum += ((field.u[k] - pu) as f64).hypot((field.v[k] - pv) as f64);
             n += 1;
         }
     }
@@ -414,5 +479,34 @@ fn mean_change(before: &VectorField, after: &VectorField) -> f64 {
         f64::INFINITY
     } else {
         sum / n as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn steps(passes: &[Pass]) -> Vec<(usize, usize)> {
+        passes.iter().map(|p| (p.window.0, p.step.0)).collect()
+    }
+
+    #[test]
+    fn coarse_predictors_skip_overlap_and_run_the_last_window_first_without_it() {
+        let half = |w: usize| Ok(w / 2);
+        let plain = |ws: &[usize]| ws.iter().map(|&w| (w, None)).collect::<Vec<_>>();
+        let coarse = schedule(&plain(&[128, 64, 32]), Predictors::Coarse, half).unwrap();
+        assert_eq!(steps(&coarse), [(128, 128), (64, 64), (32, 32), (32, 16)]);
+        let overlapped = schedule(&plain(&[128, 64, 32]), Predictors::Overlapped, half).unwrap();
+        assert_eq!(steps(&overlapped), [(128, 64), (64, 32), (32, 16)]);
+        // Explicit steps are kept; a last pass without overlap needs no predictor of its own.
+        let given = [(64, Some(16)), (32, None)];
+        let mixed = schedule(&given, Predictors::Coarse, half).unwrap();
+        assert_eq!(steps(&mixed), [(64, 16), (32, 32), (32, 16)]);
+        let no_overlap = schedule(&plain(&[64, 32]), Predictors::Coarse, Ok).unwrap();
+        assert_eq!(steps(&no_overlap), [(64, 64), (32, 32)]);
+        let single = schedule(&plain(&[32]), Predictors::Coarse, half).unwrap();
+        assert_eq!(steps(&single), [(32, 32), (32, 16)]);
+        let repeated = schedule(&[(32, Some(32)), (32, Some(8))], Predictors::Coarse, half);
+        assert_eq!(steps(&repeated.unwrap()), [(32, 32), (32, 8)]);
     }
 }

@@ -175,24 +175,41 @@ pub fn deform_pixel(
 }
 
 /// The whole dispatch, rows in parallel: [`deform_pixel`] for every pixel, with the predictor's
-/// interpolation split by axis — the grid cell of every column found once, the interpolation
-/// between grid rows done once per row. Equal to [`deform_pixel`] up to f32 rounding.
+/// interpolation split by axis — between grid rows once per pixel row, then along the row over
+/// the spans of pixels that share a grid cell (found once per frame). Equal to
+/// [`deform_pixel`] up to f32 rounding.
 pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out: &mut [f32]) {
     let w = p.width as usize;
+    assert!(
+        image.len() >= w * p.height as usize && out.len() == image.len(),
+        "deformation buffers smaller than the frame (see check_sizes)"
+    );
     let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
-    let columns: Vec<(u32, u32, f32)> = (0..w)
-        .map(|x| {
-            let (i0, i1, f) = grid_cell(x as f32, p.grid_x0, p.grid_dx, nx);
-            (i0 as u32, i1 as u32, f)
-        })
+    let cells: Vec<(usize, usize, f32)> = (0..w)
+        .map(|x| grid_cell(x as f32, p.grid_x0, p.grid_dx, nx))
         .collect();
+    let fx: Vec<f32> = cells.iter().map(|c| c.2).collect();
+    let mut spans: Vec<(usize, usize, std::ops::Range<usize>)> = Vec::new();
+    for (x, &(i0, i1, _)) in cells.iter().enumerate() {
+        match spans.last_mut() {
+            Some((j0, j1, r)) if (*j0, *j1) == (i0, i1) => r.end = x + 1,
+            _ => spans.push((i0, i1, x..x + 1)),
+        }
+    }
     out.par_chunks_mut(w)
         .enumerate()
         .with_min_len(4)
         .for_each_init(
-            || (vec![0.0f32; nx], vec![0.0f32; nx]),
-            |(ru, rv), (y, row)| {
-                // The predictor along this pixel row, at every grid column.
+            || {
+                (
+                    vec![0.0f32; nx],
+                    vec![0.0f32; nx],
+                    vec![0.0f32; w],
+                    vec![0.0f32; w],
+                )
+            },
+            |(ru, rv, pu, pv), (y, row)| {
+                // The predictor along this pixel row, at every grid column, then every pixel.
                 let (j0, j1, fy) = grid_cell(y as f32, p.grid_y0, p.grid_dy, ny);
                 let (u0, u1) = (&grid_u[j0 * nx..][..nx], &grid_u[j1 * nx..][..nx]);
                 let (v0, v1) = (&grid_v[j0 * nx..][..nx], &grid_v[j1 * nx..][..nx]);
@@ -200,32 +217,247 @@ pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out:
                     ru[i] = u0[i] * (1.0 - fy) + u1[i] * fy;
                     rv[i] = v0[i] * (1.0 - fy) + v1[i] * fy;
                 }
+                for (i0, i1, r) in &spans {
+                    let (a0, a1, b0, b1) = (ru[*i0], ru[*i1], rv[*i0], rv[*i1]);
+                    let (pu, pv, fx) = (&mut pu[r.clone()], &mut pv[r.clone()], &fx[r.clone()]);
+                    for ((u, v), &f) in pu.iter_mut().zip(pv.iter_mut()).zip(fx) {
+                        *u = a0 * (1.0 - f) + a1 * f;
+                        *v = b0 * (1.0 - f) + b1 * f;
+                    }
+                }
                 let row_of = match p.interpolation {
                     INTERP_BILINEAR => deform_row::<INTERP_BILINEAR>,
                     INTERP_BICUBIC => deform_row::<INTERP_BICUBIC>,
                     _ => deform_row::<INTERP_BSPLINE>,
                 };
-                row_of(p, image, ru, rv, &columns, y as f32, row);
+                row_of(p, image, pu, pv, y as f32, row);
             },
         );
 }
 
-/// One output row, given the predictor along it at every grid column.
-#[inline(never)]
+/// One output row, given the predictor (pu, pv) at every pixel of it. On x86-64 with AVX2,
+/// eight pixels at a time where that is possible ([`avx2`]); the rest pixel by pixel.
 fn deform_row<const INTERP: u32>(
     p: &DeformParams,
     image: &[f32],
-    ru: &[f32],
-    rv: &[f32],
-    columns: &[(u32, u32, f32)],
+    pu: &[f32],
+    pv: &[f32],
     y: f32,
     row: &mut [f32],
 ) {
-    for (x, (o, &(i0, i1, fx))) in row.iter_mut().zip(columns).enumerate() {
-        let (i0, i1) = (i0 as usize, i1 as usize);
-        let u = ru[i0] * (1.0 - fx) + ru[i1] * fx;
-        let v = rv[i0] * (1.0 - fx) + rv[i1] * fx;
-        *o = sample_as::<INTERP>(p, image, x as f32 + p.factor * u, y + p.factor * v);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2; `run` checked that `image` holds the whole frame.
+        unsafe { avx2::deform_row::<INTERP>(p, image, pu, pv, y, row) };
+        return;
+    }
+    deform_pixels::<INTERP>(p, image, pu, pv, y, 0, row);
+}
+
+/// Pixels x0, x0 + 1, … of a row, one by one.
+#[inline(always)]
+fn deform_pixels<const INTERP: u32>(
+    p: &DeformParams,
+    image: &[f32],
+    pu: &[f32],
+    pv: &[f32],
+    y: f32,
+    x0: usize,
+    out: &mut [f32],
+) {
+    let f = p.factor;
+    for (k, o) in out.iter_mut().enumerate() {
+        let x = x0 + k;
+        *o = sample_as::<INTERP>(p, image, x as f32 + f * pu[x], y + f * pv[x]);
+    }
+}
+
+/// The row loop eight pixels at a time. A block is done in registers when the taps of its
+/// pixels are inside the frame and their integer sample positions span at most two columns
+/// (relative to the pixels) and two rows — a smooth predictor, almost everywhere; then each
+/// lane loads its taps from five shifted rows and columns picked per lane, and sums them in
+/// the order of [`sample_as`] without fused multiply-adds, so the result is the same to the
+/// bit. Other blocks and the row's tail go pixel by pixel.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+    use std::arch::x86_64::*;
+
+    const LANES: usize = 8;
+
+    /// # Safety
+    /// The CPU must have AVX2 and `image` must hold `p.width × p.height` samples.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn deform_row<const INTERP: u32>(
+        p: &DeformParams,
+        image: &[f32],
+        pu: &[f32],
+        pv: &[f32],
+        y: f32,
+        row: &mut [f32],
+    ) {
+        let w = row.len();
+        let full = w / LANES * LANES;
+        for x0 in (0..full).step_by(LANES) {
+            let out = &mut row[x0..x0 + LANES];
+            if !block::<INTERP>(
+                p,
+                image,
+                &pu[x0..x0 + LANES],
+                &pv[x0..x0 + LANES],
+                x0,
+                y,
+                out,
+            ) {
+                deform_pixels::<INTERP>(p, image, pu, pv, y, x0, out);
+            }
+        }
+        deform_pixels::<INTERP>(p, image, pu, pv, y, full, &mut row[full..]);
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn hmin(v: __m256i) -> i32 {
+        let m = _mm256_min_epi32(v, _mm256_permute2x128_si256(v, v, 1));
+        let m = _mm256_min_epi32(m, _mm256_shuffle_epi32(m, 0b01_00_11_10));
+        _mm256_cvtsi256_si32(_mm256_min_epi32(m, _mm256_shuffle_epi32(m, 0b10_11_00_01)))
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn hmax(v: __m256i) -> i32 {
+        let m = _mm256_max_epi32(v, _mm256_permute2x128_si256(v, v, 1));
+        let m = _mm256_max_epi32(m, _mm256_shuffle_epi32(m, 0b01_00_11_10));
+        _mm256_cvtsi256_si32(_mm256_max_epi32(m, _mm256_shuffle_epi32(m, 0b10_11_00_01)))
+    }
+
+    /// Weights of every lane, tap-major, from the scalar weight function.
+    #[target_feature(enable = "avx2")]
+    unsafe fn weights_of(t: __m256, f: fn(f32) -> [f32; 4]) -> [__m256; 4] {
+        let mut ts = [0.0f32; LANES];
+        _mm256_storeu_ps(ts.as_mut_ptr(), t);
+        let w: [[f32; 4]; LANES] = std::array::from_fn(|k| f(ts[k]));
+        std::array::from_fn(|a| {
+            let lane: [f32; LANES] = std::array::from_fn(|k| w[k][a]);
+            _mm256_loadu_ps(lane.as_ptr())
+        })
+    }
+
+    /// [`bspline_weights`] with the same operations, eight lanes at once.
+    #[target_feature(enable = "avx2")]
+    unsafe fn bspline_weights8(t: __m256) -> [__m256; 4] {
+        let sixth = _mm256_set1_ps(1.0 / 6.0);
+        let half = _mm256_set1_ps(0.5);
+        let t2 = _mm256_mul_ps(t, t);
+        let t3 = _mm256_mul_ps(t2, t);
+        let w3 = _mm256_mul_ps(sixth, t3);
+        let w0 = _mm256_sub_ps(
+            _mm256_add_ps(sixth, _mm256_mul_ps(half, _mm256_sub_ps(t2, t))),
+            w3,
+        );
+        let w1 = _mm256_add_ps(
+            _mm256_sub_ps(_mm256_set1_ps(2.0 / 3.0), t2),
+            _mm256_mul_ps(half, t3),
+        );
+        let w2 = _mm256_sub_ps(
+            _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0), w0), w1),
+            w3,
+        );
+        [w0, w1, w2, w3]
+    }
+
+    /// One block (see the module); false, with `out` untouched, when it cannot be done here.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn block<const INTERP: u32>(
+        p: &DeformParams,
+        image: &[f32],
+        pu: &[f32],
+        pv: &[f32],
+        x0: usize,
+        y: f32,
+        out: &mut [f32],
+    ) -> bool {
+        let (w, h) = (p.width as i32, p.height as i32);
+        let f = _mm256_set1_ps(p.factor);
+        let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let xs = _mm256_add_epi32(_mm256_set1_epi32(x0 as i32), iota);
+        let sx = _mm256_add_ps(
+            _mm256_cvtepi32_ps(xs),
+            _mm256_mul_ps(f, _mm256_loadu_ps(pu.as_ptr())),
+        );
+        let sy = _mm256_add_ps(
+            _mm256_set1_ps(y),
+            _mm256_mul_ps(f, _mm256_loadu_ps(pv.as_ptr())),
+        );
+        let (fx, fy) = (_mm256_floor_ps(sx), _mm256_floor_ps(sy));
+        let (tx, ty) = (_mm256_sub_ps(sx, fx), _mm256_sub_ps(sy, fy));
+        // Integer columns relative to the lanes' pixels, and rows. Positions beyond i32 (or
+        // NaN) convert to i32::MIN and fail the bounds test below.
+        let ox = _mm256_sub_epi32(_mm256_cvttps_epi32(fx), xs);
+        let iy = _mm256_cvttps_epi32(fy);
+        let (ox_lo, ox_hi, iy_lo, iy_hi) = (hmin(ox), hmax(ox), hmin(iy), hmax(iy));
+        let (taps, before) = if INTERP == INTERP_BILINEAR {
+            (2, 0)
+        } else {
+            (4, 1)
+        };
+        let c0 = (x0 as i32).wrapping_add(ox_lo).wrapping_sub(before);
+        let r0 = iy_lo.wrapping_sub(before);
+        let spans_ok = (ox_hi as i64 - ox_lo as i64) <= 1 && (iy_hi as i64 - iy_lo as i64) <= 1;
+        if !spans_ok
+            || c0 < 0
+            || r0 < 0
+            || c0 as i64 + taps as i64 + LANES as i64 > w as i64
+            || r0 as i64 + taps as i64 + 1 > h as i64
+        {
+            return false;
+        }
+        // Lanes one column (row) further than the block's lowest.
+        let selx = _mm256_castsi256_ps(_mm256_cmpgt_epi32(ox, _mm256_set1_epi32(ox_lo)));
+        let sely = _mm256_castsi256_ps(_mm256_cmpgt_epi32(iy, _mm256_set1_epi32(iy_lo)));
+        let (c0, r0, w) = (c0 as usize, r0 as usize, w as usize);
+        let base = image.as_ptr().add(r0 * w + c0);
+        // The pixel `c` columns right of each lane's first tap column, in row r0 + r; inside
+        // the frame by the test above.
+        let load = |r: usize, c: usize| _mm256_loadu_ps(base.add(r * w + c));
+        let pick = |sel: __m256, lo: __m256, hi: __m256| _mm256_blendv_ps(lo, hi, sel);
+        let one = _mm256_set1_ps(1.0);
+        let result = if INTERP == INTERP_BILINEAR {
+            let rows: [__m256; 3] = std::array::from_fn(|r| {
+                let (l0, l1, l2) = (load(r, 0), load(r, 1), load(r, 2));
+                let (a, b) = (pick(selx, l0, l1), pick(selx, l1, l2));
+                _mm256_add_ps(
+                    _mm256_mul_ps(a, _mm256_sub_ps(one, tx)),
+                    _mm256_mul_ps(b, tx),
+                )
+            });
+            let top = pick(sely, rows[0], rows[1]);
+            let bottom = pick(sely, rows[1], rows[2]);
+            _mm256_add_ps(
+                _mm256_mul_ps(top, _mm256_sub_ps(one, ty)),
+                _mm256_mul_ps(bottom, ty),
+            )
+        } else {
+            let (wx, wy) = if INTERP == INTERP_BICUBIC {
+                (weights_of(tx, keys_weights), weights_of(ty, keys_weights))
+            } else {
+                (bspline_weights8(tx), bspline_weights8(ty))
+            };
+            // Per column: the four taps across y; then the four columns across x.
+            let cols: [__m256; 5] = std::array::from_fn(|c| {
+                let l: [__m256; 5] = std::array::from_fn(|r| load(r, c));
+                let mut acc = _mm256_setzero_ps();
+                for b in 0..4 {
+                    acc = _mm256_add_ps(acc, _mm256_mul_ps(wy[b], pick(sely, l[b], l[b + 1])));
+                }
+                acc
+            });
+            let mut sum = _mm256_mul_ps(wx[0], pick(selx, cols[0], cols[1]));
+            for a in 1..4 {
+                sum = _mm256_add_ps(sum, _mm256_mul_ps(wx[a], pick(selx, cols[a], cols[a + 1])));
+            }
+            sum
+        };
+        _mm256_storeu_ps(out.as_mut_ptr(), result);
+        true
     }
 }
 
@@ -490,6 +722,128 @@ mod tests {
                         (o - d).abs() <= 1e-4 * d.abs().max(1.0),
                         "{interp} ({x},{y}): {o} vs {d}"
                     );
+                }
+            }
+        }
+    }
+
+    /// The eight-pixel blocks give the bits of the pixel-by-pixel row, for a smooth predictor
+    /// (nearly every block in registers) and a rough one (many blocks one pixel at a time).
+    #[test]
+    fn the_vector_blocks_equal_the_scalar_row_to_the_bit() {
+        let (w, h) = (203, 61);
+        let img: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 2654435761usize) % 997) as f32 * 0.37)
+            .collect();
+        let coeffs = bspline_coefficients(&img, w, h);
+        for (amplitude, rough) in [(3.2f32, false), (6.0, true)] {
+            let (gnx, gny) = (14usize, 5usize);
+            let u: Vec<f32> = (0..gnx * gny)
+                .map(|k| {
+                    let (i, j) = ((k % gnx) as f32, (k / gnx) as f32);
+                    let wiggle = if rough { (k % 3) as f32 - 1.0 } else { 0.0 };
+                    amplitude * (0.3 * i).sin() + 0.4 * j + wiggle
+                })
+                .collect();
+            let v: Vec<f32> = u.iter().map(|x| -0.7 * x + 0.45).collect();
+            for interp in [INTERP_BILINEAR, INTERP_BICUBIC, INTERP_BSPLINE] {
+                let p = DeformParams {
+                    width: w as u32,
+                    height: h as u32,
+                    grid_nx: gnx as u32,
+                    grid_ny: gny as u32,
+                    grid_x0: 7.0,
+                    grid_y0: 6.0,
+                    grid_dx: 15.0,
+                    grid_dy: 12.0,
+                    factor: 0.5,
+                    interpolation: interp,
+                    _pad: [0; 2],
+                };
+                let data = if interp == INTERP_BSPLINE {
+                    &coeffs
+                } else {
+                    &img
+                };
+                let mut out = vec![0.0; w * h];
+                run(&p, data, &u, &v, &mut out);
+                // The same rows, pixel by pixel, from the per-row predictor of `run`.
+                let mut fast = vec![0.0; w * h];
+                let mut slow = vec![0.0; w * h];
+                let mut blocks = 0;
+                for y in 0..h {
+                    let (pu, pv): (Vec<f32>, Vec<f32>) = (0..w)
+                        .map(|x| predictor_at(&p, &u, &v, x as f32, y as f32))
+                        .unzip();
+                    let (rf, rs) = (&mut fast[y * w..][..w], &mut slow[y * w..][..w]);
+                    let row = |out: &mut [f32]| match interp {
+                        INTERP_BILINEAR => {
+                            deform_pixels::<INTERP_BILINEAR>(&p, data, &pu, &pv, y as f32, 0, out)
+                        }
+                        INTERP_BICUBIC => {
+                            deform_pixels::<INTERP_BICUBIC>(&p, data, &pu, &pv, y as f32, 0, out)
+                        }
+                        _ => deform_pixels::<INTERP_BSPLINE>(&p, data, &pu, &pv, y as f32, 0, out),
+                    };
+                    row(rs);
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        for x0 in (0..w - 7).step_by(8) {
+                            // SAFETY: AVX2 is present; `data` holds the whole frame.
+                            let done = unsafe {
+                                match interp {
+                                    INTERP_BILINEAR => avx2::block::<INTERP_BILINEAR>(
+                                        &p,
+                                        data,
+                                        &pu[x0..],
+                                        &pv[x0..],
+                                        x0,
+                                        y as f32,
+                                        &mut rf[x0..x0 + 8],
+                                    ),
+                                    INTERP_BICUBIC => avx2::block::<INTERP_BICUBIC>(
+                                        &p,
+                                        data,
+                                        &pu[x0..],
+                                        &pv[x0..],
+                                        x0,
+                                        y as f32,
+                                        &mut rf[x0..x0 + 8],
+                                    ),
+                                    _ => avx2::block::<INTERP_BSPLINE>(
+                                        &p,
+                                        data,
+                                        &pu[x0..],
+                                        &pv[x0..],
+                                        x0,
+                                        y as f32,
+                                        &mut rf[x0..x0 + 8],
+                                    ),
+                                }
+                            };
+                            if done {
+                                blocks += 1;
+                                assert_eq!(
+                                    &rf[x0..x0 + 8],
+                                    &rs[x0..x0 + 8],
+                                    "interp {interp}, row {y}, block at {x0}"
+                                );
+                            }
+                        }
+                    }
+                }
+                // `run` (its predictor interpolated by axis, so positions differ by rounding)
+                // agrees to the rounding times this rough frame's gradients.
+                let scale = data.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+                for (o, s) in out.iter().zip(&slow) {
+                    assert!((o - s).abs() <= 1e-4 * scale, "{o} vs {s}");
+                }
+                let total = h * (w / 8);
+                println!("interp {interp}, rough {rough}: {blocks} of {total} blocks in registers");
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let least = if rough { total / 4 } else { total / 2 };
+                    assert!(blocks > least, "only {blocks} of {total} blocks vectorised");
                 }
             }
         }

@@ -1,7 +1,7 @@
 //! The project file as written by people: short section and key names, defaults for
 //! everything but the images and the window. [`super::Project`] checks and resolves it.
 
-use crate::correlate::multipass::{Deformation, Interpolation};
+use crate::correlate::multipass::{Deformation, Interpolation, Predictors};
 use crate::correlate::SubPixel;
 use crate::enhance::EnhanceSettings;
 use crate::pipeline::CalibrationUse;
@@ -122,6 +122,8 @@ pub struct PivSection {
     pub peak_exclusion: usize,
     #[serde(default)]
     pub window_offset: bool,
+    #[serde(default)]
+    pub predictors: Predictors,
     #[serde(default = "default_deform")]
     pub deform: Deformation,
     #[serde(default = "default_interpolation")]
@@ -143,7 +145,7 @@ fn default_peak_exclusion() -> usize {
     2
 }
 fn default_deform() -> Deformation {
-    Deformation::Symmetric
+    Deformation::SecondFrame
 }
 fn default_interpolation() -> Interpolation {
     Interpolation::Bspline

@@ -15,7 +15,7 @@ pub use file::PairingMode;
 pub use images::natural_cmp;
 pub use region::{FollowRegion, StaticMask};
 
-use crate::correlate::multipass::{MultipassSettings, Pass};
+use crate::correlate::multipass::{self, MultipassSettings};
 use crate::correlate::CorrelationSettings;
 use crate::error::{Error, Result};
 use crate::grid::{GridSpec, Roi};
@@ -369,25 +369,23 @@ fn piv_settings(
         )),
         Some(items) if items.is_empty() => Err(bad("piv.passes", "needs at least one pass".into())),
         Some(items) => {
-            let passes = items
-                .iter()
-                .map(|it| {
-                    let s = match it.step {
-                        Some(s) => s,
-                        None => step_of(it.window, "piv.passes")?,
-                    };
-                    if it.window == 0 || s == 0 {
-                        return Err(bad(
-                            "piv.passes",
-                            "windows and steps must be positive numbers of pixels".into(),
-                        ));
-                    }
-                    Ok(Pass {
-                        window: (it.window, it.window),
-                        step: (s, s),
-                    })
-                })
-                .collect::<Result<Vec<_>>>()?;
+            if items.iter().any(|it| it.window == 0 || it.step == Some(0)) {
+                return Err(bad(
+                    "piv.passes",
+                    "windows and steps must be positive numbers of pixels".into(),
+                ));
+            }
+            let items: Vec<_> = items.iter().map(|it| (it.window, it.step)).collect();
+            let passes = multipass::schedule(&items, piv.predictors, |w| {
+                let s = step_of(w, "piv.passes")?;
+                if s == 0 {
+                    return Err(bad(
+                        "piv.passes",
+                        "windows and steps must be positive numbers of pixels".into(),
+                    ));
+                }
+                Ok(s)
+            })?;
             let last = *passes.last().expect("non-empty");
             let grid = GridSpec {
                 window_x: last.window.0,
