@@ -196,7 +196,7 @@ pub fn run(
 ) -> Result<(VectorField, Vec<PassReport>)> {
     settings.check()?;
     super::check_pair_sizes(a, b)?;
-    let frames = Frames::new(a, b, settings.interpolation);
+    let frames = Frames::new(a, b, settings);
     let grid_of = |p: &Pass| {
         Grid::new(
             &GridSpec {
@@ -298,35 +298,42 @@ fn report(pass: &Pass, field: &VectorField, mean_change: Option<f64>) -> PassRep
     }
 }
 
-/// Both frames, as pixels and, for B-spline sampling, as coefficients (computed once).
+/// Both frames, as pixels and, for B-spline sampling, as coefficients of the frames that are
+/// deformed (computed once, and only when some pass will deform).
 struct Frames<'a> {
     a: &'a Image,
     b: &'a Image,
-    coeffs: Option<(Vec<f32>, Vec<f32>)>,
+    coeffs_a: Option<Vec<f32>>,
+    coeffs_b: Option<Vec<f32>>,
     interpolation: Interpolation,
 }
 
 impl<'a> Frames<'a> {
-    fn new(a: &'a Image, b: &'a Image, interpolation: Interpolation) -> Self {
-        let coeffs = (interpolation == Interpolation::Bspline).then(|| {
-            rayon::join(
-                || deform::bspline_coefficients(&a.data, a.width, a.height),
-                || deform::bspline_coefficients(&b.data, b.width, b.height),
-            )
-        });
+    fn new(a: &'a Image, b: &'a Image, settings: &MultipassSettings) -> Self {
+        let refines = settings.passes.len() > 1 || settings.max_repeats > 0;
+        let bspline = refines && settings.interpolation == Interpolation::Bspline;
+        let coefficients = |img: &Image, deformed: bool| {
+            (bspline && deformed)
+                .then(|| deform::bspline_coefficients(&img.data, img.width, img.height))
+        };
+        let (coeffs_a, coeffs_b) = rayon::join(
+            || coefficients(a, settings.deformation == Deformation::Symmetric),
+            || coefficients(b, settings.deformation != Deformation::None),
+        );
         Frames {
             a,
             b,
-            coeffs,
-            interpolation,
+            coeffs_a,
+            coeffs_b,
+            interpolation: settings.interpolation,
         }
     }
 
     fn samples(&self) -> (&[f32], &[f32]) {
-        match &self.coeffs {
-            Some((ca, cb)) => (ca, cb),
-            None => (&self.a.data, &self.b.data),
-        }
+        (
+            self.coeffs_a.as_deref().unwrap_or(&self.a.data),
+            self.coeffs_b.as_deref().unwrap_or(&self.b.data),
+        )
     }
 }
 
