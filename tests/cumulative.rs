@@ -9,6 +9,7 @@ use tecpiv::cumulative::{
     add_finite_strain, missing_increment, polar, write_cumulative_series, Cumulative, Eulerian,
     Interpolation, Lagrangian, SeriesOptions, Track,
 };
+use tecpiv::derivatives::Scheme;
 use tecpiv::field::{Status, VectorField};
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image::Image;
@@ -52,7 +53,9 @@ fn tracking_settings() -> multipass::MultipassSettings {
 /// amplitude): with two repeats it stays at a few thousandths of a pixel, the same in every
 /// pair of a steady flow, and sums over the series. The first pass on the last pass's grid and
 /// six repeats without a tolerance bring the Eulerian strain error from 2.9 % to 1.25 %
-/// (F_xy from 2.9 % to 2.4 %).
+/// (F_xy from 2.9 % to 2.4 %); twelve repeats change nothing (1.34 %). A 32 px window at the
+/// 16 px step cannot see that oscillation at all (its average over a whole period is zero):
+/// 2.2 %; an 8 px step with 24 px windows leaves it unconverged: 6.8 %.
 fn shear_settings() -> multipass::MultipassSettings {
     settings(16, 6, 0.0)
 }
@@ -193,9 +196,12 @@ fn describe(e: &[(f64, f64); 4]) -> String {
 /// N·|u(y)| wide open on the left (u > 0) and on the right (u < 0). Errors are relative to the
 /// largest exact value (N·1.5 px; the peak exact strain N·du/dy at the centre) at every vector
 /// outside the gaps and two vectors from the image edges. With exact increments the cumulative
-/// fields and the strain are within 1 % of the exact cumulative field; measured by PIV the
-/// displacement is, but the strain is not: 1.25 % (Eulerian) and 2.4 % (Lagrangian) at worst,
-/// 0.5–0.65 % RMS (issue bound 1 %).
+/// fields and the strain are within 1 % of the exact cumulative field (the strain within
+/// 0.44 %, the central difference's truncation on the 16 px grid, and 0.01 % with the
+/// fourth-order scheme); measured by PIV the displacement is (0.3 % Eulerian, 0.5 %
+/// Lagrangian), but the strain is not: 1.25 % (Eulerian) and 2.4 % (Lagrangian F_xy) at worst,
+/// 0.5–0.65 % RMS (issue bound 1 %). With the fourth-order scheme the PIV strain is worse
+/// (2.0 % / 0.7 % Eulerian): the error is the PIV's, not the stencil's, see below.
 #[test]
 fn shear_zone_series_cumulative_displacement_and_strain() {
     let (width, height, frames) = (768, 384, 300);
@@ -211,27 +217,43 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     let grid = Grid::new(&GridSpec::square(24, 16), width, height).unwrap();
     let options = SeriesOptions::default();
 
+    let fourth = SeriesOptions {
+        derivatives: Scheme::FourthOrder,
+        ..options.clone()
+    };
+
     // The cumulative machinery alone: exact increments.
-    let mut state = Cumulative::new(&grid, &options);
-    let mut last = None;
-    for _ in 0..pairs {
-        last = Some(state.push(exact_field(&flow, &grid)).unwrap());
-    }
-    let exact = shear_errors(&last.unwrap(), &flow, pairs, v_right);
+    let exact_series = |options: &SeriesOptions| {
+        let mut state = Cumulative::new(&grid, options);
+        let mut last = None;
+        for _ in 0..pairs {
+            last = Some(state.push(exact_field(&flow, &grid)).unwrap());
+        }
+        shear_errors(&last.unwrap(), &flow, pairs, v_right)
+    };
+    let (exact, exact4) = (exact_series(&options), exact_series(&fourth));
 
     // Measured by PIV, streamed into a series file and read back.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("series.nc");
     let times: Vec<f64> = (1..=pairs).map(|i| i as f64).collect();
     let start = std::time::Instant::now();
+    // The same increments through fourth-order differences, alongside.
+    let mut state4 = Cumulative::new(&grid, &fourth);
+    let mut last4 = None;
     let report = write_cumulative_series(
         &path,
-        increments(width, height, &flow, frames, 11, shear_settings()),
+        increments(width, height, &flow, frames, 11, shear_settings()).inspect(|inc| {
+            if let Ok(inc) = inc {
+                last4 = Some(state4.push(inc.clone()).unwrap());
+            }
+        }),
         &times,
         &options,
     )
     .unwrap();
     let elapsed = start.elapsed().as_secs_f64();
+    let measured4 = shear_errors(&last4.unwrap(), &flow, pairs, v_right);
     assert_eq!(report.frames, pairs);
     let series = read_series(&path).unwrap();
     assert_eq!(series.fields.len(), pairs);
@@ -240,20 +262,36 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     println!(
         "shear zone {width}x{height}, {pairs} pairs of {v_right} px at most; max / RMS error \
          relative to the largest exact value:\n  exact increments: {}\n  PIV increments \
-         ({elapsed:.1} s): {}",
+         ({elapsed:.1} s): {}\n  fourth-order differences, exact increments: {}\n  \
+         fourth-order differences, PIV increments: {}",
         describe(&exact),
-        describe(&measured)
+        describe(&measured),
+        describe(&exact4),
+        describe(&measured4)
     );
-    for (i, (max, _)) in exact.iter().enumerate() {
+    for (i, (max, _)) in exact.iter().chain(&exact4).enumerate() {
         assert!(*max < 0.01, "exact increments, quantity {i}: {max}");
     }
+    // The fourth-order stencil removes the truncation error of the Eulerian strain (0.44 %).
+    assert!(exact4[2].0 < 0.001, "fourth order: {:?}", exact4[2]);
     for (max, _) in &measured[..2] {
         assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
     }
     // NOT the issue's 1 %: the strain differentiates the summed PIV error of neighbouring
     // rows, and in this steady flow a point's error is much the same in every pair, so a few
     // thousandths of a pixel add up linearly over 299 pairs (see `shear_settings`). Best
-    // reached: 1.25 % / 0.51 % (Eulerian exy), 2.4 % / 0.65 % (Lagrangian F_xy).
+    // reached: 1.25 % / 0.51 % (Eulerian exy), 2.4 % / 0.65 % (Lagrangian F_xy); 1.37 % and
+    // 1.43 % (Eulerian) with seed 5 and six or twelve repeats. Row by row (the mean over the
+    // middle third of x, fourth-order differences), what is left is a systematic error that
+    // follows 0.85 %·cos(2π·u(y)): a bias of about 0.0013 px·sin(2π·u) per pair, the sub-pixel
+    // bias of the B-spline resampling of frame B (bicubic: 0.019 px, 10 %; symmetric
+    // deformation doubles it, 1.5 %), +0.8 % at the centre where the second-order stencil's
+    // −0.44 % happens to offset it; and, about it, the particle-pattern error of the slow rows
+    // near the centre (u < 0.25 px: the same particles for most pairs), 0.5–0.9 % standard
+    // deviation along x, which makes the worst vector. Particle settings do not lower it:
+    // 0.07 per px² 1.27 %, 16-bit images 1.25 %, 4 px at 0.06 1.74 %, 6 px at 0.035 1.71 %,
+    // 7 px at 0.03 5.5 %; nor do linear correlation (1.32 %) or the 2-D Gaussian peak
+    // (1.50 %); 20 px windows give 1.62 %.
     let bounds = [(0.015, 0.008), (0.03, 0.008)];
     for ((max, rms), (bound, rms_bound)) in measured[2..].iter().zip(bounds) {
         assert!(
