@@ -39,15 +39,30 @@ pub fn pack_pair(
     out: &mut [Complex32],
 ) {
     let (nx, ny) = (p.nx as usize, p.ny as usize);
+    // −k mod n without a division per frequency.
+    let negate = |k: usize, n: usize| if k == 0 { 0 } else { n - k };
     for ky in 0..ny {
-        let nky = (ny - ky) % ny;
-        for kx in 0..nx {
-            let nkx = (nx - kx) % nx;
-            let (k, neg) = (ky * nx + kx, nky * nx + nkx);
-            let s0 = cross_term(first[k], first[neg]);
-            let s1 = second.map_or(Complex32::new(0.0, 0.0), |z| cross_term(z[k], z[neg]));
-            // s0 + i·s1
-            out[k] = Complex32::new(s0.re - s1.im, s0.im + s1.re);
+        let nky = negate(ky, ny);
+        let (row, neg_row) = (&first[ky * nx..][..nx], &first[nky * nx..][..nx]);
+        let out = &mut out[ky * nx..][..nx];
+        match second {
+            Some(z) => {
+                let (row1, neg_row1) = (&z[ky * nx..][..nx], &z[nky * nx..][..nx]);
+                for kx in 0..nx {
+                    let nkx = negate(kx, nx);
+                    let s0 = cross_term(row[kx], neg_row[nkx]);
+                    let s1 = cross_term(row1[kx], neg_row1[nkx]);
+                    // s0 + i·s1
+                    out[kx] = Complex32::new(s0.re - s1.im, s0.im + s1.re);
+                }
+            }
+            None => {
+                for kx in 0..nx {
+                    let s0 = cross_term(row[kx], neg_row[negate(kx, nx)]);
+                    // s0 + i·0: the same operations as with a zero second spectrum.
+                    out[kx] = Complex32::new(s0.re - 0.0, s0.im + 0.0);
+                }
+            }
         }
     }
 }
