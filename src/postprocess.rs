@@ -1,7 +1,7 @@
 //! Post-processing of one correlated field (TecPIV §3.4–3.5): validation, replacement,
 //! smoothing and derivatives, in that order, as plain settings data.
 
-use crate::derivatives;
+use crate::derivatives::{self, Scheme};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::replace::{self, ReplaceReport, Replacement};
@@ -23,6 +23,9 @@ pub struct SmoothSettings {
 pub struct DerivativeSettings {
     pub scale_px_per_mm: Option<f64>,
     pub dt: Option<f64>,
+    /// Finite-difference stencils (second-order by default; see [`Scheme`]).
+    #[serde(default)]
+    pub scheme: Scheme,
 }
 
 /// Every post-processing stage, as plain data (TOML for provenance and for repeating a run).
@@ -105,7 +108,7 @@ impl PostSettings {
             report.smoothing = Some(smooth::smoothn(field, s.s)?);
         }
         if let Some(d) = &self.derivatives {
-            derivatives::compute(field, d.scale_px_per_mm, d.dt)?;
+            derivatives::compute_with(field, d.scale_px_per_mm, d.dt, d.scheme)?;
             report.derivatives = derivatives::NAMES.to_vec();
         }
         Ok(report)

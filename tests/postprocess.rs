@@ -297,6 +297,7 @@ fn every_stage() -> PostSettings {
         derivatives: Some(DerivativeSettings {
             scale_px_per_mm: Some(10.0),
             dt: Some(60.0),
+            ..DerivativeSettings::default()
         }),
     }
 }

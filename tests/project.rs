@@ -108,6 +108,10 @@ fn errors_name_the_key_and_the_file() {
             "[piv]\nwindow = 32\n[calibration]\nfile = \"c.toml\"\nrectfy = true\n",
             "calibration.rectfy",
         ),
+        (
+            "[piv]\nwindow = 32\n[derivatives]\nscheme = \"sixth_order\"\n",
+            "derivatives.scheme",
+        ),
     ];
     for (body, key) in cases {
         let text = format!("[images]\nlist = [\"a.tif\", \"b.tif\"]\n{body}");
@@ -132,6 +136,35 @@ fn errors_name_the_key_and_the_file() {
     )
     .unwrap_err();
     assert!(e.contains("output.cumulative"), "{e}");
+}
+
+#[test]
+fn derivative_scheme_reaches_the_settings() {
+    use tecpiv::derivatives::Scheme;
+    let scheme = |body: &str| {
+        parse(&format!("{MINIMAL}{body}"))
+            .unwrap()
+            .settings
+            .post
+            .derivatives
+            .map(|d| d.scheme)
+    };
+    assert_eq!(
+        scheme("[derivatives]\nscheme = \"fourth_order\"\n"),
+        Some(Scheme::FourthOrder)
+    );
+    assert_eq!(
+        scheme("[derivatives]\ndt = 2.0\n"),
+        Some(Scheme::SecondOrder)
+    );
+    assert_eq!(scheme(""), None);
+    // The error names the line and the key, and what would have been accepted.
+    let e = parse(&format!("{MINIMAL}[derivatives]\nscheme = \"fourth\"\n")).unwrap_err();
+    assert!(
+        e.contains("`derivatives.scheme`") && e.contains("project.toml:6"),
+        "{e}"
+    );
+    assert!(e.contains("fourth_order"), "{e}");
 }
 
 #[test]

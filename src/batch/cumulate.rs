@@ -84,6 +84,12 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
     let cumulative = if project.output.cumulative {
         let options = SeriesOptions {
             time_units: units.into(),
+            derivatives: project
+                .settings
+                .post
+                .derivatives
+                .map(|d| d.scheme)
+                .unwrap_or_default(),
             ..SeriesOptions::default()
         };
         Some(write_cumulative_series(

@@ -8,7 +8,7 @@
 //! where their thresholds are set; derivatives run after, with [`physical_derivatives`].
 
 use super::Calibration;
-use crate::derivatives::{self, Axis, Gradient};
+use crate::derivatives::{self, Axis, Gradient, Scheme};
 use crate::error::{Error, Result};
 use crate::field::{PhysicalPositions, Space, Status, VectorField};
 
@@ -137,6 +137,16 @@ impl Calibration {
 /// the local Jacobian of the positions (chain rule), so that a bent grid is handled too.
 /// Strains are dimensionless, per pair, or per second given `dt` (else the field's Δt).
 pub fn physical_derivatives(field: &mut VectorField, dt: Option<f64>) -> Result<()> {
+    physical_derivatives_with(field, dt, Scheme::SecondOrder)
+}
+
+/// [`physical_derivatives`] with the finite-difference stencils of `scheme` (for the
+/// differences along the grid of both the displacement and the positions).
+pub fn physical_derivatives_with(
+    field: &mut VectorField,
+    dt: Option<f64>,
+    scheme: Scheme,
+) -> Result<()> {
     let Space::Physical(pos) = &field.space else {
         return Err(Error::Settings(
             "physical derivatives need a field in physical units".into(),
@@ -166,7 +176,7 @@ pub fn physical_derivatives(field: &mut VectorField, dt: Option<f64>) -> Result<
     let v: Vec<f64> = field.v.iter().map(|&x| f64::from(x)).collect();
     // Differences per grid step; the positions use every placed vector, a smooth map.
     let along = |values: &[f64], mask: &[bool], axis| {
-        derivatives::gradient(values, mask, nx, ny, axis, 1.0)
+        derivatives::gradient_with(values, mask, nx, ny, axis, 1.0, scheme)
     };
     let (ui, uj) = (along(&u, &usable, Axis::X), along(&u, &usable, Axis::Y));
     let (vi, vj) = (along(&v, &usable, Axis::X), along(&v, &usable, Axis::Y));

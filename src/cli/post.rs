@@ -6,6 +6,7 @@
 //! with it, exactly the listed filters run in the listed order with defaults for options not
 //! given. Nothing runs unless asked for: the raw field is the default output.
 
+use crate::derivatives::Scheme;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 pub use crate::postprocess::{DerivativeSettings, PostReport, PostSettings, SmoothSettings};
@@ -48,6 +49,16 @@ pub enum ReplaceName {
 pub enum SmoothArg {
     Auto,
     Given(f64),
+}
+
+fn parse_scheme(text: &str) -> std::result::Result<Scheme, String> {
+    match text {
+        "second_order" => Ok(Scheme::SecondOrder),
+        "fourth_order" => Ok(Scheme::FourthOrder),
+        _ => Err(format!(
+            "'{text}': expected 'second_order' or 'fourth_order'"
+        )),
+    }
 }
 
 fn parse_smooth(text: &str) -> std::result::Result<SmoothArg, String> {
@@ -116,6 +127,10 @@ pub struct PostArgs {
     /// magnitude and azimuth.
     #[arg(long)]
     pub derivatives: bool,
+    /// Finite differences of `--derivatives`: `second_order` (default) or `fourth_order`
+    /// (fourth-order central differences where two usable vectors lie on each side).
+    #[arg(long, value_name = "SCHEME", value_parser = parse_scheme)]
+    pub derivative_scheme: Option<Scheme>,
     /// Time between the two frames of a pair in seconds: strains become rates per second.
     #[arg(long, value_name = "SECONDS")]
     pub dt: Option<f64>,
@@ -149,6 +164,7 @@ impl PostArgs {
             derivatives: self.derivatives.then_some(DerivativeSettings {
                 scale_px_per_mm: self.scale,
                 dt: self.dt,
+                scheme: self.derivative_scheme.unwrap_or_default(),
             }),
         };
         settings.check()?;
@@ -407,9 +423,15 @@ mod tests {
             s.derivatives,
             Some(DerivativeSettings {
                 scale_px_per_mm: Some(12.5),
-                dt: Some(60.0)
+                dt: Some(60.0),
+                scheme: Scheme::SecondOrder,
             })
         );
+        let s = parse(&["--derivatives", "--derivative-scheme", "fourth_order"])
+            .settings()
+            .unwrap();
+        assert_eq!(s.derivatives.unwrap().scheme, Scheme::FourthOrder);
+        assert!(Cli::try_parse_from(["tecpiv", "--derivative-scheme", "sixth"]).is_err());
     }
 
     #[test]
