@@ -385,27 +385,18 @@ fn mask_and_roi_keys_are_checked_and_named() {
 }
 
 #[test]
-fn run_refuses_a_calibrated_cumulative_series_without_rectification_naming_the_key() {
+fn calibrated_cumulative_series_is_allowed_as_taken_and_rectified() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cal.toml");
     let base = "[images]\nlist = [\"a.tif\", \"b.tif\"]\n[calibration]\nfile = \"board.toml\"\n\
                 [piv]\nwindow = 32\n";
-    std::fs::write(
+    // Frames correlated as taken: the series goes back to pixels through the map.
+    let p = Project::parse(
+        &format!("{base}[output]\nseries = true\ncumulative = true\n"),
         &path,
-        format!("{base}[output]\nseries = true\ncumulative = true\n"),
     )
     .unwrap();
-    let out = bin().arg("run").arg(&path).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("`output.cumulative`")
-            && stderr.contains("board.toml")
-            && stderr.contains("mm")
-            && stderr.contains("rectify = true"),
-        "{stderr}"
-    );
-    assert!(!dir.path().join("results").exists(), "nothing is written");
+    assert!(p.output.cumulative && !p.settings.calibration.as_ref().unwrap().rectify);
     // Rectified frames map to mm by a scale and a flip: the cumulative series is allowed.
     let rectified = base.replace("board.toml\"\n", "board.toml\"\nrectify = true\n");
     let p = Project::parse(

@@ -2,8 +2,9 @@
 //! a time: either the increments alone (dims t, y, x) or, through [`crate::cumulative`], with
 //! their Eulerian and Lagrangian cumulative displacement and finite strain. A pair without a
 //! usable file enters as "no correlation" everywhere, so the cumulative fields count it as
-//! missing instead of silently bridging the gap. Calibrated pairs from rectified frames (mm)
-//! are accumulated in pixels and written back in mm (see [`crate::cumulative`]).
+//! missing instead of silently bridging the gap. Calibrated pairs (mm) are accumulated in
+//! pixels and written back in mm: from rectified frames by their scale, from frames as taken
+//! through the project's calibration (see [`crate::cumulative`]).
 
 use super::masks::Follower;
 use super::store::Store;
@@ -90,6 +91,11 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
                 .derivatives
                 .map(|d| d.scheme)
                 .unwrap_or_default(),
+            // Fields from frames correlated as taken go back to pixels through the map.
+            calibration: match &project.settings.calibration {
+                Some(using) if !using.rectify => Some(crate::calibration::load(&using.file)?),
+                _ => None,
+            },
             ..SeriesOptions::default()
         };
         Some(write_cumulative_series(

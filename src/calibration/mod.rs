@@ -17,6 +17,7 @@ pub mod camera;
 pub mod detection;
 pub mod figure;
 pub mod homography;
+pub mod inverse;
 mod lm;
 pub mod models;
 mod persist;

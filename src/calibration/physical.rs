@@ -159,48 +159,16 @@ pub fn physical_derivatives_with(
     }
     let dt = dt.or(field.delta_t.filter(|t| t.is_finite() && *t > 0.0));
     let unit = pos.unit.clone();
-    let (nx, ny, n) = (field.grid.nx, field.grid.ny, field.len());
-    let usable: Vec<bool> = (0..n)
-        .map(|k| {
-            (field.status[k] == Status::Valid || field.interpolated[k])
-                && field.u[k].is_finite()
-                && field.v[k].is_finite()
-                && pos.x[k].is_finite()
-                && pos.y[k].is_finite()
-        })
-        .collect();
-    let placed: Vec<bool> = (0..n)
-        .map(|k| pos.x[k].is_finite() && pos.y[k].is_finite())
-        .collect();
+    let n = field.len();
+    let (grads, usable) = gradients_in(field, pos, scheme);
     let u: Vec<f64> = field.u.iter().map(|&x| f64::from(x)).collect();
     let v: Vec<f64> = field.v.iter().map(|&x| f64::from(x)).collect();
-    // Differences per grid step; the positions use every placed vector, a smooth map.
-    let along = |values: &[f64], mask: &[bool], axis| {
-        derivatives::gradient_with(values, mask, nx, ny, axis, 1.0, scheme)
-    };
-    let (ui, uj) = (along(&u, &usable, Axis::X), along(&u, &usable, Axis::Y));
-    let (vi, vj) = (along(&v, &usable, Axis::X), along(&v, &usable, Axis::Y));
-    let (xi, xj) = (
-        along(&pos.x, &placed, Axis::X),
-        along(&pos.x, &placed, Axis::Y),
-    );
-    let (yi, yj) = (
-        along(&pos.y, &placed, Axis::X),
-        along(&pos.y, &placed, Axis::Y),
-    );
     let rate = dt.map_or(1.0, |t| 1.0 / t);
     let mut columns: Vec<Vec<f32>> = vec![Vec::with_capacity(n); derivatives::NAMES.len()];
     for k in 0..n {
-        // [du/dX du/dY] = [du/di du/dj] · J⁻¹ with J = ∂(X, Y)/∂(i, j).
-        let det = xi[k] * yj[k] - xj[k] * yi[k];
-        let inv = |a: f64, b: f64| {
-            (
-                (a * yj[k] - b * yi[k]) / det * rate,
-                (b * xi[k] - a * xj[k]) / det * rate,
-            )
-        };
-        let (du_dx, du_dy) = inv(ui[k], uj[k]);
-        let (dv_dx, dv_dy) = inv(vi[k], vj[k]);
+        let g = &grads[k];
+        let (du_dx, du_dy) = (g.du_dx * rate, g.du_dy * rate);
+        let (dv_dx, dv_dy) = (g.dv_dx * rate, g.dv_dy * rate);
         let q = Gradient {
             du_dx,
             du_dy,
@@ -267,6 +235,82 @@ pub fn physical_derivatives_with(
         field.set_extra(name, units, &long_name, values);
     }
     Ok(())
+}
+
+/// The displacement gradient with respect to board x and y (up) at every vector of a field
+/// in physical space (NaN where it is not usable), as [`physical_derivatives`] takes it:
+/// differences along the grid and the local Jacobian of the positions (chain rule). Exact for
+/// a displacement affine in board coordinates, however bent the grid.
+pub fn board_gradients(field: &VectorField, scheme: Scheme) -> Result<Vec<Gradient>> {
+    let Space::Physical(pos) = &field.space else {
+        return Err(Error::Settings(
+            "board gradients need a field in physical units".into(),
+        ));
+    };
+    if pos.x.len() != field.len() || pos.y.len() != field.len() {
+        return Err(Error::Mismatch(format!(
+            "{} positions ({}, {}) for {} vectors",
+            pos.unit,
+            pos.x.len(),
+            pos.y.len(),
+            field.len()
+        )));
+    }
+    Ok(gradients_in(field, pos, scheme).0)
+}
+
+/// Board gradients at every vector, and which vectors are usable.
+fn gradients_in(
+    field: &VectorField,
+    pos: &PhysicalPositions,
+    scheme: Scheme,
+) -> (Vec<Gradient>, Vec<bool>) {
+    let (nx, ny, n) = (field.grid.nx, field.grid.ny, field.len());
+    let usable: Vec<bool> = (0..n)
+        .map(|k| {
+            (field.status[k] == Status::Valid || field.interpolated[k])
+                && field.u[k].is_finite()
+                && field.v[k].is_finite()
+                && pos.x[k].is_finite()
+                && pos.y[k].is_finite()
+        })
+        .collect();
+    let placed: Vec<bool> = (0..n)
+        .map(|k| pos.x[k].is_finite() && pos.y[k].is_finite())
+        .collect();
+    let u: Vec<f64> = field.u.iter().map(|&x| f64::from(x)).collect();
+    let v: Vec<f64> = field.v.iter().map(|&x| f64::from(x)).collect();
+    // Differences per grid step; the positions use every placed vector, a smooth map.
+    let along = |values: &[f64], mask: &[bool], axis| {
+        derivatives::gradient_with(values, mask, nx, ny, axis, 1.0, scheme)
+    };
+    let (ui, uj) = (along(&u, &usable, Axis::X), along(&u, &usable, Axis::Y));
+    let (vi, vj) = (along(&v, &usable, Axis::X), along(&v, &usable, Axis::Y));
+    let (xi, xj) = (
+        along(&pos.x, &placed, Axis::X),
+        along(&pos.x, &placed, Axis::Y),
+    );
+    let (yi, yj) = (
+        along(&pos.y, &placed, Axis::X),
+        along(&pos.y, &placed, Axis::Y),
+    );
+    let grads = (0..n)
+        .map(|k| {
+            // [du/dX du/dY] = [du/di du/dj] · J⁻¹ with J = ∂(X, Y)/∂(i, j).
+            let det = xi[k] * yj[k] - xj[k] * yi[k];
+            let inv =
+                |a: f64, b: f64| ((a * yj[k] - b * yi[k]) / det, (b * xi[k] - a * xj[k]) / det);
+            let (du_dx, du_dy) = inv(ui[k], uj[k]);
+            let (dv_dx, dv_dy) = inv(vi[k], vj[k]);
+            Gradient {
+                du_dx,
+                du_dy,
+                dv_dx,
+                dv_dy,
+            }
+        })
+        .collect();
+    (grads, usable)
 }
 
 #[cfg(test)]

@@ -35,7 +35,8 @@ pub use series::{
     EULERIAN_NAMES, LAGRANGIAN_NAMES,
 };
 pub use strain::{
-    add_finite_strain, add_finite_strain_with, deformation_gradients, polar, Mat2, Polar,
+    add_finite_strain, add_finite_strain_with, board_deformation_gradients, deformation_gradients,
+    polar, set_finite_strain, Mat2, Polar,
 };
 
 /// Time covered by a cumulative result after one more increment; unknown once any is unknown.

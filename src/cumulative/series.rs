@@ -7,14 +7,29 @@
 //! Y = Y0 − s·y). They are accumulated in pixels (u/s, −v/s) and the cumulative fields are
 //! turned back to the board's axes: lengths ×s with v flipped, and under the reflection
 //! y → −y the quantities odd in y change sign (`ODD_IN_Y`).
+//!
+//! Increments from frames correlated as taken are in mm through the calibration's map W
+//! (image → board, perspective or polynomial), d_mm = W(x + d_px) − W(x); given the
+//! calibration ([`SeriesOptions::calibration`]) the series goes back to pixels exactly,
+//! d_px = W⁻¹(W(x) + d_mm) − x (Newton's iteration on W), and tracks the material points in
+//! pixels, where the increments were measured. What it writes is in board units and axes:
+//! the Eulerian total is the sum of the mm increments at the fixed board points (a pixel sum
+//! mapped through W would mix the map's curvature into a uniform motion); the Lagrangian
+//! displacement is W(x + D_px) − W(x) at the points' start, its path length the sum of the
+//! steps on the board, and its strain and deformation gradient the board gradients of that
+//! displacement on the bent grid of start positions (exact for a deformation homogeneous on
+//! the board, whatever the camera).
 
 use super::eulerian::Eulerian;
 use super::lagrangian::Lagrangian;
 use super::sample::Interpolation;
-use super::strain::add_finite_strain_with;
+use super::strain::{add_finite_strain_with, board_deformation_gradients, set_finite_strain};
+use crate::calibration::models::Model;
+use crate::calibration::physical::physical_derivatives_with;
+use crate::calibration::Calibration;
 use crate::derivatives::Scheme;
 use crate::error::{Error, Result};
-use crate::field::{ExtraField, Space, Status, VectorField};
+use crate::field::{ExtraField, PhysicalPositions, Space, Status, VectorField};
 use crate::grid::Grid;
 use crate::output::write_series_with;
 use std::path::Path;
@@ -32,6 +47,10 @@ pub struct SeriesOptions {
     /// smooth where the per-pair fields are noisy, so the truncation error of second-order
     /// differences on a coarse grid can dominate: [`Scheme::FourthOrder`] removes it.
     pub derivatives: Scheme,
+    /// The calibration that turned increments from frames correlated as taken into mm: with
+    /// it such increments are accumulated (their grid's image size is the calibration's
+    /// source size); without it only pixel and rectified increments are.
+    pub calibration: Option<Calibration>,
 }
 
 impl Default for SeriesOptions {
@@ -41,6 +60,7 @@ impl Default for SeriesOptions {
             finite_strain: true,
             time_units: "pair".into(),
             derivatives: Scheme::default(),
+            calibration: None,
         }
     }
 }
@@ -173,7 +193,6 @@ impl LinearMap {
     /// A cumulative field of the pixel sums in board units and axes (x right, y up).
     fn to_board(&self, mut e: ExtraField) -> ExtraField {
         let s = self.s as f32;
-        let along_y = |long: &str| long.replace("along y", "along board y (up)");
         match e.name.as_str() {
             "u_eul" | "u_lag" | "path_length" => {
                 e.values.iter_mut().for_each(|x| *x *= s);
@@ -182,7 +201,6 @@ impl LinearMap {
             "v_eul" | "v_lag" => {
                 e.values.iter_mut().for_each(|x| *x *= -s);
                 e.units = self.unit.clone();
-                e.long_name = along_y(&e.long_name);
             }
             name if ODD_IN_Y.contains(&name) => {
                 let angle = e.units == "degree";
@@ -193,25 +211,208 @@ impl LinearMap {
                         *x += 180.0;
                     }
                 }
-                e.long_name = e
-                    .long_name
-                    .replace("(clockwise on the image)", "(counterclockwise)")
-                    .replace(
-                        "in image axes (y down): positive is clockwise as seen on the image",
-                        "in board axes (y up): positive is counterclockwise",
-                    );
             }
             _ => {}
         }
-        if matches!(
-            e.name.as_str(),
-            "rotation" | "s1_azimuth" | "s1_azimuth_ref"
-        ) {
-            e.long_name = e
-                .long_name
-                .replace("from +x towards +y", "from board +x towards board +y (up)");
-        }
+        e.long_name = board_long_name(&e.name, &e.long_name);
         e
+    }
+}
+
+/// The long name of cumulative field `name` in board axes (y up) instead of image axes.
+fn board_long_name(name: &str, long: &str) -> String {
+    let mut long = long.to_string();
+    if matches!(name, "v_eul" | "v_lag") {
+        long = long.replace("along y", "along board y (up)");
+    }
+    if ODD_IN_Y.contains(&name) {
+        long = long
+            .replace("(clockwise on the image)", "(counterclockwise)")
+            .replace(
+                "in image axes (y down): positive is clockwise as seen on the image",
+                "in board axes (y up): positive is counterclockwise",
+            );
+    }
+    if matches!(name, "rotation" | "s1_azimuth" | "s1_azimuth_ref") {
+        long = long.replace("from +x towards +y", "from board +x towards board +y (up)");
+    }
+    long
+}
+
+/// Board positions of the pixel grid of increments correlated as taken, through the
+/// calibration's map W, and the state that the cumulative fields in board units need.
+#[derive(Clone, Debug)]
+struct SourceMap {
+    model: Model,
+    unit: String,
+    /// W at each grid point (NaN where the map has no answer): the fixed Eulerian points and
+    /// the Lagrangian points' start.
+    at: Vec<[f64; 2]>,
+    /// W at each Lagrangian point's current position.
+    now: Vec<[f64; 2]>,
+    /// Length of each point's path on the board.
+    path: Vec<f64>,
+}
+
+impl SourceMap {
+    /// The map of `calibration` for the grid of `field`, which must be in physical units with
+    /// the positions that map gives (else the field came from elsewhere).
+    fn of(calibration: &Calibration, field: &VectorField) -> Result<SourceMap> {
+        let Space::Physical(p) = &field.space else {
+            return Err(Error::Mismatch(
+                "the increments are in pixels but the series was given a calibration for \
+                 frames correlated as taken"
+                    .into(),
+            ));
+        };
+        let g = field.grid;
+        if p.x.len() != field.len() || p.y.len() != field.len() {
+            return Err(Error::Mismatch(format!(
+                "{} positions ({}, {}) for {} vectors",
+                p.unit,
+                p.x.len(),
+                p.y.len(),
+                field.len()
+            )));
+        }
+        let mut at = Vec::with_capacity(field.len());
+        for iy in 0..g.ny {
+            for ix in 0..g.nx {
+                at.push(
+                    calibration
+                        .model
+                        .to_world([g.x(ix), g.y(iy)])
+                        .unwrap_or([f64::NAN; 2]),
+                );
+            }
+        }
+        let map = SourceMap {
+            model: calibration.model.clone(),
+            unit: p.unit.clone(),
+            now: at.clone(),
+            path: vec![0.0; at.len()],
+            at,
+        };
+        map.check(field)?;
+        Ok(map)
+    }
+
+    /// Refuses an increment whose positions are not W of its grid.
+    fn check(&self, field: &VectorField) -> Result<()> {
+        let Space::Physical(p) = &field.space else {
+            return Err(Error::Mismatch(
+                "an increment is in pixels but the first one was in mm through the \
+                 calibration's map"
+                    .into(),
+            ));
+        };
+        if p.x.len() != self.at.len() || p.y.len() != self.at.len() || p.unit != self.unit {
+            return Err(Error::Mismatch(format!(
+                "an increment has {} positions in {} but the first one {} in {}",
+                p.x.len(),
+                p.unit,
+                self.at.len(),
+                self.unit
+            )));
+        }
+        // The per-pair files store the positions as f64: they agree to rounding.
+        let same = |a: f64, b: f64| {
+            (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-9 * (1.0 + a.abs() + b.abs())
+        };
+        if let Some(k) = (0..self.at.len())
+            .find(|&k| !(same(p.x[k], self.at[k][0]) && same(p.y[k], self.at[k][1])))
+        {
+            return Err(Error::Mismatch(format!(
+                "vector {k} of an increment is at ({}, {}) {} but the calibration's map puts \
+                 its grid point at ({}, {}): the increments were not made with this \
+                 calibration",
+                p.x[k], p.y[k], p.unit, self.at[k][0], self.at[k][1]
+            )));
+        }
+        Ok(())
+    }
+
+    /// The increment in pixels of its grid (x right, y down), without its extras:
+    /// d_px = W⁻¹(W(x) + d_mm) − x. A usable vector that has no way back (off the map)
+    /// becomes "no correlation".
+    fn to_pixels(&self, field: &VectorField) -> VectorField {
+        let mut f = VectorField {
+            extra: Vec::new(),
+            space: Space::Pixels,
+            ..field.clone()
+        };
+        let g = field.grid;
+        for iy in 0..g.ny {
+            for ix in 0..g.nx {
+                let k = f.index(ix, iy);
+                let (x, w) = ([g.x(ix), g.y(iy)], self.at[k]);
+                let d = [f64::from(f.u[k]), f64::from(f.v[k])];
+                if !(d[0].is_finite() && d[1].is_finite()) {
+                    continue;
+                }
+                let back = self
+                    .model
+                    .to_image_exact([w[0] + d[0], w[1] + d[1]], None)
+                    .filter(|_| w[0].is_finite() && w[1].is_finite());
+                match back {
+                    Some(p) => {
+                        f.u[k] = (p[0] - x[0]) as f32;
+                        f.v[k] = (p[1] - x[1]) as f32;
+                    }
+                    None => {
+                        f.u[k] = f32::NAN;
+                        f.v[k] = f32::NAN;
+                        if f.status[k] == Status::Valid || f.interpolated[k] {
+                            f.status[k] = Status::NoCorrelation;
+                            f.interpolated[k] = false;
+                        }
+                    }
+                }
+            }
+        }
+        f
+    }
+
+    /// Moves the board positions of the points to their new pixel positions, adding each
+    /// step's length on the board to the paths.
+    fn follow(&mut self, positions: &[(f64, f64)], before: &[(f64, f64)]) {
+        for (k, (p, q)) in positions.iter().zip(before).enumerate() {
+            if p == q {
+                continue;
+            }
+            let w = self.model.to_world([p.0, p.1]).unwrap_or([f64::NAN; 2]);
+            let old = self.now[k];
+            self.path[k] += (w[0] - old[0]).hypot(w[1] - old[1]);
+            self.now[k] = w;
+        }
+    }
+
+    /// Physical positions of the grid points.
+    fn positions(&self) -> Space {
+        Space::Physical(PhysicalPositions {
+            unit: self.unit.clone(),
+            x: self.at.iter().map(|w| w[0]).collect(),
+            y: self.at.iter().map(|w| w[1]).collect(),
+        })
+    }
+}
+
+/// How increments relate to the pixel grid the sums are made on.
+#[derive(Clone, Debug, PartialEq)]
+enum Units {
+    Pixels,
+    Rectified(LinearMap),
+    /// Frames correlated as taken, in mm through the calibration's map.
+    Source,
+}
+
+impl Units {
+    fn describe(&self) -> String {
+        match self {
+            Units::Pixels => "pixels".into(),
+            Units::Rectified(m) => format!("{} at {} {0}/px", m.unit, m.s),
+            Units::Source => "mm through the calibration's map (frames as taken)".into(),
+        }
     }
 }
 
@@ -221,8 +422,11 @@ pub struct Cumulative {
     lagrangian: Lagrangian,
     finite_strain: bool,
     scheme: Scheme,
-    /// Board map of physical increments, fixed by the first one.
-    map: Option<Option<LinearMap>>,
+    /// Units of the increments, fixed by the first one.
+    units: Option<Units>,
+    calibration: Option<Calibration>,
+    /// The calibration's map on this grid, once an increment from frames as taken came.
+    source: Option<SourceMap>,
 }
 
 impl Cumulative {
@@ -232,37 +436,55 @@ impl Cumulative {
             lagrangian: Lagrangian::on_grid(grid).with_interpolation(options.interpolation),
             finite_strain: options.finite_strain,
             scheme: options.derivatives,
-            map: None,
+            units: None,
+            calibration: options.calibration.clone(),
+            source: None,
         }
     }
 
+    /// The units of `increment`: from frames as taken when a calibration was given and the
+    /// increment's grid was laid on its source images, else pixels or rectified.
+    fn units_of(&mut self, increment: &VectorField) -> Result<Units> {
+        if let (Some(cal), Space::Physical(_)) = (&self.calibration, &increment.space) {
+            let g = increment.grid;
+            if (g.image_width, g.image_height) == (cal.image_width, cal.image_height) {
+                match &self.source {
+                    Some(map) => map.check(increment)?,
+                    None => self.source = Some(SourceMap::of(cal, increment)?),
+                }
+                return Ok(Units::Source);
+            }
+        }
+        Ok(match LinearMap::of(increment)? {
+            Some(m) => Units::Rectified(m),
+            None => Units::Pixels,
+        })
+    }
+
     /// Adds `increment` to both cumulative fields and returns it with their fields added:
-    /// in pixels for a pixel increment, in board units and axes for a rectified physical one.
+    /// in pixels for a pixel increment, in board units and axes for a physical one (from
+    /// rectified frames, or from frames as taken given their calibration).
     pub fn push(&mut self, mut increment: VectorField) -> Result<VectorField> {
-        let map = LinearMap::of(&increment)?;
-        match &self.map {
-            None => self.map = Some(map.clone()),
-            Some(first) if *first != map => {
-                let unit = |m: &Option<LinearMap>| {
-                    m.as_ref().map_or("pixels".to_string(), |m| {
-                        format!("{} at {} {0}/px", m.unit, m.s)
-                    })
-                };
+        let units = self.units_of(&increment)?;
+        match &self.units {
+            None => self.units = Some(units.clone()),
+            Some(first) if *first != units => {
                 return Err(Error::Mismatch(format!(
                     "an increment is in {} but the first one was in {}",
-                    unit(&map),
-                    unit(first)
+                    units.describe(),
+                    first.describe()
                 )));
             }
             Some(_) => {}
         }
-        let cumulative = match &map {
-            Some(m) => self
+        let cumulative = match &units {
+            Units::Rectified(m) => self
                 .cumulative_fields(&m.to_pixels(&increment))?
                 .into_iter()
                 .map(|e| m.to_board(e))
                 .collect(),
-            None => self.cumulative_fields(&increment)?,
+            Units::Pixels => self.cumulative_fields(&increment)?,
+            Units::Source => self.source_fields(&increment)?,
         };
         for e in cumulative {
             increment.set_extra(&e.name, &e.units, &e.long_name, e.values);
@@ -275,67 +497,53 @@ impl Cumulative {
         self.eulerian.add(increment)?;
         self.lagrangian.advance(increment)?;
         let mut out: Vec<ExtraField> = Vec::new();
-        let mut add = |name: &str, units: &str, long_name: &str, values: Vec<f32>| {
-            out.push(ExtraField {
-                name: name.into(),
-                units: units.into(),
-                long_name: long_name.into(),
-                values,
-            })
-        };
         let mut eul = self.eulerian.total();
         // Strain of the total, not a rate over the summed time.
         eul.delta_t = None;
         crate::derivatives::compute_with(&mut eul, None, None, self.scheme)?;
-        add(
-            "u_eul",
-            "px",
-            "Eulerian cumulative displacement along x (sum on the fixed grid)",
-            eul.u.clone(),
-        );
-        add(
-            "v_eul",
-            "px",
-            "Eulerian cumulative displacement along y (sum on the fixed grid)",
-            eul.v.clone(),
-        );
-        for (from, to) in [
-            ("eul_missing", "eul_missing"),
-            ("exx", "eul_exx"),
-            ("eyy", "eul_eyy"),
-            ("exy", "eul_exy"),
-            ("omega", "eul_omega"),
-        ] {
-            let e = eul.extra(from).expect("computed above");
-            let long = format!("{} (of the Eulerian cumulative displacement)", e.long_name);
-            let long = long.replace(" per image pair", "");
-            add(to, &e.units.replace("1/pair", "1"), &long, e.values.clone());
-        }
+        eulerian_fields(&eul, "px", &mut out);
         let mut lag = self.lagrangian.displacement_field()?;
         if self.finite_strain {
             add_finite_strain_with(&mut lag, self.scheme)?;
         }
-        // Points not followed to the end have no current displacement to show.
-        let stopped: Vec<bool> = lag.status.iter().map(|s| *s != Status::Valid).collect();
-        let masked = |v: &[f32]| -> Vec<f32> {
-            v.iter()
-                .zip(&stopped)
-                .map(|(&x, &s)| if s { f32::NAN } else { x })
-                .collect()
-        };
-        add(
-            "u_lag",
-            "px",
-            "Lagrangian cumulative displacement along x of the material point that started here",
-            masked(&lag.u),
-        );
-        add(
-            "v_lag",
-            "px",
-            "Lagrangian cumulative displacement along y of the material point that started here",
-            masked(&lag.v),
-        );
-        out.extend(lag.extra);
+        lagrangian_fields(lag, "px", &mut out);
+        Ok(out)
+    }
+
+    /// The cumulative fields, in board units and axes, after adding `increment`, in mm
+    /// through the calibration's map (see the module documentation).
+    fn source_fields(&mut self, increment: &VectorField) -> Result<Vec<ExtraField>> {
+        let map = self.source.as_mut().expect("set by units_of");
+        let pixels = map.to_pixels(increment);
+        let before = self.lagrangian.positions().to_vec();
+        self.lagrangian.advance(&pixels)?;
+        map.follow(self.lagrangian.positions(), &before);
+        // The Eulerian sum of the mm increments at the fixed board points.
+        self.eulerian.add(increment)?;
+        let mut out: Vec<ExtraField> = Vec::new();
+        let mut eul = self.eulerian.total();
+        eul.delta_t = None;
+        eul.space = map.positions();
+        physical_derivatives_with(&mut eul, None, self.scheme)?;
+        eulerian_fields(&eul, &map.unit, &mut out);
+        // The Lagrangian displacement on the board, on the points' start positions.
+        let mut lag = self.lagrangian.displacement_field()?;
+        for (k, (w, w0)) in map.now.iter().zip(&map.at).enumerate() {
+            lag.u[k] = (w[0] - w0[0]) as f32;
+            lag.v[k] = (w[1] - w0[1]) as f32;
+        }
+        lag.space = map.positions();
+        let path: Vec<f32> = map.path.iter().map(|&x| x as f32).collect();
+        let long = "length of the material point's path on the board (sum of its steps)";
+        lag.set_extra("path_length", &map.unit, long, path);
+        if self.finite_strain {
+            let grads = board_deformation_gradients(&lag, self.scheme)?;
+            set_finite_strain(&mut lag, &grads);
+        }
+        lagrangian_fields(lag, &map.unit, &mut out);
+        for e in out.iter_mut() {
+            e.long_name = board_long_name(&e.name, &e.long_name);
+        }
         Ok(out)
     }
 
@@ -346,6 +554,85 @@ impl Cumulative {
     pub fn lagrangian(&self) -> &Lagrangian {
         &self.lagrangian
     }
+}
+
+fn push_field(
+    out: &mut Vec<ExtraField>,
+    name: &str,
+    units: &str,
+    long_name: &str,
+    values: Vec<f32>,
+) {
+    out.push(ExtraField {
+        name: name.into(),
+        units: units.into(),
+        long_name: long_name.into(),
+        values,
+    })
+}
+
+/// The Eulerian fields of the series from the total `eul` with its derivative fields.
+fn eulerian_fields(eul: &VectorField, length: &str, out: &mut Vec<ExtraField>) {
+    push_field(
+        out,
+        "u_eul",
+        length,
+        "Eulerian cumulative displacement along x (sum on the fixed grid)",
+        eul.u.clone(),
+    );
+    push_field(
+        out,
+        "v_eul",
+        length,
+        "Eulerian cumulative displacement along y (sum on the fixed grid)",
+        eul.v.clone(),
+    );
+    for (from, to) in [
+        ("eul_missing", "eul_missing"),
+        ("exx", "eul_exx"),
+        ("eyy", "eul_eyy"),
+        ("exy", "eul_exy"),
+        ("omega", "eul_omega"),
+    ] {
+        let e = eul.extra(from).expect("computed by the caller");
+        let long = format!("{} (of the Eulerian cumulative displacement)", e.long_name);
+        let long = long.replace(" per image pair", "");
+        push_field(
+            out,
+            to,
+            &e.units.replace("1/pair", "1"),
+            &long,
+            e.values.clone(),
+        );
+    }
+}
+
+/// The Lagrangian fields of the series from the cumulative displacement `lag` on the start
+/// grid and its extras (path length, tracked pairs, finite strain).
+fn lagrangian_fields(lag: VectorField, length: &str, out: &mut Vec<ExtraField>) {
+    // Points not followed to the end have no current displacement to show.
+    let stopped: Vec<bool> = lag.status.iter().map(|s| *s != Status::Valid).collect();
+    let masked = |v: &[f32]| -> Vec<f32> {
+        v.iter()
+            .zip(&stopped)
+            .map(|(&x, &s)| if s { f32::NAN } else { x })
+            .collect()
+    };
+    push_field(
+        out,
+        "u_lag",
+        length,
+        "Lagrangian cumulative displacement along x of the material point that started here",
+        masked(&lag.u),
+    );
+    push_field(
+        out,
+        "v_lag",
+        length,
+        "Lagrangian cumulative displacement along y of the material point that started here",
+        masked(&lag.v),
+    );
+    out.extend(lag.extra);
 }
 
 /// Writes a NetCDF series (dims t, y, x) with one frame per increment: the increment's own

@@ -145,6 +145,32 @@ pub fn add_finite_strain(field: &mut VectorField) -> Result<()> {
 /// [`add_finite_strain`] with the finite-difference stencils of `scheme`.
 pub fn add_finite_strain_with(field: &mut VectorField, scheme: Scheme) -> Result<()> {
     let grads = deformation_gradients(field, scheme)?;
+    set_finite_strain(field, &grads);
+    Ok(())
+}
+
+/// The deformation gradient in board axes (y up) of a cumulative displacement field in
+/// physical units on its starting positions (which a perspective map bends): F = I + ∂u/∂X
+/// by the chain rule of [`crate::calibration::physical::board_gradients`], exact for a
+/// deformation that is homogeneous on the board whatever the camera's map.
+pub fn board_deformation_gradients(
+    field: &VectorField,
+    scheme: Scheme,
+) -> Result<Vec<Option<Mat2>>> {
+    check_lengths(field)?;
+    let grads = crate::calibration::physical::board_gradients(field, scheme)?;
+    Ok(grads
+        .iter()
+        .map(|g| {
+            let f = [[1.0 + g.du_dx, g.du_dy], [g.dv_dx, 1.0 + g.dv_dy]];
+            f.iter().flatten().all(|x| x.is_finite()).then_some(f)
+        })
+        .collect())
+}
+
+/// Adds the fields of [`NAMES`] from the deformation gradients `grads` (one per vector).
+/// Long names speak of image axes (x right, y down).
+pub fn set_finite_strain(field: &mut VectorField, grads: &[Option<Mat2>]) {
     let mut cols: Vec<Vec<f32>> = vec![Vec::with_capacity(field.len()); NAMES.len()];
     for (k, g) in grads.iter().enumerate() {
         let p = if field.status[k] == Status::Valid || field.interpolated[k] {
@@ -205,7 +231,6 @@ pub fn add_finite_strain_with(field: &mut VectorField, scheme: Scheme) -> Result
     for ((name, values), (units, long_name)) in NAMES.iter().zip(cols).zip(describe) {
         field.set_extra(name, units, long_name, values);
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -231,30 +231,16 @@ impl Project {
                     .into(),
             ));
         }
-        // Calibrated per-pair fields are in mm on the board. From rectified frames they map
-        // to the pixel grid by a scale and a y flip, so the series accumulates them in pixels
-        // and turns the totals back to mm; through a perspective map it cannot.
-        if let Some(c) = &raw.calibration {
-            if o.cumulative && !c.rectify {
-                return Err(bad(
-                    "output.cumulative",
-                    format!(
-                        "cumulative fields with [calibration] (file {}) need rectify = true: \
-                         frames correlated as taken map to mm through a perspective map, which \
-                         the pixel sums cannot follow; set rectify = true, or run the series \
-                         without [calibration] (pixels) or with cumulative = false",
-                        c.file.display()
-                    ),
-                ));
-            }
-            if roi.is_some() {
-                return Err(bad(
-                    "roi.follow",
-                    "a followed region is advected on the pixel grid, which a calibrated \
-                     (mm) series does not have yet; remove [roi] or [calibration]"
-                        .into(),
-                ));
-            }
+        // Calibrated per-pair fields are in mm on the board; the series accumulates them in
+        // pixels (through the calibration's map for frames as taken) and writes mm. A
+        // followed region is advected on the pixel grid, which the mm fields do not carry.
+        if raw.calibration.is_some() && roi.is_some() {
+            return Err(bad(
+                "roi.follow",
+                "a followed region is advected on the pixel grid, which a calibrated (mm) \
+                 series does not have yet; remove [roi] or [calibration]"
+                    .into(),
+            ));
         }
         if roi.is_some() && matches!(pairing, Pairing::Reference { .. }) {
             return Err(bad(
