@@ -175,6 +175,16 @@ fn breakdown(
         t / single_s,
         t * 1e3
     );
+    let c5 = deform::bspline5_coefficients(&a.data, w, h);
+    let p5 = multipass::deform_params(&field, w, h, 0.5, multipass::Interpolation::Bspline5);
+    let t = median_seconds(repeats, || {
+        deform::run(&p5, &c5, &field.u, &field.v, &mut out);
+    });
+    println!(
+        "    quintic B-spline deformation of one frame (--interp bspline5): {:.2} ({:.1} ms)",
+        t / single_s,
+        t * 1e3
+    );
     // The same pixels in the shader's per-pixel order, for the gain of the row-wise dispatch.
     use rayon::prelude::*;
     let t = median_seconds(repeats, || {

@@ -1,8 +1,9 @@
 // Resamples a frame along a displacement predictor given on the vector grid:
 // out(x) = image(x + factor · d(x)), d bilinear between the grid's vectors and constant beyond
 // the outermost ones, the image sampled bilinearly, by Keys' bicubic convolution (a = −½) or by
-// a cubic B-spline (the image buffer then holds B-spline coefficients). Samples outside the
-// frame take the edge value (twin: src/kernels_cpu/deform.rs). One invocation per pixel.
+// a cubic or quintic B-spline (the image buffer then holds B-spline coefficients). Samples
+// outside the frame take the edge value (twin: src/kernels_cpu/deform.rs). One invocation per
+// pixel.
 
 struct DeformParams {
     width: u32,
@@ -27,6 +28,7 @@ struct DeformParams {
 
 const INTERP_BILINEAR: u32 = 0u;
 const INTERP_BICUBIC: u32 = 1u;
+const INTERP_BSPLINE5: u32 = 3u;
 
 fn predictor_at(x: f32, y: f32) -> vec2<f32> {
     let nx = params.grid_nx;
@@ -73,6 +75,22 @@ fn bspline_weights(t: f32) -> vec4<f32> {
     );
 }
 
+// Quintic B-spline weights of the taps −2 … 3 around fraction t (the twin's formulas).
+fn bspline5_weights(t: f32) -> array<f32, 6> {
+    let t2 = t * t;
+    let w5 = (1.0 / 120.0) * t * t2 * t2;
+    let u2 = t2 - t;
+    let u4 = u2 * u2;
+    let c = t - 0.5;
+    let q = u2 * (u2 - 3.0);
+    let w0 = (1.0 / 24.0) * (1.0 / 5.0 + u2 + u4) - w5;
+    let a0 = (1.0 / 24.0) * (u2 * (u2 - 5.0) + 46.0 / 5.0);
+    let a1 = (-1.0 / 12.0) * c * (q + 4.0);
+    let b0 = (1.0 / 16.0) * (9.0 / 5.0 - q);
+    let b1 = (1.0 / 24.0) * c * (u4 - u2 - 5.0);
+    return array<f32, 6>(w0, b0 + b1, a0 + a1, a0 - a1, b0 - b1, w5);
+}
+
 fn at(i: i32, j: i32) -> f32 {
     let w = i32(params.width);
     let h = i32(params.height);
@@ -90,6 +108,19 @@ fn sample(x: f32, y: f32) -> f32 {
         let top = at(i, j) * (1.0 - tx) + at(i + 1, j) * tx;
         let bottom = at(i, j + 1) * (1.0 - tx) + at(i + 1, j + 1) * tx;
         return top * (1.0 - ty) + bottom * ty;
+    }
+    if (params.interpolation == INTERP_BSPLINE5) {
+        let qx = bspline5_weights(tx);
+        let qy = bspline5_weights(ty);
+        var total = 0.0;
+        for (var b = 0; b < 6; b++) {
+            var row = 0.0;
+            for (var a = 0; a < 6; a++) {
+                row += qx[a] * at(i + a - 2, j + b - 2);
+            }
+            total += qy[b] * row;
+        }
+        return total;
     }
     var wx: vec4<f32>;
     var wy: vec4<f32>;

@@ -36,11 +36,12 @@ fn deform_kernel_matches_twin() {
         deform::INTERP_BILINEAR,
         deform::INTERP_BICUBIC,
         deform::INTERP_BSPLINE,
+        deform::INTERP_BSPLINE5,
     ] {
-        let data = if interpolation == deform::INTERP_BSPLINE {
-            deform::bspline_coefficients(&img.data, w, h)
-        } else {
-            img.data.clone()
+        let data = match interpolation {
+            deform::INTERP_BSPLINE => deform::bspline_coefficients(&img.data, w, h),
+            deform::INTERP_BSPLINE5 => deform::bspline5_coefficients(&img.data, w, h),
+            _ => img.data.clone(),
         };
         for factor in [1.0f32, -0.5, 0.5] {
             let p = DeformParams {

@@ -52,6 +52,11 @@ fn deformation_halves_the_rankine_error_of_a_single_pass() {
         (
             Predictors::Coarse,
             Deformation::SecondFrame,
+            Interpolation::Bspline5,
+        ),
+        (
+            Predictors::Coarse,
+            Deformation::SecondFrame,
             Interpolation::Bicubic,
         ),
         (
@@ -244,4 +249,62 @@ fn symmetric_deformation_reports_displacements_of_frame_a_particles() {
     println!("rotation, symmetric 64→32: mean radial error {radial:+.4} px over {n} vectors; {e}");
     assert!(n > 100);
     assert!(radial.abs() < 0.01, "radial bias {radial}");
+}
+
+/// The sub-pixel bias of deforming frame B, which a steady flow repeats in every pair of a
+/// cumulative series: uniform shifts of 1 + t px (t the fraction) with 5 px particles, mean
+/// error of every vector after a converged last pass. The cubic B-spline's bias swings with t
+/// by about ±0.001 px; the quintic one is several times smaller.
+#[test]
+fn the_quintic_spline_deforms_with_a_smaller_sub_pixel_bias() {
+    let particles = ParticleSettings {
+        diameter: 5.0,
+        density: 0.045,
+        ..ParticleSettings::default()
+    };
+    let engine = CpuEngine::new();
+    let bias = |interpolation: Interpolation| {
+        let mut worst = 0.0f64;
+        for t in [0.125, 0.25, 0.625, 0.75] {
+            let (mut sum, mut n) = (0.0f64, 0usize);
+            for seed in [3u64, 4] {
+                let flow = Flow::Uniform { u: 1.0 + t, v: 0.0 };
+                let (a, b) = render_pair(384, 384, &particles, &flow, seed);
+                let s = MultipassSettings {
+                    passes: vec![
+                        multipass::Pass {
+                            window: (64, 64),
+                            step: (16, 16),
+                        },
+                        multipass::Pass {
+                            window: (24, 24),
+                            step: (16, 16),
+                        },
+                    ],
+                    deformation: Deformation::SecondFrame,
+                    interpolation,
+                    max_repeats: 4,
+                    tolerance: 0.0,
+                    ..MultipassSettings::default()
+                };
+                let corr = CorrelationSettings::default();
+                let (f, _) = multipass::run(&engine, &a, &b, &s, &corr).unwrap();
+                for k in 0..f.len() {
+                    if f.status[k] == Status::Valid {
+                        sum += f64::from(f.u[k]) - (1.0 + t);
+                        n += 1;
+                    }
+                }
+            }
+            worst = worst.max((sum / n as f64).abs());
+        }
+        worst
+    };
+    let (cubic, quintic) = (bias(Interpolation::Bspline), bias(Interpolation::Bspline5));
+    println!("largest mean error over the fractions: cubic {cubic:.5} px, quintic {quintic:.5} px");
+    assert!(cubic > 0.0005, "the cubic bias this test is about: {cubic}");
+    assert!(
+        quintic < 0.6 * cubic && quintic < 0.0006,
+        "quintic {quintic} vs cubic {cubic}"
+    );
 }

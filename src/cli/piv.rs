@@ -91,7 +91,8 @@ pub struct PassArgs {
     /// −d/2, B by +d/2), or `none` (integer window offset only).
     #[arg(long, value_enum, default_value = "b")]
     pub deform: Deformation,
-    /// Interpolation of the deformed frames.
+    /// Interpolation of the deformed frames (`bspline5`: quintic B-spline, a smaller
+    /// sub-pixel bias for long cumulative series, at twice the deformation cost).
     #[arg(long, value_enum, default_value = "bspline")]
     pub interp: Interpolation,
     /// Repeat the last pass at most this many times, until the mean change is below --repeat-tol.

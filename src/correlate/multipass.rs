@@ -92,6 +92,9 @@ pub enum Interpolation {
     Bicubic,
     /// Cubic B-spline on prefiltered coefficients (interpolating).
     Bspline,
+    /// Quintic B-spline: 36 taps instead of 16, for a smaller sub-pixel bias (which a steady
+    /// flow repeats in every pair of a cumulative series).
+    Bspline5,
 }
 
 impl Interpolation {
@@ -100,6 +103,7 @@ impl Interpolation {
             Interpolation::Bilinear => deform::INTERP_BILINEAR,
             Interpolation::Bicubic => deform::INTERP_BICUBIC,
             Interpolation::Bspline => deform::INTERP_BSPLINE,
+            Interpolation::Bspline5 => deform::INTERP_BSPLINE5,
         }
     }
 }
@@ -311,10 +315,16 @@ struct Frames<'a> {
 impl<'a> Frames<'a> {
     fn new(a: &'a Image, b: &'a Image, settings: &MultipassSettings) -> Self {
         let refines = settings.passes.len() > 1 || settings.max_repeats > 0;
-        let bspline = refines && settings.interpolation == Interpolation::Bspline;
+        let prefilter = match settings.interpolation {
+            Interpolation::Bspline => Some(deform::bspline_coefficients as fn(&[f32], _, _) -> _),
+            Interpolation::Bspline5 => Some(deform::bspline5_coefficients as fn(&[f32], _, _) -> _),
+            _ => None,
+        }
+        .filter(|_| refines);
         let coefficients = |img: &Image, deformed: bool| {
-            (bspline && deformed)
-                .then(|| deform::bspline_coefficients(&img.data, img.width, img.height))
+            prefilter
+                .filter(|_| deformed)
+                .map(|f| f(&img.data, img.width, img.height))
         };
         let (coeffs_a, coeffs_b) = rayon::join(
             || coefficients(a, settings.deformation == Deformation::Symmetric),

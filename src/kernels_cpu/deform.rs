@@ -1,8 +1,9 @@
 //! Twin of `shaders/deform.wgsl`: resamples a frame along a displacement predictor given on the
 //! vector grid, out(x) = image(x + factor·d(x)), with d interpolated bilinearly between the grid's
 //! vectors (held constant beyond the outermost ones) and the image sampled bilinearly, by Keys'
-//! bicubic convolution, or by a cubic B-spline (the image buffer then holds B-spline
-//! coefficients, see [`bspline_coefficients`]). Samples outside the frame take the edge value.
+//! bicubic convolution, or by a cubic or quintic B-spline (the image buffer then holds B-spline
+//! coefficients, see [`bspline_coefficients`] and [`bspline5_coefficients`]). Samples outside
+//! the frame take the edge value.
 //!
 //! `factor` is 1 to deform frame B only, and −½ / +½ for frames A / B in symmetric deformation.
 //!
@@ -15,6 +16,9 @@ use rayon::prelude::*;
 pub const INTERP_BILINEAR: u32 = 0;
 pub const INTERP_BICUBIC: u32 = 1;
 pub const INTERP_BSPLINE: u32 = 2;
+/// Quintic B-spline: six taps per axis, a smaller sub-pixel bias than the cubic one (its
+/// interpolation error of a particle image's spectrum is of higher order).
+pub const INTERP_BSPLINE5: u32 = 3;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -93,6 +97,28 @@ fn bspline_weights(t: f32) -> [f32; 4] {
     [w0, w1, 1.0 - w0 - w1 - w3, w3]
 }
 
+/// Quintic B-spline basis weights for the six taps −2 … 3 around fraction t (Thévenaz, Blu &
+/// Unser 2000), the two ends and the symmetric pairs written around the centre.
+#[inline]
+fn bspline5_weights(t: f32) -> [f32; 6] {
+    let t2 = t * t;
+    let w5 = (1.0 / 120.0) * t * t2 * t2;
+    let u2 = t2 - t;
+    let u4 = u2 * u2;
+    let c = t - 0.5;
+    let q = u2 * (u2 - 3.0);
+    let w0 = (1.0 / 24.0) * (1.0 / 5.0 + u2 + u4) - w5;
+    let (a0, a1) = (
+        (1.0 / 24.0) * (u2 * (u2 - 5.0) + 46.0 / 5.0),
+        (-1.0 / 12.0) * c * (q + 4.0),
+    );
+    let (b0, b1) = (
+        (1.0 / 16.0) * (9.0 / 5.0 - q),
+        (1.0 / 24.0) * c * (u4 - u2 - 5.0),
+    );
+    [w0, b0 + b1, a0 + a1, a0 - a1, b0 - b1, w5]
+}
+
 /// floor(x) as an integer and the fraction x − floor(x), without a libm call (the baseline
 /// x86-64 target has no rounding instruction).
 #[inline]
@@ -109,13 +135,52 @@ pub fn sample(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
     match p.interpolation {
         INTERP_BILINEAR => sample_as::<INTERP_BILINEAR>(p, image, x, y),
         INTERP_BICUBIC => sample_as::<INTERP_BICUBIC>(p, image, x, y),
+        INTERP_BSPLINE5 => sample_as::<INTERP_BSPLINE5>(p, image, x, y),
         _ => sample_as::<INTERP_BSPLINE>(p, image, x, y),
     }
+}
+
+/// [`sample_as`] for the six taps of the quintic B-spline.
+#[inline(always)]
+fn sample6(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
+    let (w, h) = (p.width as i64, p.height as i64);
+    let (i, tx) = split(x);
+    let (j, ty) = split(y);
+    let (wx, wy) = (bspline5_weights(tx), bspline5_weights(ty));
+    let mut acc = [0.0f32; 6];
+    if i >= 2 && j >= 2 && i + 3 < w && j + 3 < h {
+        let o = ((j - 2) * w + i - 2) as usize;
+        let w = w as usize;
+        let taps = &image[o..o + 5 * w + 6];
+        for (b, &wyb) in wy.iter().enumerate() {
+            let r: &[f32; 6] = taps[b * w..b * w + 6].try_into().unwrap();
+            for a in 0..6 {
+                acc[a] += wyb * r[a];
+            }
+        }
+    } else {
+        let at = |a: i64, b: i64| {
+            image[((j + b).clamp(0, h - 1) * w + (i + a).clamp(0, w - 1)) as usize]
+        };
+        for (b, &wyb) in wy.iter().enumerate() {
+            for (a, acc) in acc.iter_mut().enumerate() {
+                *acc += wyb * at(a as i64 - 2, b as i64 - 2);
+            }
+        }
+    }
+    let mut sum = wx[0] * acc[0];
+    for a in 1..6 {
+        sum += wx[a] * acc[a];
+    }
+    sum
 }
 
 /// [`sample`] for one interpolation, fixed at compile time so that row loops carry no branch.
 #[inline(always)]
 fn sample_as<const INTERP: u32>(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
+    if INTERP == INTERP_BSPLINE5 {
+        return sample6(p, image, x, y);
+    }
     let (w, h) = (p.width as i64, p.height as i64);
     let (i, tx) = split(x);
     let (j, ty) = split(y);
@@ -228,6 +293,7 @@ pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out:
                 let row_of = match p.interpolation {
                     INTERP_BILINEAR => deform_row::<INTERP_BILINEAR>,
                     INTERP_BICUBIC => deform_row::<INTERP_BICUBIC>,
+                    INTERP_BSPLINE5 => deform_row::<INTERP_BSPLINE5>,
                     _ => deform_row::<INTERP_BSPLINE>,
                 };
                 row_of(p, image, pu, pv, y as f32, row);
@@ -331,10 +397,10 @@ mod avx2 {
 
     /// Weights of every lane, tap-major, from the scalar weight function.
     #[target_feature(enable = "avx2")]
-    unsafe fn weights_of(t: __m256, f: fn(f32) -> [f32; 4]) -> [__m256; 4] {
+    unsafe fn weights_of<const N: usize>(t: __m256, f: fn(f32) -> [f32; N]) -> [__m256; N] {
         let mut ts = [0.0f32; LANES];
         _mm256_storeu_ps(ts.as_mut_ptr(), t);
-        let w: [[f32; 4]; LANES] = std::array::from_fn(|k| f(ts[k]));
+        let w: [[f32; N]; LANES] = std::array::from_fn(|k| f(ts[k]));
         std::array::from_fn(|a| {
             let lane: [f32; LANES] = std::array::from_fn(|k| w[k][a]);
             _mm256_loadu_ps(lane.as_ptr())
@@ -394,10 +460,11 @@ mod avx2 {
         let ox = _mm256_sub_epi32(_mm256_cvttps_epi32(fx), xs);
         let iy = _mm256_cvttps_epi32(fy);
         let (ox_lo, ox_hi, iy_lo, iy_hi) = (hmin(ox), hmax(ox), hmin(iy), hmax(iy));
-        let (taps, before) = if INTERP == INTERP_BILINEAR {
-            (2, 0)
-        } else {
-            (4, 1)
+        // Taps before the sample position, and taps in all.
+        let (taps, before) = match INTERP {
+            INTERP_BILINEAR => (2, 0),
+            INTERP_BSPLINE5 => (6, 2),
+            _ => (4, 1),
         };
         let c0 = (x0 as i32).wrapping_add(ox_lo).wrapping_sub(before);
         let r0 = iy_lo.wrapping_sub(before);
@@ -435,29 +502,49 @@ mod avx2 {
                 _mm256_mul_ps(top, _mm256_sub_ps(one, ty)),
                 _mm256_mul_ps(bottom, ty),
             )
+        } else if INTERP == INTERP_BSPLINE5 {
+            let (wx, wy) = (
+                weights_of(tx, bspline5_weights),
+                weights_of(ty, bspline5_weights),
+            );
+            spline_taps(&wx, &wy, selx, sely, load)
         } else {
             let (wx, wy) = if INTERP == INTERP_BICUBIC {
                 (weights_of(tx, keys_weights), weights_of(ty, keys_weights))
             } else {
                 (bspline_weights8(tx), bspline_weights8(ty))
             };
-            // Per column: the four taps across y; then the four columns across x.
-            let cols: [__m256; 5] = std::array::from_fn(|c| {
-                let l: [__m256; 5] = std::array::from_fn(|r| load(r, c));
-                let mut acc = _mm256_setzero_ps();
-                for b in 0..4 {
-                    acc = _mm256_add_ps(acc, _mm256_mul_ps(wy[b], pick(sely, l[b], l[b + 1])));
-                }
-                acc
-            });
-            let mut sum = _mm256_mul_ps(wx[0], pick(selx, cols[0], cols[1]));
-            for a in 1..4 {
-                sum = _mm256_add_ps(sum, _mm256_mul_ps(wx[a], pick(selx, cols[a], cols[a + 1])));
-            }
-            sum
+            spline_taps(&wx, &wy, selx, sely, load)
         };
         _mm256_storeu_ps(out.as_mut_ptr(), result);
         true
+    }
+
+    /// The N × N taps of every lane: per column the N taps across y (rows picked by `sely`),
+    /// then the N columns across x (picked by `selx`), summed in the order of the scalar code.
+    #[target_feature(enable = "avx2")]
+    unsafe fn spline_taps<const N: usize>(
+        wx: &[__m256; N],
+        wy: &[__m256; N],
+        selx: __m256,
+        sely: __m256,
+        load: impl Fn(usize, usize) -> __m256,
+    ) -> __m256 {
+        let pick = |sel: __m256, lo: __m256, hi: __m256| _mm256_blendv_ps(lo, hi, sel);
+        let mut cols = [_mm256_setzero_ps(); 7];
+        for (c, acc) in cols.iter_mut().enumerate().take(N + 1) {
+            let mut lo = load(0, c);
+            for (b, &w) in wy.iter().enumerate() {
+                let hi = load(b + 1, c);
+                *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, pick(sely, lo, hi)));
+                lo = hi;
+            }
+        }
+        let mut sum = _mm256_mul_ps(wx[0], pick(selx, cols[0], cols[1]));
+        for (a, &w) in wx.iter().enumerate().skip(1) {
+            sum = _mm256_add_ps(sum, _mm256_mul_ps(w, pick(selx, cols[a], cols[a + 1])));
+        }
+        sum
     }
 }
 
@@ -498,14 +585,28 @@ pub fn run_checked(
     Ok(out)
 }
 
+/// Poles of the cubic and quintic B-spline prefilters (Unser 1999).
+const CUBIC_POLES: [f64; 1] = [-0.267_949_192_431_122_7];
+const QUINTIC_POLES: [f64; 2] = [-0.430_575_347_099_973_8, -0.043_096_288_203_264_65];
+
 /// Cubic B-spline coefficients of an image (Unser's recursive prefilter, pole √3 − 2, mirror
 /// boundaries), so that B-spline sampling interpolates the pixels exactly.
+pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
+    spline_coefficients(image, width, height, &CUBIC_POLES)
+}
+
+/// Quintic B-spline coefficients of an image (the same prefilter with the two quintic poles).
+pub fn bspline5_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
+    spline_coefficients(image, width, height, &QUINTIC_POLES)
+}
+
+/// B-spline coefficients for the prefilter `poles`.
 ///
 /// The filter is separable, so columns and rows are filtered in either order. Columns: strips
 /// of contiguous columns in parallel, each filtered row after row (one vectorisable update of
 /// the strip per row). Rows: groups of rows in parallel, each group gathered column by column
 /// into the same strip layout, so that both directions share [`prefilter_strip`].
-pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
+fn spline_coefficients(image: &[f32], width: usize, height: usize, poles: &[f64]) -> Vec<f32> {
     const STRIP: usize = 64;
     const GROUP: usize = 8;
     let mut c = vec![0.0f32; width * height];
@@ -522,7 +623,7 @@ pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f
             for row in image.chunks_exact(width) {
                 buf.extend_from_slice(&row[x0..x1]);
             }
-            prefilter_strip(&mut buf, lanes);
+            prefilter_strip(&mut buf, lanes, poles);
             buf
         })
         .collect();
@@ -541,7 +642,7 @@ pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f
                     }
                 }
             }
-            prefilter_strip(&mut buf, lanes);
+            prefilter_strip(&mut buf, lanes, poles);
             for (r, row) in rows.chunks_exact_mut(width).enumerate() {
                 for (x, o) in row.iter_mut().enumerate() {
                     *o = buf[x * lanes + r];
@@ -552,45 +653,48 @@ pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f
 }
 
 /// The recursive prefilter along the slow axis of `buf` (lines of `lanes` independent signals,
-/// signal position k at `buf[k·lanes..(k+1)·lanes]`).
-fn prefilter_strip(buf: &mut [f32], lanes: usize) {
+/// signal position k at `buf[k·lanes..(k+1)·lanes]`): the gain of all poles, then a causal and
+/// an anticausal pass per pole.
+fn prefilter_strip(buf: &mut [f32], lanes: usize, poles: &[f64]) {
     let n = buf.len() / lanes;
     if n < 2 {
         return;
     }
-    let z64 = 3.0f64.sqrt() - 2.0;
-    let z = z64 as f32;
-    let gain = ((1.0 - z64) * (1.0 - 1.0 / z64)) as f32;
+    let gain: f64 = poles.iter().map(|z| (1.0 - z) * (1.0 - 1.0 / z)).product();
+    let gain = gain as f32;
     for v in buf.iter_mut() {
         *v *= gain;
     }
-    // Causal initialisation with a truncated mirror sum.
-    let horizon = n.min(((1e-7f64).ln() / z64.abs().ln()).ceil() as usize);
-    let (first, rest) = buf.split_at_mut(lanes);
-    let mut zn = z;
-    for line in rest.chunks_exact(lanes).take(horizon - 1) {
-        for (f, &v) in first.iter_mut().zip(line) {
-            *f += zn * v;
+    for &z64 in poles {
+        let z = z64 as f32;
+        // Causal initialisation with a truncated mirror sum.
+        let horizon = n.min(((1e-7f64).ln() / z64.abs().ln()).ceil() as usize);
+        let (first, rest) = buf.split_at_mut(lanes);
+        let mut zn = z;
+        for line in rest.chunks_exact(lanes).take(horizon - 1) {
+            for (f, &v) in first.iter_mut().zip(line) {
+                *f += zn * v;
+            }
+            zn *= z;
         }
-        zn *= z;
-    }
-    for k in 1..n {
-        let (done, todo) = buf.split_at_mut(k * lanes);
-        let prev = &done[(k - 1) * lanes..];
-        for (c, &p) in todo[..lanes].iter_mut().zip(prev) {
-            *c += z * p;
+        for k in 1..n {
+            let (done, todo) = buf.split_at_mut(k * lanes);
+            let prev = &done[(k - 1) * lanes..];
+            for (c, &p) in todo[..lanes].iter_mut().zip(prev) {
+                *c += z * p;
+            }
         }
-    }
-    let edge = z / (z * z - 1.0);
-    let (head, last) = buf.split_at_mut((n - 1) * lanes);
-    for (l, &p) in last.iter_mut().zip(&head[(n - 2) * lanes..]) {
-        *l = edge * (z * p + *l);
-    }
-    for k in (0..n - 1).rev() {
-        let (todo, done) = buf.split_at_mut((k + 1) * lanes);
-        let next = &done[..lanes];
-        for (c, &q) in todo[k * lanes..].iter_mut().zip(next) {
-            *c = z * (q - *c);
+        let edge = z / (z * z - 1.0);
+        let (head, last) = buf.split_at_mut((n - 1) * lanes);
+        for (l, &p) in last.iter_mut().zip(&head[(n - 2) * lanes..]) {
+            *l = edge * (z * p + *l);
+        }
+        for k in (0..n - 1).rev() {
+            let (todo, done) = buf.split_at_mut((k + 1) * lanes);
+            let next = &done[..lanes];
+            for (c, &q) in todo[k * lanes..].iter_mut().zip(next) {
+                *c = z * (q - *c);
+            }
         }
     }
 }
@@ -615,21 +719,33 @@ mod tests {
         }
     }
 
+    /// The sample buffer of an interpolation: the pixels, or their B-spline coefficients.
+    fn prepared(img: &[f32], w: usize, h: usize, interp: u32) -> Vec<f32> {
+        match interp {
+            INTERP_BSPLINE => bspline_coefficients(img, w, h),
+            INTERP_BSPLINE5 => bspline5_coefficients(img, w, h),
+            _ => img.to_vec(),
+        }
+    }
+
     #[test]
     fn every_interpolation_reproduces_pixels_and_linear_ramps() {
-        let (w, h) = (20, 16);
+        // Large enough that the quintic prefilter's mirrored edges (its slower pole decays as
+        // 0.43ᵏ) do not reach the sample points.
+        let (w, h) = (40, 36);
         let img: Vec<f32> = (0..w * h)
             .map(|i| 3.0 * (i % w) as f32 + 2.0 * (i / w) as f32)
             .collect();
-        for interp in [INTERP_BILINEAR, INTERP_BICUBIC, INTERP_BSPLINE] {
+        for interp in [
+            INTERP_BILINEAR,
+            INTERP_BICUBIC,
+            INTERP_BSPLINE,
+            INTERP_BSPLINE5,
+        ] {
             let p = params(w, h, interp);
-            let data = if interp == INTERP_BSPLINE {
-                bspline_coefficients(&img, w, h)
-            } else {
-                img.clone()
-            };
+            let data = prepared(&img, w, h, interp);
             // Interior sample points away from the clamped border.
-            for &(x, y) in &[(8.0f32, 7.0f32), (7.3, 8.6), (10.5, 7.25)] {
+            for &(x, y) in &[(18.0f32, 17.0f32), (17.3, 18.6), (20.5, 17.25)] {
                 let expect = 3.0 * x + 2.0 * y;
                 let got = sample(&p, &data, x, y);
                 assert!(
@@ -658,6 +774,63 @@ mod tests {
     }
 
     #[test]
+    fn the_quintic_spline_is_exact_on_quartics_where_the_cubic_is_not() {
+        let (w, h) = (48, 44);
+        // Centred on the frame so that the values stay modest in f32.
+        let f = |x: f32, y: f32| {
+            let (x, y) = ((x - 24.0) / 8.0, (y - 22.0) / 8.0);
+            3.0 * x.powi(4) - 2.0 * x * x * y * y + y.powi(4) + x * y.powi(3) - 4.0 * x.powi(3)
+        };
+        let img: Vec<f32> = (0..w * h)
+            .map(|i| f((i % w) as f32, (i / w) as f32))
+            .collect();
+        let (cubic, quintic) = (
+            bspline_coefficients(&img, w, h),
+            bspline5_coefficients(&img, w, h),
+        );
+        let mut worst = [0.0f32; 2];
+        for &(x, y) in &[
+            (23.4f32, 21.7f32),
+            (25.8, 19.35),
+            (20.1, 24.9),
+            (26.5, 23.5),
+        ] {
+            let e3 = sample(&params(w, h, INTERP_BSPLINE), &cubic, x, y) - f(x, y);
+            let e5 = sample(&params(w, h, INTERP_BSPLINE5), &quintic, x, y) - f(x, y);
+            worst = [worst[0].max(e3.abs()), worst[1].max(e5.abs())];
+        }
+        println!(
+            "quartic: cubic spline {:.2e}, quintic {:.2e}",
+            worst[0], worst[1]
+        );
+        assert!(worst[1] < 1e-4, "quintic {}", worst[1]);
+        assert!(
+            worst[0] > 20.0 * worst[1],
+            "cubic {} vs quintic {}",
+            worst[0],
+            worst[1]
+        );
+    }
+
+    #[test]
+    fn quintic_weights_sum_to_one_and_sample_the_spline_at_the_knots() {
+        let w = bspline5_weights(0.0);
+        let knots = [1.0, 26.0, 66.0, 26.0, 1.0, 0.0].map(|x: f32| x / 120.0);
+        for (a, b) in w.iter().zip(&knots) {
+            assert!((a - b).abs() < 1e-7, "{w:?}");
+        }
+        for t in [0.1f32, 0.37, 0.5, 0.93] {
+            let w = bspline5_weights(t);
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6, "{t}: {w:?}");
+            // Symmetric: the weights at t are those at 1 − t reversed.
+            let m = bspline5_weights(1.0 - t);
+            for k in 0..6 {
+                assert!((w[k] - m[5 - k]).abs() < 1e-6, "{t}: {w:?} vs {m:?}");
+            }
+        }
+    }
+
+    #[test]
     fn coefficients_interpolate_every_pixel_of_a_random_frame() {
         // Sizes that leave partial column strips and row groups; B-spline sampling at a pixel
         // is the 3×3 stencil [1 4 1]/6 ⊗ [1 4 1]/6 of the coefficients (mirror at the edges).
@@ -665,7 +838,23 @@ mod tests {
         let img: Vec<f32> = (0..w * h)
             .map(|i| ((i * 2654435761usize) % 1000) as f32 / 4.0)
             .collect();
-        let c = bspline_coefficients(&img, w, h);
+        for (c, k) in [
+            (bspline_coefficients(&img, w, h), vec![1.0, 4.0, 1.0]),
+            (
+                bspline5_coefficients(&img, w, h),
+                vec![1.0, 26.0, 66.0, 26.0, 1.0],
+            ),
+        ] {
+            let sum: f64 = k.iter().sum();
+            let k: Vec<f64> = k.iter().map(|x| x / sum).collect();
+            check_stencil(&img, &c, w, h, &k);
+        }
+    }
+
+    /// B-spline sampling at every pixel is the stencil k ⊗ k of the coefficients (mirrored at
+    /// the edges), which must give the pixels back.
+    fn check_stencil(img: &[f32], c: &[f32], w: usize, h: usize, k: &[f64]) {
+        let half = (k.len() / 2) as i64;
         let at = |x: i64, y: i64| {
             let m = |k: i64, n: i64| {
                 if k < 0 {
@@ -678,13 +867,12 @@ mod tests {
             };
             c[(m(y, h as i64) * w as i64 + m(x, w as i64)) as usize] as f64
         };
-        let k = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0];
         for y in 0..h as i64 {
             for x in 0..w as i64 {
                 let mut s = 0.0;
                 for (b, kb) in k.iter().enumerate() {
                     for (a, ka) in k.iter().enumerate() {
-                        s += kb * ka * at(x + a as i64 - 1, y + b as i64 - 1);
+                        s += kb * ka * at(x + a as i64 - half, y + b as i64 - half);
                     }
                 }
                 let e = img[y as usize * w + x as usize] as f64;
@@ -701,7 +889,12 @@ mod tests {
             .collect();
         let u: Vec<f32> = (0..12).map(|k| 0.7 * (k as f32 - 5.0)).collect();
         let v: Vec<f32> = (0..12).map(|k| 0.3 * (k as f32 % 4.0) - 0.9).collect();
-        for interp in [INTERP_BILINEAR, INTERP_BICUBIC, INTERP_BSPLINE] {
+        for interp in [
+            INTERP_BILINEAR,
+            INTERP_BICUBIC,
+            INTERP_BSPLINE,
+            INTERP_BSPLINE5,
+        ] {
             let p = DeformParams {
                 grid_nx: 4,
                 grid_ny: 3,
@@ -735,7 +928,6 @@ mod tests {
         let img: Vec<f32> = (0..w * h)
             .map(|i| ((i * 2654435761usize) % 997) as f32 * 0.37)
             .collect();
-        let coeffs = bspline_coefficients(&img, w, h);
         for (amplitude, rough) in [(3.2f32, false), (6.0, true)] {
             let (gnx, gny) = (14usize, 5usize);
             let u: Vec<f32> = (0..gnx * gny)
@@ -746,7 +938,12 @@ mod tests {
                 })
                 .collect();
             let v: Vec<f32> = u.iter().map(|x| -0.7 * x + 0.45).collect();
-            for interp in [INTERP_BILINEAR, INTERP_BICUBIC, INTERP_BSPLINE] {
+            for interp in [
+                INTERP_BILINEAR,
+                INTERP_BICUBIC,
+                INTERP_BSPLINE,
+                INTERP_BSPLINE5,
+            ] {
                 let p = DeformParams {
                     width: w as u32,
                     height: h as u32,
@@ -760,11 +957,7 @@ mod tests {
                     interpolation: interp,
                     _pad: [0; 2],
                 };
-                let data = if interp == INTERP_BSPLINE {
-                    &coeffs
-                } else {
-                    &img
-                };
+                let data = &prepared(&img, w, h, interp);
                 let mut out = vec![0.0; w * h];
                 run(&p, data, &u, &v, &mut out);
                 // The same rows, pixel by pixel, from the per-row predictor of `run`.
@@ -782,6 +975,9 @@ mod tests {
                         }
                         INTERP_BICUBIC => {
                             deform_pixels::<INTERP_BICUBIC>(&p, data, &pu, &pv, y as f32, 0, out)
+                        }
+                        INTERP_BSPLINE5 => {
+                            deform_pixels::<INTERP_BSPLINE5>(&p, data, &pu, &pv, y as f32, 0, out)
                         }
                         _ => deform_pixels::<INTERP_BSPLINE>(&p, data, &pu, &pv, y as f32, 0, out),
                     };
@@ -802,6 +998,15 @@ mod tests {
                                         &mut rf[x0..x0 + 8],
                                     ),
                                     INTERP_BICUBIC => avx2::block::<INTERP_BICUBIC>(
+                                        &p,
+                                        data,
+                                        &pu[x0..],
+                                        &pv[x0..],
+                                        x0,
+                                        y as f32,
+                                        &mut rf[x0..x0 + 8],
+                                    ),
+                                    INTERP_BSPLINE5 => avx2::block::<INTERP_BSPLINE5>(
                                         &p,
                                         data,
                                         &pu[x0..],
