@@ -19,7 +19,7 @@ const WIDTH: usize = 420;
 const HEIGHT: usize = 330;
 
 /// A perspective view of the board plane, world (mm, y up) → camera pixels: the image scale
-/// varies by about 20 % across the view (1.1 to 1.35 px/mm).
+/// varies from 0.81 to 1.31 px/mm over the vectors of a 32 px grid.
 fn board_view() -> Homography {
     Homography([1.2, 0.1, 60.0, 0.05, -1.2, 250.0, 6e-4, -3e-4, 1.0])
 }
@@ -86,6 +86,12 @@ fn board_increment(
     f
 }
 
+/// Eulerian and Lagrangian totals at every vector, and the deformation gradient.
+type Totals = (Vec<[f64; 2]>, Vec<[f64; 2]>, [[f64; 2]; 2]);
+
+/// A cumulative displacement to check: name, u, v, which vectors count.
+type Case<'a> = (&'a str, Vec<f32>, Vec<f32>, &'a dyn Fn(usize) -> bool);
+
 /// Vectors at least `margin` vectors from the edges.
 fn inner(grid: &Grid, margin: usize) -> Vec<usize> {
     (0..grid.len())
@@ -143,7 +149,7 @@ fn homogeneous_board_motions_give_their_analytic_cumulative_fields() {
         }
         let nf = n as f64;
         // Analytic Eulerian (sum at the fixed board point) and Lagrangian totals, and F.
-        let (eul, lag, f): (Vec<[f64; 2]>, Vec<[f64; 2]>, [[f64; 2]; 2]) = match name {
+        let (eul, lag, f): Totals = match name {
             "uniform" => (
                 vec![[nf * m[0], nf * m[1]]; grid.len()],
                 vec![[nf * m[0], nf * m[1]]; grid.len()],
@@ -219,6 +225,26 @@ fn homogeneous_board_motions_give_their_analytic_cumulative_fields() {
         }
         assert!(last.status.iter().all(|s| *s == Status::Valid));
     }
+    // Why the Eulerian total is the sum of the mm increments: the pixel sum N·d_px at a fixed
+    // point, mapped through W, is not N·m under a perspective (the map's curvature).
+    let mut naive: f64 = 0.0;
+    for k in inner(&grid, 2) {
+        let x = [grid.x(k % grid.nx), grid.y(k / grid.nx)];
+        let w = cal.model.to_world(x).unwrap();
+        let p = cal
+            .model
+            .to_image_exact([w[0] + m[0], w[1] + m[1]], None)
+            .unwrap();
+        let q = [
+            x[0] + n as f64 * (p[0] - x[0]),
+            x[1] + n as f64 * (p[1] - x[1]),
+        ];
+        let wq = cal.model.to_world(q).unwrap();
+        let e = (wq[0] - w[0] - n as f64 * m[0]).hypot(wq[1] - w[1] - n as f64 * m[1]);
+        naive = naive.max(e);
+    }
+    eprintln!("a mapped pixel sum would be off by up to {naive:.3} mm");
+    assert!(naive > 0.01, "{naive}");
     // Without the calibration such increments are refused, as before.
     let inc = board_increment(&cal, &grid, &|_| m);
     let err = Cumulative::new(&grid, &SeriesOptions::default())
@@ -352,6 +378,14 @@ fn as_taken_series_accumulates_the_board_motion_in_mm() {
     let pairs = (n - 1) as f64;
     let want = [pairs * shift[0], pairs * shift[1]];
     let scale = mm_per_px(&cal, &last.grid);
+    let (lo, hi) = scale
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    eprintln!(
+        "image scale {:.3} to {:.3} px/mm over the grid",
+        1.0 / hi,
+        1.0 / lo
+    );
     let get = |name: &str| last.extra(name).unwrap().values.clone();
     let keep = inner(&last.grid, 1);
     let missing = get("eul_missing");
@@ -360,11 +394,12 @@ fn as_taken_series_accumulates_the_board_motion_in_mm() {
     // ~0.03 px per pair and ~0.03 px rms random per pair and component. Over 4 pairs, in px
     // of the local scale: a mean bias under 0.12 px; per vector that bias plus 2.15 σ of
     // 0.06 px (90th percentile of a 2-D normal), under 0.3 px. Mapping the pixel sum through
-    // W instead of summing mm would be off by the map's curvature (≈ 0.02 px here, hidden),
-    // a missing y flip by 2 × 2.4 mm, a uniform scale instead of the map by up to 10 %.
+    // W instead of summing mm would be off by the map's curvature (≈ 0.015 px here, under the
+    // noise; 0.055 mm after 6 larger steps in the exact test above),
+    // a missing y flip by 2 × 2.4 mm, a uniform scale instead of the map by up to 25 %.
     let eul_ok = |k: usize| missing[k] == 0.0;
     let all = |_: usize| true;
-    let cases: [(&str, Vec<f32>, Vec<f32>, &dyn Fn(usize) -> bool); 2] = [
+    let cases: [Case; 2] = [
         ("eulerian", get("u_eul"), get("v_eul"), &eul_ok),
         ("lagrangian", get("u_lag"), get("v_lag"), &all),
     ];
@@ -462,8 +497,7 @@ fn as_taken_series_measures_a_board_simple_shear() {
         eprintln!("{name}: median {got:.5} over {count} vectors, exact {want:.5}");
         // Gradient noise per vector: ~0.03 px per pair over a 16 px step, accumulated over
         // 4 pairs, ≈ 0.004 at one vector; the median of hundreds is far closer. A map with
-        // the y flip wrong would give −Nγ, a uniform scale instead of the map a spread of
-        // ±10 % across the view (the median stays within 2 %).
+        // the y flip wrong would give −Nγ (bound: 2 % of Nγ).
         assert!(count > 100, "{name}: {count}");
         assert!(
             (got - want).abs() < 0.02 * pairs * gamma,

@@ -9,6 +9,9 @@ and axes that docs/formats.md promises. Not run by CI; needs xarray and netCDF4 
         -o $D/rect.nc --window 64 --step 32 --calib $D/cal.toml --rectify
     $B piv tests/data/calibration/bouguet_left01.jpg tests/data/calibration/bouguet_left02.jpg \\
         -o $D/source.nc --window 64 --step 32 --calib $D/cal.toml --dt 2 --derivatives
+    printf '[images]\\nlist = ["%s", "%s", "%s"]\\n[calibration]\\nfile = "cal.toml"\\n[piv]\\nwindow = 64\\nstep = 32\\n[output]\\ncumulative = true\\n' \\
+        $PWD/tests/data/calibration/bouguet_left0{1,2,1}.jpg > $D/series.toml
+    $B run $D/series.toml        # the series of frames as taken: $D/results/series.nc
     /work/venv-check/bin/python tools/check_calibrated.py $D
 
 The board photographs are not a particle pair: the displacements mean nothing, only units,
@@ -68,10 +71,36 @@ def source(path):
     check("source: delta_t", ds.attrs.get("delta_t") == 2.0)
 
 
+def series(path):
+    """A cumulative series of frames correlated as taken: totals in mm, board axes."""
+    ds = xr.open_dataset(path)
+    check("series: time dimension", ds.u_eul.dims == ("t", "y", "x"), ds.u_eul.dims)
+    check("series: x_world, y_world are coordinates",
+          "x_world" in ds.coords and "y_world" in ds.coords, list(ds.coords))
+    for name in ["u", "v", "u_eul", "v_eul", "u_lag", "v_lag", "path_length"]:
+        check(f"series: {name} units mm", ds[name].attrs.get("units") == "mm", ds[name].attrs)
+    check("series: v_eul along board y (up)", "board y (up)" in ds.v_eul.attrs["long_name"])
+    check("series: omega counterclockwise",
+          "counterclockwise" in ds.eul_omega.attrs["long_name"], ds.eul_omega.attrs)
+    check("series: rotation counterclockwise",
+          "counterclockwise" in ds.rotation.attrs["long_name"], ds.rotation.attrs)
+    # The Eulerian total is the sum of the mm increments where none was missing.
+    ok = ds.eul_missing[-1] == 0
+    total = ds.u.sum("t").where(ok)
+    err = float(np.nanmax(np.abs(total - ds.u_eul[-1].where(ok))))
+    check("series: u_eul is the sum of the mm increments", err < 1e-3, f"{err:.2e} mm")
+    # A point followed to the end has a path at least as long as its displacement.
+    d = np.hypot(ds.u_lag[-1], ds.v_lag[-1])
+    short = int(((ds.path_length[-1] + 1e-4) < d).sum())
+    check("series: path_length ≥ |displacement|", short == 0, f"{short} shorter")
+
+
 def main():
     d = Path(sys.argv[1] if len(sys.argv) > 1 else "/tmp/tecpiv-calibrated")
     rectified(d / "rect.nc")
     source(d / "source.nc")
+    if (d / "results" / "series.nc").exists():
+        series(d / "results" / "series.nc")
     print(f"{len(FAILED)} failed" if FAILED else "all checks passed")
     sys.exit(1 if FAILED else 0)
 
