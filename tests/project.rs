@@ -167,6 +167,72 @@ fn derivative_scheme_reaches_the_settings() {
     assert!(e.contains("fourth_order"), "{e}");
 }
 
+/// `[derivatives] scheme` reaches the per-pair derivatives and the series' strain: the series
+/// equals one made from the per-pair files with that scheme, and differs from second order.
+#[test]
+fn derivative_scheme_reaches_the_pairs_and_the_series() {
+    use tecpiv::cumulative::{write_cumulative_series, SeriesOptions};
+    use tecpiv::derivatives::Scheme;
+    let dir = tempfile::tempdir().unwrap();
+    write_frames(dir.path(), 4, 160, (0.8, -0.45));
+    let run = |name: &str, scheme: &str| {
+        let project = dir.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &project,
+            format!(
+                "[images]\nglob = \"frames/*.tif\"\n[piv]\nwindow = 32\nstep = 8\n\
+                 [derivatives]\nscheme = \"{scheme}\"\n\
+                 [output]\ndirectory = \"{name}\"\ncumulative = true\n"
+            ),
+        )
+        .unwrap();
+        let out = bin()
+            .args(["run", "--backend", "cpu", "--threads", "1"])
+            .arg(&project)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        let out = dir.path().join(name);
+        let pairs: Vec<_> = (0..3)
+            .map(|a| {
+                tecpiv::output::read_field(&out.join(format!("pairs/pair_{a:05}_{:05}.nc", a + 1)))
+                    .unwrap()
+            })
+            .collect();
+        let series = tecpiv::output::read_series(&out.join("series.nc")).unwrap();
+        (pairs, series)
+    };
+    let (second_pairs, second) = run("second", "second_order");
+    let (fourth_pairs, fourth) = run("fourth", "fourth_order");
+    // The per-pair derivatives: the same displacements, other stencils.
+    assert_eq!(second_pairs[0].u, fourth_pairs[0].u);
+    let exx = |f: &tecpiv::field::VectorField| f.extra("exx").unwrap().values.clone();
+    assert_ne!(exx(&second_pairs[0]), exx(&fourth_pairs[0]));
+    let mut again = tecpiv::field::VectorField::clone(&fourth_pairs[0]);
+    again.extra.clear();
+    tecpiv::derivatives::compute_with(&mut again, None, None, Scheme::FourthOrder).unwrap();
+    assert_eq!(exx(&again), exx(&fourth_pairs[0]));
+    // The series' strain.
+    let path = dir.path().join("again.nc");
+    let options = SeriesOptions {
+        derivatives: Scheme::FourthOrder,
+        ..SeriesOptions::default()
+    };
+    let times: Vec<f64> = (1..4).map(f64::from).collect();
+    write_cumulative_series(&path, fourth_pairs.into_iter().map(Ok), &times, &options).unwrap();
+    let again = tecpiv::output::read_series(&path).unwrap();
+    for name in ["eul_exx", "eul_exy", "f_xy"] {
+        // Bits, so that NaN (points that left the field) compares equal to itself.
+        let last = |s: &tecpiv::output::Series| -> Vec<u32> {
+            let e = s.fields[2].extra(name).unwrap();
+            e.values.iter().map(|x| x.to_bits()).collect()
+        };
+        assert_eq!(last(&again), last(&fourth), "{name}");
+        assert_ne!(last(&second), last(&fourth), "{name}");
+    }
+}
+
 #[test]
 fn minimal_project_resolves_paths_and_defaults() {
     let p = parse(MINIMAL).unwrap();
