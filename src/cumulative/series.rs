@@ -150,7 +150,8 @@ impl LinearMap {
         let not_linear = || {
             Error::Mismatch(format!(
                 "the increments are in {} on a grid that is not a uniform scale of the pixel \
-                 grid (frames not rectified): cumulative sums need rectified frames",
+                 grid (frames not rectified): cumulative sums need rectified frames, or the \
+                 calibration that mapped them (SeriesOptions::calibration)",
                 p.unit
             ))
         };
