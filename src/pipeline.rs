@@ -216,7 +216,7 @@ impl Pipeline {
         };
         cal.to_physical_in(field, space)?;
         if let Some(d) = &self.settings.post.derivatives {
-            physical::physical_derivatives(field, d.dt)?;
+            physical::physical_derivatives_with(field, d.dt, d.scheme)?;
             report.derivatives = crate::derivatives::NAMES.to_vec();
         }
         Ok(())
