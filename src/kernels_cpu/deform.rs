@@ -920,6 +920,34 @@ mod tests {
         }
     }
 
+    /// Row `y` pixel by pixel into `slow`, and (with AVX2) every block of it that can be done
+    /// in registers, which must give the same bits; returns how many blocks were.
+    fn row_both<const I: u32>(
+        p: &DeformParams,
+        data: &[f32],
+        pu: &[f32],
+        pv: &[f32],
+        y: f32,
+        slow: &mut [f32],
+    ) -> usize {
+        deform_pixels::<I>(p, data, pu, pv, y, 0, slow);
+        let mut blocks = 0;
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut fast = [0.0f32; 8];
+            for x0 in (0..slow.len() - 7).step_by(8) {
+                // SAFETY: AVX2 is present; `data` holds the whole frame.
+                let done =
+                    unsafe { avx2::block::<I>(p, data, &pu[x0..], &pv[x0..], x0, y, &mut fast) };
+                if done {
+                    blocks += 1;
+                    assert_eq!(fast, slow[x0..x0 + 8], "interp {I}, row {y}, block at {x0}");
+                }
+            }
+        }
+        blocks
+    }
+
     /// The eight-pixel blocks give the bits of the pixel-by-pixel row, for a smooth predictor
     /// (nearly every block in registers) and a rough one (many blocks one pixel at a time).
     #[test]
@@ -961,81 +989,19 @@ mod tests {
                 let mut out = vec![0.0; w * h];
                 run(&p, data, &u, &v, &mut out);
                 // The same rows, pixel by pixel, from the per-row predictor of `run`.
-                let mut fast = vec![0.0; w * h];
                 let mut slow = vec![0.0; w * h];
                 let mut blocks = 0;
+                let both = match interp {
+                    INTERP_BILINEAR => row_both::<INTERP_BILINEAR>,
+                    INTERP_BICUBIC => row_both::<INTERP_BICUBIC>,
+                    INTERP_BSPLINE5 => row_both::<INTERP_BSPLINE5>,
+                    _ => row_both::<INTERP_BSPLINE>,
+                };
                 for y in 0..h {
                     let (pu, pv): (Vec<f32>, Vec<f32>) = (0..w)
                         .map(|x| predictor_at(&p, &u, &v, x as f32, y as f32))
                         .unzip();
-                    let (rf, rs) = (&mut fast[y * w..][..w], &mut slow[y * w..][..w]);
-                    let row = |out: &mut [f32]| match interp {
-                        INTERP_BILINEAR => {
-                            deform_pixels::<INTERP_BILINEAR>(&p, data, &pu, &pv, y as f32, 0, out)
-                        }
-                        INTERP_BICUBIC => {
-                            deform_pixels::<INTERP_BICUBIC>(&p, data, &pu, &pv, y as f32, 0, out)
-                        }
-                        INTERP_BSPLINE5 => {
-                            deform_pixels::<INTERP_BSPLINE5>(&p, data, &pu, &pv, y as f32, 0, out)
-                        }
-                        _ => deform_pixels::<INTERP_BSPLINE>(&p, data, &pu, &pv, y as f32, 0, out),
-                    };
-                    row(rs);
-                    #[cfg(target_arch = "x86_64")]
-                    if std::arch::is_x86_feature_detected!("avx2") {
-                        for x0 in (0..w - 7).step_by(8) {
-                            // SAFETY: AVX2 is present; `data` holds the whole frame.
-                            let done = unsafe {
-                                match interp {
-                                    INTERP_BILINEAR => avx2::block::<INTERP_BILINEAR>(
-                                        &p,
-                                        data,
-                                        &pu[x0..],
-                                        &pv[x0..],
-                                        x0,
-                                        y as f32,
-                                        &mut rf[x0..x0 + 8],
-                                    ),
-                                    INTERP_BICUBIC => avx2::block::<INTERP_BICUBIC>(
-                                        &p,
-                                        data,
-                                        &pu[x0..],
-                                        &pv[x0..],
-                                        x0,
-                                        y as f32,
-                                        &mut rf[x0..x0 + 8],
-                                    ),
-                                    INTERP_BSPLINE5 => avx2::block::<INTERP_BSPLINE5>(
-                                        &p,
-                                        data,
-                                        &pu[x0..],
-                                        &pv[x0..],
-                                        x0,
-                                        y as f32,
-                                        &mut rf[x0..x0 + 8],
-                                    ),
-                                    _ => avx2::block::<INTERP_BSPLINE>(
-                                        &p,
-                                        data,
-                                        &pu[x0..],
-                                        &pv[x0..],
-                                        x0,
-                                        y as f32,
-                                        &mut rf[x0..x0 + 8],
-                                    ),
-                                }
-                            };
-                            if done {
-                                blocks += 1;
-                                assert_eq!(
-                                    &rf[x0..x0 + 8],
-                                    &rs[x0..x0 + 8],
-                                    "interp {interp}, row {y}, block at {x0}"
-                                );
-                            }
-                        }
-                    }
+                    blocks += both(&p, data, &pu, &pv, y as f32, &mut slow[y * w..][..w]);
                 }
                 // `run` (its predictor interpolated by axis, so positions differ by rounding)
                 // agrees to the rounding times this rough frame's gradients.
