@@ -140,21 +140,31 @@ pub fn sample(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
     }
 }
 
-/// [`sample_as`] for the six taps of the quintic B-spline.
+/// The N × N taps around (x, y) (N/2 − 1 before the sample position) with the weights of
+/// `weights`, summed along y per column, then across the columns. Taps outside the frame take
+/// the edge value; samples whose taps are all inside read the image without clamping.
 #[inline(always)]
-fn sample6(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
+fn spline_sample<const N: usize>(
+    p: &DeformParams,
+    image: &[f32],
+    x: f32,
+    y: f32,
+    weights: fn(f32) -> [f32; N],
+) -> f32 {
     let (w, h) = (p.width as i64, p.height as i64);
+    let before = (N / 2 - 1) as i64;
     let (i, tx) = split(x);
     let (j, ty) = split(y);
-    let (wx, wy) = (bspline5_weights(tx), bspline5_weights(ty));
-    let mut acc = [0.0f32; 6];
-    if i >= 2 && j >= 2 && i + 3 < w && j + 3 < h {
-        let o = ((j - 2) * w + i - 2) as usize;
+    let (wx, wy) = (weights(tx), weights(ty));
+    let mut acc = [0.0f32; N];
+    let after = N as i64 - before;
+    if i >= before && j >= before && i + after <= w && j + after <= h {
+        let o = ((j - before) * w + i - before) as usize;
         let w = w as usize;
-        let taps = &image[o..o + 5 * w + 6];
+        let taps = &image[o..o + (N - 1) * w + N];
         for (b, &wyb) in wy.iter().enumerate() {
-            let r: &[f32; 6] = taps[b * w..b * w + 6].try_into().unwrap();
-            for a in 0..6 {
+            let r: &[f32; N] = taps[b * w..b * w + N].try_into().unwrap();
+            for a in 0..N {
                 acc[a] += wyb * r[a];
             }
         }
@@ -164,12 +174,12 @@ fn sample6(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
         };
         for (b, &wyb) in wy.iter().enumerate() {
             for (a, acc) in acc.iter_mut().enumerate() {
-                *acc += wyb * at(a as i64 - 2, b as i64 - 2);
+                *acc += wyb * at(a as i64 - before, b as i64 - before);
             }
         }
     }
     let mut sum = wx[0] * acc[0];
-    for a in 1..6 {
+    for a in 1..N {
         sum += wx[a] * acc[a];
     }
     sum
@@ -178,50 +188,27 @@ fn sample6(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
 /// [`sample`] for one interpolation, fixed at compile time so that row loops carry no branch.
 #[inline(always)]
 fn sample_as<const INTERP: u32>(p: &DeformParams, image: &[f32], x: f32, y: f32) -> f32 {
-    if INTERP == INTERP_BSPLINE5 {
-        return sample6(p, image, x, y);
+    match INTERP {
+        INTERP_BILINEAR => {}
+        INTERP_BICUBIC => return spline_sample(p, image, x, y, keys_weights),
+        INTERP_BSPLINE5 => return spline_sample(p, image, x, y, bspline5_weights),
+        _ => return spline_sample(p, image, x, y, bspline_weights),
     }
     let (w, h) = (p.width as i64, p.height as i64);
     let (i, tx) = split(x);
     let (j, ty) = split(y);
     let at =
         |a: i64, b: i64| image[((j + b).clamp(0, h - 1) * w + (i + a).clamp(0, w - 1)) as usize];
-    if INTERP == INTERP_BILINEAR {
-        let rows: [[f32; 2]; 2] = if i >= 0 && j >= 0 && i + 1 < w && j + 1 < h {
-            let o = (j * w + i) as usize;
-            let (w, image) = (w as usize, &image[o..]);
-            [[image[0], image[1]], [image[w], image[w + 1]]]
-        } else {
-            [[at(0, 0), at(1, 0)], [at(0, 1), at(1, 1)]]
-        };
-        let top = rows[0][0] * (1.0 - tx) + rows[0][1] * tx;
-        let bottom = rows[1][0] * (1.0 - tx) + rows[1][1] * tx;
-        return top * (1.0 - ty) + bottom * ty;
-    }
-    let (wx, wy) = if INTERP == INTERP_BICUBIC {
-        (keys_weights(tx), keys_weights(ty))
+    let rows: [[f32; 2]; 2] = if i >= 0 && j >= 0 && i + 1 < w && j + 1 < h {
+        let o = (j * w + i) as usize;
+        let (w, image) = (w as usize, &image[o..]);
+        [[image[0], image[1]], [image[w], image[w + 1]]]
     } else {
-        (bspline_weights(tx), bspline_weights(ty))
+        [[at(0, 0), at(1, 0)], [at(0, 1), at(1, 1)]]
     };
-    let mut acc = [0.0f32; 4];
-    if i >= 1 && j >= 1 && i + 2 < w && j + 2 < h {
-        let o = ((j - 1) * w + i - 1) as usize;
-        let w = w as usize;
-        let taps = &image[o..o + 3 * w + 4];
-        for (b, &wyb) in wy.iter().enumerate() {
-            let r: &[f32; 4] = taps[b * w..b * w + 4].try_into().unwrap();
-            for a in 0..4 {
-                acc[a] += wyb * r[a];
-            }
-        }
-    } else {
-        for (b, &wyb) in wy.iter().enumerate() {
-            for (a, acc) in acc.iter_mut().enumerate() {
-                *acc += wyb * at(a as i64 - 1, b as i64 - 1);
-            }
-        }
-    }
-    wx[0] * acc[0] + wx[1] * acc[1] + wx[2] * acc[2] + wx[3] * acc[3]
+    let top = rows[0][0] * (1.0 - tx) + rows[0][1] * tx;
+    let bottom = rows[1][0] * (1.0 - tx) + rows[1][1] * tx;
+    top * (1.0 - ty) + bottom * ty
 }
 
 /// One invocation's work: output pixel (x, y).
@@ -949,7 +936,7 @@ mod tests {
     }
 
     /// The eight-pixel blocks give the bits of the pixel-by-pixel row, for a smooth predictor
-    /// (nearly every block in registers) and a rough one (many blocks one pixel at a time).
+    /// and a rougher one (a one-pixel wiggle between neighbouring vectors).
     #[test]
     fn the_vector_blocks_equal_the_scalar_row_to_the_bit() {
         let (w, h) = (203, 61);
