@@ -9,7 +9,6 @@ use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use tecpiv::image::Image;
 use tecpiv::image_io::{write_image, BitDepth};
 use tecpiv::synth::{render_series, Flow, ParticleSettings};
 
@@ -494,108 +493,23 @@ fn board_view() -> tecpiv::calibration::homography::Homography {
     tecpiv::calibration::homography::Homography([a, b, c, d, e, f, g, h, 1.0])
 }
 
-/// The 9×6 chessboard of 30 mm squares (inner corners at X = 30i, Y = 30j), white paper one
-/// square around, grey beyond, seen through `h` with 3×3 samples per pixel.
-fn render_board(h: &tecpiv::calibration::homography::Homography, w: usize, ht: usize) -> Image {
-    let inv = h.inverse().unwrap();
-    let mut data = Vec::with_capacity(w * ht);
-    for y in 0..ht {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for s in 0..9 {
-                let p = [
-                    x as f64 + (s % 3) as f64 / 3.0 - 1.0 / 3.0,
-                    y as f64 + (s / 3) as f64 / 3.0 - 1.0 / 3.0,
-                ];
-                acc += board_common::shade(inv.apply(p));
-            }
-            data.push((acc / 9.0) as f32);
-        }
-    }
-    Image::from_vec(w, ht, data).unwrap()
-}
-
-/// A calibration from `tecpiv`'s own fit of a rendered board (homography, rectified over the
-/// board), saved to `path`.
-fn board_calibration(path: &Path, w: usize, h: usize) -> tecpiv::calibration::Calibration {
-    use tecpiv::calibration::{calibrate_images, Board, CalibrateOptions, Extent, Method};
-    let mut opts = CalibrateOptions::new(Board::chessboard("9x6", 30.0).unwrap());
-    opts.method = Some(Method::Homography);
-    opts.extent = Extent::Board;
-    let img = render_board(&board_view(), w, h);
-    let cal = calibrate_images(&[(PathBuf::from("board.png"), img)], &opts)
-        .unwrap()
-        .calibration;
-    cal.save(path).unwrap();
-    cal
-}
-
-/// Frames `dir/frames/f<i>.tif` of particles on the board plane moving by `shift` mm per
-/// frame, drawn where the calibration's own map puts their board points in the camera image.
-fn write_board_frames(
-    dir: &Path,
-    cal: &tecpiv::calibration::Calibration,
-    shift: [f64; 2],
-    n: usize,
-) {
-    use tecpiv::synth::{splat_particles, Particle};
-    let frames = dir.join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
-    let (w, h) = (cal.image_width, cal.image_height);
-    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
-    let mut uniform = move || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
-    // Seeded over the image and a margin that the motion brings in.
-    let margin = 20.0;
-    let count = (0.03 * (w as f64 + 2.0 * margin) * (h as f64 + 2.0 * margin)) as usize;
-    let seeds: Vec<([f64; 2], f32, f32)> = (0..count)
-        .filter_map(|_| {
-            let p = [
-                uniform() * (w as f64 + 2.0 * margin) - margin,
-                uniform() * (h as f64 + 2.0 * margin) - margin,
-            ];
-            let (sigma, peak) = (0.65 + 0.2 * uniform(), 90.0 + 60.0 * uniform());
-            let world = cal.model.to_world(p)?;
-            Some((world, sigma as f32, peak as f32))
-        })
-        .collect();
-    for i in 0..n {
-        let moved: Vec<Particle> = seeds
-            .iter()
-            .map(|&(world, sigma, peak)| {
-                let t = i as f64;
-                let q = cal
-                    .model
-                    .to_image([world[0] + t * shift[0], world[1] + t * shift[1]]);
-                Particle {
-                    x: q[0],
-                    y: q[1],
-                    sigma,
-                    peak,
-                }
-            })
-            .collect();
-        let img = splat_particles(w, h, &moved);
-        let data = img.data.iter().map(|v| v.clamp(0.0, 255.0)).collect();
-        let img = Image::from_vec(w, h, data).unwrap();
-        write_image(&frames.join(format!("f{i:03}.tif")), &img, BitDepth::U8).unwrap();
-    }
-}
-
 #[test]
 fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
     use tecpiv::field::{Space, Status};
     let dir = tempfile::tempdir().unwrap();
-    let cal = board_calibration(&dir.path().join("cal.toml"), 420, 310);
+    let cal =
+        board_common::board_calibration(&dir.path().join("cal.toml"), &board_view(), 420, 310);
     let s = cal.output.mm_per_px;
     // (1.25, 0.83) px per pair in the rectified frames; y up: the particles rise.
     let shift = [0.75 * s / 0.6, 0.5 * s / 0.6];
     let n = 5;
-    write_board_frames(dir.path(), &cal, shift, n);
+    board_common::write_board_frames(
+        dir.path(),
+        &cal,
+        &|w, t| [w[0] + t * shift[0], w[1] + t * shift[1]],
+        n,
+        0x9E37_79B9_7F4A_7C15,
+    );
     let project = dir.path().join("cal_series.toml");
     std::fs::write(
         &project,

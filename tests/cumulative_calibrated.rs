@@ -4,7 +4,7 @@
 
 mod board_common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use tecpiv::calibration::homography::Homography;
 use tecpiv::calibration::physical::PixelSpace;
@@ -12,8 +12,6 @@ use tecpiv::calibration::Calibration;
 use tecpiv::cumulative::{Cumulative, SeriesOptions};
 use tecpiv::field::{Space, Status, VectorField};
 use tecpiv::grid::{Grid, GridSpec};
-use tecpiv::image::Image;
-use tecpiv::image_io::{write_image, BitDepth};
 
 const WIDTH: usize = 420;
 const HEIGHT: usize = 330;
@@ -22,40 +20,6 @@ const HEIGHT: usize = 330;
 /// varies from 0.81 to 1.31 px/mm over the vectors of a 32 px grid.
 fn board_view() -> Homography {
     Homography([1.2, 0.1, 60.0, 0.05, -1.2, 250.0, 6e-4, -3e-4, 1.0])
-}
-
-/// The board of `board_common` seen through `h`, 3×3 samples per pixel.
-fn render_board(h: &Homography, w: usize, ht: usize) -> Image {
-    let inv = h.inverse().unwrap();
-    let mut data = Vec::with_capacity(w * ht);
-    for y in 0..ht {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for s in 0..9 {
-                let p = [
-                    x as f64 + (s % 3) as f64 / 3.0 - 1.0 / 3.0,
-                    y as f64 + (s / 3) as f64 / 3.0 - 1.0 / 3.0,
-                ];
-                acc += board_common::shade(inv.apply(p));
-            }
-            data.push((acc / 9.0) as f32);
-        }
-    }
-    Image::from_vec(w, ht, data).unwrap()
-}
-
-/// `tecpiv`'s own homography calibration of the rendered board, saved to `path`.
-fn board_calibration(path: &Path) -> Calibration {
-    use tecpiv::calibration::{calibrate_images, Board, CalibrateOptions, Extent, Method};
-    let mut opts = CalibrateOptions::new(Board::chessboard("9x6", 30.0).unwrap());
-    opts.method = Some(Method::Homography);
-    opts.extent = Extent::Board;
-    let img = render_board(&board_view(), WIDTH, HEIGHT);
-    let cal = calibrate_images(&[(PathBuf::from("board.png"), img)], &opts)
-        .unwrap()
-        .calibration;
-    cal.save(path).unwrap();
-    cal
 }
 
 /// The increment of a board motion `d(X)` (mm) on a grid over the source images, as the pair
@@ -120,7 +84,8 @@ fn board_positions(f: &VectorField) -> (Vec<f64>, Vec<f64>) {
 #[test]
 fn homogeneous_board_motions_give_their_analytic_cumulative_fields() {
     let dir = tempfile::tempdir().unwrap();
-    let cal = board_calibration(&dir.path().join("cal.toml"));
+    let cal =
+        board_common::board_calibration(&dir.path().join("cal.toml"), &board_view(), WIDTH, HEIGHT);
     let grid = Grid::new(&GridSpec::square(32, 16), WIDTH, HEIGHT).unwrap();
     let options = SeriesOptions {
         calibration: Some(cal.clone()),
@@ -264,57 +229,6 @@ fn homogeneous_board_motions_give_their_analytic_cumulative_fields() {
     assert!(err.contains("not made with this calibration"), "{err}");
 }
 
-/// Frames `dir/frames/f<i>.tif` of particles on the board plane, particle p at frame i at
-/// `motion(p, i)` (board mm), drawn where the calibration's map puts it in the camera image.
-fn write_board_frames(
-    dir: &Path,
-    cal: &Calibration,
-    motion: &dyn Fn([f64; 2], f64) -> [f64; 2],
-    n: usize,
-) {
-    use tecpiv::synth::{splat_particles, Particle};
-    let frames = dir.join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
-    let (w, h) = (cal.image_width, cal.image_height);
-    let mut rng = 0x2545_F491_4F6C_DD1Du64;
-    let mut uniform = move || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let margin = 20.0;
-    let count = (0.03 * (w as f64 + 2.0 * margin) * (h as f64 + 2.0 * margin)) as usize;
-    let seeds: Vec<([f64; 2], f32, f32)> = (0..count)
-        .filter_map(|_| {
-            let p = [
-                uniform() * (w as f64 + 2.0 * margin) - margin,
-                uniform() * (h as f64 + 2.0 * margin) - margin,
-            ];
-            let (sigma, peak) = (0.65 + 0.2 * uniform(), 90.0 + 60.0 * uniform());
-            Some((cal.model.to_world(p)?, sigma as f32, peak as f32))
-        })
-        .collect();
-    for i in 0..n {
-        let moved: Vec<Particle> = seeds
-            .iter()
-            .map(|&(world, sigma, peak)| {
-                let q = cal.model.to_image(motion(world, i as f64));
-                Particle {
-                    x: q[0],
-                    y: q[1],
-                    sigma,
-                    peak,
-                }
-            })
-            .collect();
-        let img = splat_particles(w, h, &moved);
-        let data = img.data.iter().map(|v| v.clamp(0.0, 255.0)).collect();
-        let img = Image::from_vec(w, h, data).unwrap();
-        write_image(&frames.join(format!("f{i:03}.tif")), &img, BitDepth::U8).unwrap();
-    }
-}
-
 /// Runs `tecpiv run` on a project of the frames in `dir` correlated as taken and reads the
 /// series back.
 fn run_series(dir: &Path) -> tecpiv::output::Series {
@@ -355,15 +269,17 @@ fn mm_per_px(cal: &Calibration, grid: &Grid) -> Vec<f64> {
 #[test]
 fn as_taken_series_accumulates_the_board_motion_in_mm() {
     let dir = tempfile::tempdir().unwrap();
-    let cal = board_calibration(&dir.path().join("cal.toml"));
+    let cal =
+        board_common::board_calibration(&dir.path().join("cal.toml"), &board_view(), WIDTH, HEIGHT);
     // About (1.1, 0.7) px per pair; y up: the particles rise.
     let shift = [0.93, 0.61];
     let n = 5;
-    write_board_frames(
+    board_common::write_board_frames(
         dir.path(),
         &cal,
         &|w, t| [w[0] + t * shift[0], w[1] + t * shift[1]],
         n,
+        0x2545_F491_4F6C_DD1D,
     );
     let series = run_series(dir.path());
     assert_eq!(series.fields.len(), n - 1);
@@ -461,14 +377,16 @@ fn as_taken_series_accumulates_the_board_motion_in_mm() {
 #[test]
 fn as_taken_series_measures_a_board_simple_shear() {
     let dir = tempfile::tempdir().unwrap();
-    let cal = board_calibration(&dir.path().join("cal.toml"));
+    let cal =
+        board_common::board_calibration(&dir.path().join("cal.toml"), &board_view(), WIDTH, HEIGHT);
     let gamma = 0.008;
     let n = 5;
-    write_board_frames(
+    board_common::write_board_frames(
         dir.path(),
         &cal,
         &|w, t| [w[0] + t * gamma * (w[1] - 75.0), w[1]],
         n,
+        0x2545_F491_4F6C_DD1D,
     );
     let series = run_series(dir.path());
     let last = &series.fields[n - 2];
