@@ -1,6 +1,6 @@
 // Resamples a frame along a displacement predictor given on the vector grid:
-// out(x) = image(x + factor · d(x)), d bilinear between the grid's vectors and constant beyond
-// the outermost ones, the image sampled bilinearly, by Keys' bicubic convolution (a = −½) or by
+// out(x) = image(x + factor · d(x)), d bilinear between the grid's vectors and extrapolated
+// linearly beyond the outermost ones, the image sampled bilinearly, by Keys' bicubic convolution (a = −½) or by
 // a cubic or quintic B-spline (the image buffer then holds B-spline coefficients). Samples
 // outside the frame take the edge value (twin: src/kernels_cpu/deform.rs). One invocation per
 // pixel.
@@ -33,15 +33,16 @@ const INTERP_BSPLINE5: u32 = 3u;
 fn predictor_at(x: f32, y: f32) -> vec2<f32> {
     let nx = params.grid_nx;
     let ny = params.grid_ny;
-    let gx = clamp((x - params.grid_x0) / params.grid_dx, 0.0, f32(nx - 1u));
-    let gy = clamp((y - params.grid_y0) / params.grid_dy, 0.0, f32(ny - 1u));
-    // saturating_sub(2) of the twin: 0 for grids of fewer than two vectors.
-    let i0 = min(u32(gx), max(nx, 2u) - 2u);
-    let j0 = min(u32(gy), max(ny, 2u) - 2u);
+    let gx = (x - params.grid_x0) / params.grid_dx;
+    let gy = (y - params.grid_y0) / params.grid_dy;
+    // The outermost cell beyond the outermost vectors (fraction below 0 or above 1); a single
+    // vector along an axis is the value along all of it.
+    let i0 = min(u32(max(gx, 0.0)), max(nx, 2u) - 2u);
+    let j0 = min(u32(max(gy, 0.0)), max(ny, 2u) - 2u);
     let i1 = min(i0 + 1u, nx - 1u);
     let j1 = min(j0 + 1u, ny - 1u);
-    let fx = gx - f32(i0);
-    let fy = gy - f32(j0);
+    let fx = select(gx - f32(i0), 0.0, nx < 2u);
+    let fy = select(gy - f32(j0), 0.0, ny < 2u);
     let u_top = grid_u[j0 * nx + i0] * (1.0 - fx) + grid_u[j0 * nx + i1] * fx;
     let u_bottom = grid_u[j1 * nx + i0] * (1.0 - fx) + grid_u[j1 * nx + i1] * fx;
     let v_top = grid_v[j0 * nx + i0] * (1.0 - fx) + grid_v[j0 * nx + i1] * fx;

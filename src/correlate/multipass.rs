@@ -372,7 +372,8 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
 }
 
 /// The predictor (every vector usable) at the vectors of `grid`: Keys' bicubic interpolation
-/// between its vectors (bilinear in its outermost cells), constant beyond them. The frames are
+/// between its vectors (bilinear in its outermost cells), beyond them the kernel's linear
+/// extrapolation. The frames are
 /// then deformed along this finer grid: the kernel's bilinear interpolation straight from a
 /// coarser predictor grid would leave its chord error on a curved profile — nothing at its
 /// nodes, most halfway — for the pass to measure, and a window responds to only part of such a
@@ -382,13 +383,23 @@ fn on_grid(predictor: &VectorField, grid: &Grid) -> Result<VectorField> {
         return Ok(predictor.clone());
     }
     let sampler = Sampler::new(predictor)?;
+    let g = &predictor.grid;
+    let kernel = deform_params(
+        predictor,
+        g.image_width,
+        g.image_height,
+        1.0,
+        Interpolation::Bilinear,
+    );
     let mut out = VectorField::zeros(*grid);
     for k in 0..grid.len() {
-        let (x, y) = sampler.clamp(grid.x(k % grid.nx), grid.y(k / grid.nx));
-        if let Sample::Value(u, v) = sampler.sample(x, y, SampleInterpolation::Bicubic) {
-            out.u[k] = u as f32;
-            out.v[k] = v as f32;
-        }
+        let (x, y) = (grid.x(k % grid.nx), grid.y(k / grid.nx));
+        let (u, v) = match sampler.sample(x, y, SampleInterpolation::Bicubic) {
+            Sample::Value(u, v) => (u as f32, v as f32),
+            _ => deform::predictor_at(&kernel, &predictor.u, &predictor.v, x as f32, y as f32),
+        };
+        out.u[k] = u;
+        out.v[k] = v;
         out.status[k] = Status::Valid;
     }
     Ok(out)

@@ -1,6 +1,8 @@
 //! Twin of `shaders/deform.wgsl`: resamples a frame along a displacement predictor given on the
 //! vector grid, out(x) = image(x + factor·d(x)), with d interpolated bilinearly between the grid's
-//! vectors (held constant beyond the outermost ones) and the image sampled bilinearly, by Keys'
+//! vectors (extrapolated linearly from the outermost cells out to the frame's edges: held
+//! constant, it would leave the pixels between the outermost vectors and the edge deformed by
+//! the wrong displacement wherever the flow has a gradient) and the image sampled bilinearly, by Keys'
 //! bicubic convolution, or by a cubic or quintic B-spline (the image buffer then holds B-spline
 //! coefficients, see [`bspline_coefficients`] and [`bspline5_coefficients`]). Samples outside
 //! the frame take the edge value.
@@ -39,16 +41,20 @@ pub struct DeformParams {
 }
 
 /// Cell of a position along one grid axis of `n` vectors: the two neighbouring vectors and the
-/// fraction between them, clamped to the outermost ones (the predictor is constant beyond).
+/// fraction between them, the outermost cell's beyond the outermost vectors (the fraction is
+/// then below 0 or above 1: linear extrapolation); a single vector is the value everywhere.
 #[inline]
 fn grid_cell(pos: f32, origin: f32, step: f32, n: usize) -> (usize, usize, f32) {
-    let g = ((pos - origin) / step).clamp(0.0, (n - 1) as f32);
-    let i0 = (g as usize).min(n.saturating_sub(2));
-    let i1 = (i0 + 1).min(n - 1);
-    (i0, i1, g - i0 as f32)
+    if n < 2 {
+        return (0, 0, 0.0);
+    }
+    let g = (pos - origin) / step;
+    let i0 = (g.max(0.0) as usize).min(n - 2);
+    (i0, i0 + 1, g - i0 as f32)
 }
 
-/// The predictor at pixel position (x, y): bilinear between grid vectors, clamped at the edges.
+/// The predictor at pixel position (x, y): bilinear between grid vectors, extrapolated linearly
+/// beyond the outermost ones.
 #[inline]
 pub fn predictor_at(
     p: &DeformParams,
@@ -1008,7 +1014,7 @@ mod tests {
     }
 
     #[test]
-    fn predictor_is_bilinear_between_vectors_and_constant_beyond() {
+    fn predictor_is_bilinear_between_vectors_and_linear_beyond() {
         let p = DeformParams {
             grid_nx: 3,
             grid_ny: 2,
@@ -1018,10 +1024,30 @@ mod tests {
             grid_dy: 4.0,
             ..params(64, 64, INTERP_BILINEAR)
         };
+        // u = (x − 10) + (y − 20)/4 at the vectors: a plane, which bilinear interpolation
+        // and linear extrapolation give back everywhere.
         let u = [0.0, 8.0, 16.0, 1.0, 9.0, 17.0];
         let v = [0.0; 6];
-        assert!((predictor_at(&p, &u, &v, 14.0, 22.0).0 - 4.5).abs() < 1e-6);
-        assert_eq!(predictor_at(&p, &u, &v, 0.0, 0.0).0, 0.0);
-        assert_eq!(predictor_at(&p, &u, &v, 100.0, 100.0).0, 17.0);
+        let plane = |x: f32, y: f32| (x - 10.0) + (y - 20.0) / 4.0;
+        for (x, y) in [
+            (14.0, 22.0),
+            (0.0, 0.0),
+            (100.0, 100.0),
+            (3.0, 23.0),
+            (30.0, 63.0),
+        ] {
+            let got = predictor_at(&p, &u, &v, x, y).0;
+            assert!((got - plane(x, y)).abs() < 1e-4, "({x}, {y}): {got}");
+        }
+        // One vector: the same value everywhere.
+        let single = DeformParams {
+            grid_nx: 1,
+            grid_ny: 1,
+            ..p
+        };
+        assert_eq!(
+            predictor_at(&single, &[2.5], &[-1.0], 60.0, 3.0),
+            (2.5, -1.0)
+        );
     }
 }
