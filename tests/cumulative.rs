@@ -309,8 +309,8 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
 
 /// Material points in a Rankine vortex over 100 pairs: with exact increments the sampling
 /// ends within 0.05 px of the exact paths; measured by PIV within 0.5 px (the bound;
-/// 0.41 px worst, 0.19 px RMS with this seed; 0.53, 0.36 and 0.74 px worst with seeds 6–8,
-/// 0.17–0.21 px RMS: the bound holds for some particle patterns only). Points
+/// 0.37 px worst, 0.20 px RMS with this seed; 0.55, 0.42 and 0.64 px worst with seeds 6–8,
+/// 0.18–0.20 px RMS: the bound holds for some particle patterns only). Points
 /// start in the core and outside it, at least 40 px from the kink of the profile at the core's
 /// edge (which no window of PIV resolves: the bicubic stencil reaches 1.5 steps and each
 /// window half its 24 px beyond, 36 px), and where particles stay (the corners empty as they
