@@ -92,7 +92,7 @@ pub struct PassArgs {
     #[arg(long, value_enum, default_value = "b")]
     pub deform: Deformation,
     /// Interpolation of the deformed frames (`bspline5`: quintic B-spline, a smaller
-    /// sub-pixel bias for long cumulative series, at twice the deformation cost).
+    /// sub-pixel bias for long cumulative series, at about 1.4× the deformation cost).
     #[arg(long, value_enum, default_value = "bspline")]
     pub interp: Interpolation,
     /// Repeat the last pass at most this many times, until the mean change is below --repeat-tol.

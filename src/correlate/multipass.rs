@@ -379,9 +379,6 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
 /// nodes, most halfway — for the pass to measure, and a window responds to only part of such a
 /// short-wavelength error, so it would stay in the result.
 fn on_grid(predictor: &VectorField, grid: &Grid) -> Result<VectorField> {
-    if predictor.grid == *grid {
-        return Ok(predictor.clone());
-    }
     let sampler = Sampler::new(predictor)?;
     let g = &predictor.grid;
     let kernel = deform_params(
@@ -441,7 +438,14 @@ fn refine_pass(
     correlation: &CorrelationSettings,
 ) -> Result<(VectorField, f64)> {
     let (w, h) = (frames.a.width, frames.a.height);
-    let predictor = &on_grid(predictor, grid)?;
+    // A repeat on the same grid uses the predictor as it is.
+    let resampled;
+    let predictor = if predictor.grid == *grid {
+        predictor
+    } else {
+        resampled = on_grid(predictor, grid)?;
+        &resampled
+    };
     let base = deform_params(predictor, w, h, 1.0, frames.interpolation);
     let at_vectors: Vec<(f32, f32)> = predictor
         .u

@@ -155,7 +155,7 @@ fn spline_sample<const N: usize>(
     image: &[f32],
     x: f32,
     y: f32,
-    weights: fn(f32) -> [f32; N],
+    weights: impl Fn(f32) -> [f32; N],
 ) -> f32 {
     let (w, h) = (p.width as i64, p.height as i64);
     let before = (N / 2 - 1) as i64;
@@ -390,7 +390,7 @@ mod avx2 {
 
     /// Weights of every lane, tap-major, from the scalar weight function.
     #[target_feature(enable = "avx2")]
-    unsafe fn weights_of<const N: usize>(t: __m256, f: fn(f32) -> [f32; N]) -> [__m256; N] {
+    unsafe fn weights_of<const N: usize>(t: __m256, f: impl Fn(f32) -> [f32; N]) -> [__m256; N] {
         let mut ts = [0.0f32; LANES];
         _mm256_storeu_ps(ts.as_mut_ptr(), t);
         let w: [[f32; N]; LANES] = std::array::from_fn(|k| f(ts[k]));
@@ -696,6 +696,13 @@ fn prefilter_strip(buf: &mut [f32], lanes: usize, poles: &[f64]) {
 mod tests {
     use super::*;
 
+    const EVERY_INTERPOLATION: [u32; 4] = [
+        INTERP_BILINEAR,
+        INTERP_BICUBIC,
+        INTERP_BSPLINE,
+        INTERP_BSPLINE5,
+    ];
+
     fn params(w: usize, h: usize, interpolation: u32) -> DeformParams {
         DeformParams {
             width: w as u32,
@@ -729,12 +736,7 @@ mod tests {
         let img: Vec<f32> = (0..w * h)
             .map(|i| 3.0 * (i % w) as f32 + 2.0 * (i / w) as f32)
             .collect();
-        for interp in [
-            INTERP_BILINEAR,
-            INTERP_BICUBIC,
-            INTERP_BSPLINE,
-            INTERP_BSPLINE5,
-        ] {
+        for interp in EVERY_INTERPOLATION {
             let p = params(w, h, interp);
             let data = prepared(&img, w, h, interp);
             // Interior sample points away from the clamped border.
@@ -882,12 +884,7 @@ mod tests {
             .collect();
         let u: Vec<f32> = (0..12).map(|k| 0.7 * (k as f32 - 5.0)).collect();
         let v: Vec<f32> = (0..12).map(|k| 0.3 * (k as f32 % 4.0) - 0.9).collect();
-        for interp in [
-            INTERP_BILINEAR,
-            INTERP_BICUBIC,
-            INTERP_BSPLINE,
-            INTERP_BSPLINE5,
-        ] {
+        for interp in EVERY_INTERPOLATION {
             let p = DeformParams {
                 grid_nx: 4,
                 grid_ny: 3,
@@ -959,12 +956,7 @@ mod tests {
                 })
                 .collect();
             let v: Vec<f32> = u.iter().map(|x| -0.7 * x + 0.45).collect();
-            for interp in [
-                INTERP_BILINEAR,
-                INTERP_BICUBIC,
-                INTERP_BSPLINE,
-                INTERP_BSPLINE5,
-            ] {
+            for interp in EVERY_INTERPOLATION {
                 let p = DeformParams {
                     width: w as u32,
                     height: h as u32,
