@@ -1,7 +1,6 @@
 //! The FFT kernel against its twin (itself checked against a direct DFT) on seeded inputs.
-#![cfg(feature = "gpu")]
 
-mod gpu_common;
+use crate::gpu_common;
 
 use tecpiv::gpu::fft::fft2d;
 use tecpiv::gpu::kernels::{Kernel, Pipeline};

@@ -1,8 +1,7 @@
 //! The deformation kernel against its twin for every interpolation, on a particle frame and a
 //! smooth predictor, for frame B (factor 1) and symmetric deformation (factors ∓½).
-#![cfg(feature = "gpu")]
 
-mod gpu_common;
+use crate::gpu_common;
 
 use tecpiv::gpu::GpuDeformer;
 use tecpiv::kernels_cpu::deform::{self, DeformParams};

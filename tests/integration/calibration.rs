@@ -2,7 +2,7 @@
 //! board) and on synthetic boards rendered here with a known homography, barrel distortion
 //! and noise. Truths: Bouguet's published intrinsics and the rendering's exact maps.
 
-mod board_common;
+use crate::board_common;
 
 use board_common::shade;
 use std::path::{Path, PathBuf};

@@ -1,8 +1,7 @@
 //! GPU enhancement against the CPU enhancement (`enhance::apply`) and its kernels against their
 //! twins, on a synthetic particle frame with an uneven background, whole and in bands.
-#![cfg(feature = "gpu")]
 
-mod gpu_common;
+use crate::gpu_common;
 
 use tecpiv::enhance::{self, Background, EnhanceSettings};
 use tecpiv::gpu::buffers;

@@ -1,7 +1,6 @@
 //! Each correlation kernel against its Rust twin on seeded inputs (lavapipe in CI).
-#![cfg(feature = "gpu")]
 
-mod gpu_common;
+use crate::gpu_common;
 
 use tecpiv::correlate::params::extract_params;
 use tecpiv::gpu::buffers;

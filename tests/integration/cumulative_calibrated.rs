@@ -2,7 +2,7 @@
 //! increments are in mm through a perspective map, the series goes back to pixels through the
 //! calibration's exact inverse, and the cumulative fields come out in mm in board axes.
 
-mod board_common;
+use crate::board_common;
 
 use std::path::Path;
 use std::process::Command;
@@ -306,7 +306,7 @@ fn as_taken_series_accumulates_the_board_motion_in_mm() {
     let keep = inner(&last.grid, 1);
     let missing = get("eul_missing");
     let total = keep.len();
-    // PIV on these images (tests/calibration.rs, tests/batch.rs): a 3-point-fit bias up to
+    // PIV on these images (tests/integration/calibration.rs, tests/integration/batch.rs): a 3-point-fit bias up to
     // ~0.03 px per pair and ~0.03 px rms random per pair and component. Over 4 pairs, in px
     // of the local scale: a mean bias under 0.12 px; per vector that bias plus 2.15 σ of
     // 0.06 px (90th percentile of a 2-D normal), under 0.3 px. Mapping the pixel sum through

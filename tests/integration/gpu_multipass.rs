@@ -1,8 +1,7 @@
 //! Multi-pass correlation with window deformation on the GPU engine against the CPU engine: the
 //! frames are deformed by the deformation kernel on the device, and the fields agree.
-#![cfg(feature = "gpu")]
 
-mod gpu_common;
+use crate::gpu_common;
 
 use tecpiv::accuracy::{compare, one_window_border};
 use tecpiv::correlate::cpu::CpuEngine;

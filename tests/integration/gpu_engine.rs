@@ -1,9 +1,8 @@
 //! The whole GPU engine against the CPU engine on synthetic pairs: the same statuses and
 //! displacements within 1e-3 px, for every supported window size, non-square frames and
 //! windows, chunked runs and shifted windows. The exact flow checks that both measure it.
-#![cfg(feature = "gpu")]
 
-mod gpu_common;
+use crate::gpu_common;
 
 use std::sync::Arc;
 use tecpiv::correlate::cpu::CpuEngine;

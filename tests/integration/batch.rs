@@ -2,7 +2,7 @@
 //! recomputing finished pairs and ends byte-identical to an uninterrupted run; shards together
 //! make the same files as one whole run.
 
-mod board_common;
+use crate::board_common;
 
 use std::collections::BTreeMap;
 use std::os::unix::fs::MetadataExt;
@@ -575,7 +575,7 @@ fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
     });
     let lag = report("lagrangian", &get("u_lag"), &get("v_lag"), &|_| true);
     let total = (nx - 2) * (g.ny - 2);
-    // PIV errors on these images (cf. tests/calibration.rs): a sub-pixel bias of the 3-point
+    // PIV errors on these images (cf. tests/integration/calibration.rs): a sub-pixel bias of the 3-point
     // fit up to ~0.03 px per pair and ~0.03 px rms random per pair and component. Over 4
     // pairs: a mean bias under 0.12 px, and per vector that bias plus 2.15 σ (the 90th
     // percentile of a 2-D normal) of 0.06 px, under 0.3 px. A wrong sign of v would be off

@@ -1,0 +1,36 @@
+//! The integration tests, one module per part of the engine, linked into a single test binary:
+//! each binary links the whole crate with wgpu and naga, and one instead of two dozen keeps the
+//! build's disk use and link time small. `cargo test --release <module>::` runs one part.
+
+mod board_common;
+#[cfg(feature = "gpu")]
+mod gpu_common;
+
+mod batch;
+mod calibration;
+mod cli;
+mod correlation;
+mod cumulative;
+mod cumulative_calibrated;
+mod dng_import;
+#[cfg(feature = "gpu")]
+mod gpu_deform;
+#[cfg(feature = "gpu")]
+mod gpu_engine;
+#[cfg(feature = "gpu")]
+mod gpu_enhance;
+#[cfg(feature = "gpu")]
+mod gpu_fft;
+#[cfg(feature = "gpu")]
+mod gpu_kernels;
+#[cfg(feature = "gpu")]
+mod gpu_multipass;
+mod image_io;
+mod multipass;
+mod output;
+mod postprocess;
+mod project;
+mod render;
+mod roi;
+mod shaders_validate;
+mod synth;
