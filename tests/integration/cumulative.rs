@@ -41,12 +41,7 @@ fn settings(first_step: usize, max_repeats: usize, tolerance: f64) -> multipass:
     }
 }
 
-/// The Rankine test's passes: first pass at a 32 px step, two repeats at most.
-fn tracking_settings() -> multipass::MultipassSettings {
-    settings(32, 2, multipass::MultipassSettings::default().tolerance)
-}
-
-/// The shear zone's passes, converged. A first pass on a coarser grid than the last leaves,
+/// The passes of both series, converged. A first pass on a coarser grid than the last leaves,
 /// after bilinear interpolation, an error that alternates between the rows on its nodes and
 /// those halfway (the chord of the curved profile), and every repeat removes only about a
 /// quarter of such a two-step oscillation (a 24 px window averages it to a quarter of its
@@ -55,8 +50,10 @@ fn tracking_settings() -> multipass::MultipassSettings {
 /// six repeats without a tolerance bring the Eulerian strain error from 2.9 % to 1.25 %
 /// (F_xy from 2.9 % to 2.4 %); twelve repeats change nothing (1.34 %). A 32 px window at the
 /// 16 px step cannot see that oscillation at all (its average over a whole period is zero):
-/// 2.2 %; an 8 px step with 24 px windows leaves it unconverged: 6.8 %.
-fn shear_settings() -> multipass::MultipassSettings {
+/// 2.2 %; an 8 px step with 24 px windows leaves it unconverged: 6.8 %. In the Rankine vortex
+/// the same settings bring the worst tracked point of four particle patterns from 0.37–0.64 px
+/// (first pass on a 32 px grid, two repeats at most) to 0.37–0.47 px.
+fn converged_settings() -> multipass::MultipassSettings {
     settings(16, 6, 0.0)
 }
 
@@ -243,7 +240,7 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     let mut last4 = None;
     let report = write_cumulative_series(
         &path,
-        increments(width, height, &flow, frames, 11, shear_settings()).inspect(|inc| {
+        increments(width, height, &flow, frames, 11, converged_settings()).inspect(|inc| {
             if let Ok(inc) = inc {
                 last4 = Some(state4.push(inc.clone()).unwrap());
             }
@@ -279,7 +276,7 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     }
     // NOT the issue's 1 %: the strain differentiates the summed PIV error of neighbouring
     // rows, and in this steady flow a point's error is much the same in every pair, so a few
-    // thousandths of a pixel add up linearly over 299 pairs (see `shear_settings`). Best
+    // thousandths of a pixel add up linearly over 299 pairs (see `converged_settings`). Best
     // reached: 1.25 % / 0.51 % (Eulerian exy), 2.4 % / 0.65 % (Lagrangian F_xy); 1.37 % and
     // 1.43 % (Eulerian) with seed 5 and six or twelve repeats. Row by row (the mean over the
     // middle third of x, fourth-order differences), what is left is a systematic error that
@@ -308,9 +305,9 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
 }
 
 /// Material points in a Rankine vortex over 100 pairs: with exact increments the sampling
-/// ends within 0.05 px of the exact paths; measured by PIV within 0.5 px (the issue's bound;
-/// 0.37 px worst, 0.20 px RMS with this seed; 0.55, 0.42 and 0.64 px worst with seeds 6–8,
-/// 0.18–0.20 px RMS: the bound holds for some particle patterns only). Points
+/// ends within 0.05 px of the exact paths; measured by PIV, with the converged passes, within
+/// 0.5 px (the issue's bound) for each of four particle patterns: 0.37, 0.38, 0.37 and 0.47 px
+/// worst, 0.16–0.18 px RMS. Points
 /// start in the core and outside it, at least 40 px from the kink of the profile at the core's
 /// edge (which no window of PIV resolves: the bicubic stencil reaches 1.5 steps and each
 /// window half its 24 px beyond, 36 px), and where particles stay (the corners empty as they
@@ -356,39 +353,46 @@ fn rankine_material_points_follow_exact_paths() {
     }
     let (e_cubic, e_lin) = (worst(&exact_inc), worst(&bilinear));
 
-    let mut measured = Lagrangian::from_points(points.clone());
-    for inc in increments(size, size, &flow, pairs + 1, 5, tracking_settings()) {
-        measured.advance(&inc.unwrap()).unwrap();
-    }
-    assert_eq!(measured.increments(), pairs);
-    assert!(measured.tracks().iter().all(|t| *t == Track::Tracking));
-    let e_piv = worst(&measured);
-    let rms = (measured
-        .positions()
-        .iter()
-        .zip(&exact)
-        .map(|(p, e)| (p.0 - e.0).powi(2) + (p.1 - e.1).powi(2))
-        .sum::<f64>()
-        / points.len() as f64)
-        .sqrt();
     let turned = {
         let (p, e) = (points[0], exact[0]);
         (e.1 - c).atan2(e.0 - c) - (p.1 - c).atan2(p.0 - c)
     };
     println!(
-        "Rankine: {} points over {pairs} pairs (outermost turned {:.1} deg); end error: \
-         PIV increments {e_piv:.3} px largest, {rms:.3} px RMS; exact increments bicubic {e_cubic:.4} px, bilinear {e_lin:.4} px",
+        "Rankine: {} points over {pairs} pairs (outermost turned {:.1} deg); end error with \
+         exact increments: bicubic {e_cubic:.4} px, bilinear {e_lin:.4} px",
         points.len(),
         turned.to_degrees().abs()
     );
-    // The PIV error of one pair is nearly the same in the next pairs, which see the same
-    // particles moved a little: it adds up almost linearly (3 px particles and 32 px windows:
-    // 1.15 px).
-    assert!(
-        e_piv < 0.5 && rms < 0.3,
-        "PIV-tracked points end {e_piv} px (RMS {rms} px) from their exact paths"
-    );
     assert!(e_cubic < 0.05, "bicubic sampling alone: {e_cubic} px");
+    // Four particle patterns: the bound must hold for each, not for a chosen one.
+    let mut measured = None;
+    for seed in 5..=8 {
+        let mut tracked = Lagrangian::from_points(points.clone());
+        for inc in increments(size, size, &flow, pairs + 1, seed, converged_settings()) {
+            tracked.advance(&inc.unwrap()).unwrap();
+        }
+        assert_eq!(tracked.increments(), pairs);
+        assert!(tracked.tracks().iter().all(|t| *t == Track::Tracking));
+        let e_piv = worst(&tracked);
+        let rms = (tracked
+            .positions()
+            .iter()
+            .zip(&exact)
+            .map(|(p, e)| (p.0 - e.0).powi(2) + (p.1 - e.1).powi(2))
+            .sum::<f64>()
+            / points.len() as f64)
+            .sqrt();
+        println!("  seed {seed}: PIV increments {e_piv:.3} px largest, {rms:.3} px RMS");
+        // The PIV error of one pair is nearly the same in the next pairs, which see the same
+        // particles moved a little: it adds up almost linearly (3 px particles and 32 px
+        // windows: 1.15 px).
+        assert!(
+            e_piv < 0.5 && rms < 0.3,
+            "seed {seed}: PIV-tracked points end {e_piv} px (RMS {rms} px) from their exact paths"
+        );
+        measured.get_or_insert(tracked);
+    }
+    let measured = measured.unwrap();
     // Path length: the exact path's polyline length.
     let k = 0;
     let mut exact_len = 0.0;
