@@ -188,32 +188,30 @@ fn describe(e: &[(f64, f64); 4]) -> String {
         .join(", ")
 }
 
-/// The paper's 300-frame shear zone at reduced size (768 × 384, w = 24, s = 16): an erf
-/// profile across y from −1.5 to +1.5 px per pair along x, no particles injected, so gaps
-/// N·|u(y)| wide open on the left (u > 0) and on the right (u < 0). Errors are relative to the
-/// largest exact value (N·1.5 px; the peak exact strain N·du/dy at the centre) at every vector
-/// outside the gaps and two vectors from the image edges. With exact increments the cumulative
-/// fields and the strain are within 1 % of the exact cumulative field (the strain within
-/// 0.44 %, the central difference's truncation on the 16 px grid, and 0.01 % with the
-/// fourth-order scheme); measured by PIV the displacement is (0.3 % Eulerian, 0.5 %
-/// Lagrangian), but the strain is not: 1.25 % (Eulerian) and 2.4 % (Lagrangian F_xy) at worst,
-/// 0.5–0.65 % RMS (issue bound 1 %). With the fourth-order scheme the PIV strain is worse
-/// (2.0 % / 0.7 % Eulerian): the error is the PIV's, not the stencil's, see below.
-#[test]
-fn shear_zone_series_cumulative_displacement_and_strain() {
-    let (width, height, frames) = (768, 384, 300);
+/// Errors of a 300-frame shear-zone series measured by PIV (see [`shear_errors`]): increments
+/// of seed 11 streamed into a series file and read back (second-order differences), and the
+/// same increments through fourth-order differences.
+struct ShearSeries {
+    measured: [(f64, f64); 4],
+    measured4: [(f64, f64); 4],
+}
+
+/// An erf profile across y (centre 191.5, width 384 of a 384 px high frame) from `v_left` to
+/// `v_right` px per pair along x, 24 px windows at a 16 px step, no particles injected, so that
+/// gaps N·|u(y)| wide open on the left where u > 0 and on the right where u < 0. Checks the
+/// cumulative machinery on exact increments first.
+fn shear_series(width: usize, v_left: f64, v_right: f64, deform: Deform) -> ShearSeries {
+    let (height, frames) = (384, 300);
     let pairs = frames - 1;
-    let v_right = 1.5;
     let flow = Flow::ShearZone {
         centre: 191.5,
         width: 384.0,
-        v_left: -v_right,
+        v_left,
         v_right,
         axis: Axis::Y,
     };
     let grid = Grid::new(&GridSpec::square(24, 16), width, height).unwrap();
     let options = SeriesOptions::default();
-
     let fourth = SeriesOptions {
         derivatives: Scheme::FourthOrder,
         ..options.clone()
@@ -238,9 +236,13 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     // The same increments through fourth-order differences, alongside.
     let mut state4 = Cumulative::new(&grid, &fourth);
     let mut last4 = None;
+    let settings = multipass::MultipassSettings {
+        interpolation: deform,
+        ..converged_settings()
+    };
     let report = write_cumulative_series(
         &path,
-        increments(width, height, &flow, frames, 11, converged_settings()).inspect(|inc| {
+        increments(width, height, &flow, frames, 11, settings).inspect(|inc| {
             if let Ok(inc) = inc {
                 last4 = Some(state4.push(inc.clone()).unwrap());
             }
@@ -257,10 +259,10 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     assert_eq!(series.times, times);
     let measured = shear_errors(series.fields.last().unwrap(), &flow, pairs, v_right);
     println!(
-        "shear zone {width}x{height}, {pairs} pairs of {v_right} px at most; max / RMS error \
-         relative to the largest exact value:\n  exact increments: {}\n  PIV increments \
-         ({elapsed:.1} s): {}\n  fourth-order differences, exact increments: {}\n  \
-         fourth-order differences, PIV increments: {}",
+        "shear zone {width}x{height}, {pairs} pairs from {v_left} to {v_right} px, {deform:?} \
+         deformation; max / RMS error relative to the largest exact value:\n  exact \
+         increments: {}\n  PIV increments ({elapsed:.1} s): {}\n  fourth-order differences, \
+         exact increments: {}\n  fourth-order differences, PIV increments: {}",
         describe(&exact),
         describe(&measured),
         describe(&exact4),
@@ -271,37 +273,82 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
     }
     // The fourth-order stencil removes the truncation error of the Eulerian strain (0.44 %).
     assert!(exact4[2].0 < 0.001, "fourth order: {:?}", exact4[2]);
-    for (max, _) in &measured[..2] {
-        assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
-    }
-    // NOT the issue's 1 %: the strain differentiates the summed PIV error of neighbouring
-    // rows, and in this steady flow a point's error is much the same in every pair, so a few
-    // thousandths of a pixel add up linearly over 299 pairs (see `converged_settings`). Best
-    // reached: 1.25 % / 0.51 % (Eulerian exy), 2.4 % / 0.65 % (Lagrangian F_xy); 1.37 % and
-    // 1.43 % (Eulerian) with seed 5 and six or twelve repeats. Row by row (the mean over the
-    // middle third of x, fourth-order differences), what is left is a systematic error that
-    // follows 0.85 %·cos(2π·u(y)): a bias of about 0.0013 px·sin(2π·u) per pair, the sub-pixel
-    // bias of the B-spline resampling of frame B (bicubic: 0.019 px, 10 %; symmetric
-    // deformation doubles it, 1.5 %), +0.8 % at the centre where the second-order stencil's
-    // −0.44 % happens to offset it; and, about it, the particle-pattern error of the slow rows
-    // near the centre (u < 0.25 px: the same particles for most pairs), 0.5–0.9 % standard
-    // deviation along x, which makes the worst vector. Particle settings do not lower it:
-    // 0.07 per px² 1.27 %, 16-bit images 1.25 %, 4 px at 0.06 1.74 %, 6 px at 0.035 1.71 %,
-    // 7 px at 0.03 5.5 %; nor do linear correlation (1.32 %) or the 2-D Gaussian peak
-    // (1.50 %); 20 px windows give 1.62 %.
-    let bounds = [(0.015, 0.008), (0.03, 0.008)];
-    for ((max, rms), (bound, rms_bound)) in measured[2..].iter().zip(bounds) {
-        assert!(
-            *rms < rms_bound && *max < bound,
-            "PIV shear strain: {max} / {rms}"
-        );
-    }
     // The gap is real: at the fast side's left edge the Eulerian sum misses most of the motion.
     let last = series.fields.last().unwrap();
     let k = (grid.ny - 3) * grid.nx + 2;
     let want = pairs as f64 * flow.displacement(0.0, grid.y(grid.ny - 3)).0;
     let got = f64::from(last.extra("u_eul").unwrap().values[k]);
     assert!(got < 0.8 * want, "in the gap: {got} vs {want}");
+    ShearSeries {
+        measured,
+        measured4,
+    }
+}
+
+/// The paper's 300-frame shear zone (DESIGN §5: V_l = 0, V_r = 5 px per pair) at reduced size,
+/// 2048 × 384 so that material crossing the frame in 299 pairs (1495 px) leaves vectors behind
+/// the gap: with exact increments the cumulative fields are exact and the strain within 0.44 %
+/// (the central difference's truncation on the 16 px grid; 0.01 % with the fourth-order
+/// scheme); with PIV increments and the default cubic B-spline deformation the Eulerian
+/// displacement is within 0.12 % and the Eulerian shear strain within 0.85 % (0.33 % RMS) of
+/// the exact cumulative field, the issue's 1 %; the quintic spline gives 0.50 % (0.18 % RMS).
+/// Errors are relative to the largest exact value (N·V_r; the peak exact strain N·du/dy at the
+/// centre) at every vector outside the gaps and two vectors from the image edges.
+#[test]
+fn shear_zone_series_cumulative_displacement_and_strain() {
+    let e = shear_series(2048, 0.0, 5.0, Deform::Bspline);
+    for (max, _) in &e.measured[..2] {
+        assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
+    }
+    let (max, rms) = e.measured[2];
+    assert!(
+        max < 0.01 && rms < 0.005,
+        "PIV Eulerian shear strain: {max} / {rms}"
+    );
+    // Not bounded by the issue, and larger: the Lagrangian F_xy (2.3 % at worst, 0.54 % RMS)
+    // and the fourth-order Eulerian strain (1.34 %, 0.45 % RMS; it amplifies the PIV noise).
+    let [(f_max, f_rms), (s4_max, s4_rms)] = [e.measured[3], e.measured4[2]];
+    assert!(f_max < 0.03 && f_rms < 0.008, "F_xy: {f_max} / {f_rms}");
+    assert!(
+        s4_max < 0.02 && s4_rms < 0.008,
+        "fourth order: {s4_max} / {s4_rms}"
+    );
+}
+
+/// A harder series than the paper's: −1.5 to +1.5 px per pair (768 × 384), so that the peak
+/// strain lies on rows that barely move and keep their particles for the whole series. The
+/// displacement stays within 1 % (0.3 % Eulerian, 0.5 % Lagrangian), the strain does not: 1.25 %
+/// (Eulerian) and 2.4 % (Lagrangian F_xy) at worst, 0.5–0.65 % RMS; the fourth-order scheme
+/// 2.0 % / 0.6 % (Eulerian). The paper's own slower case, V_l = 0, V_r = 1 px per pair, reaches
+/// 1.8 % for the same reason, V_r = 2 px 0.76–0.83 % over three particle patterns with the
+/// quintic spline (1.21 % cubic).
+#[test]
+fn shear_zone_with_a_stationary_centre() {
+    let e = shear_series(768, -1.5, 1.5, Deform::Bspline);
+    for (max, _) in &e.measured[..2] {
+        assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
+    }
+    // The strain differentiates the summed PIV error of neighbouring rows, and in this steady
+    // flow a point's error is much the same in every pair, so a few thousandths of a pixel add
+    // up linearly over 299 pairs (see `converged_settings`); 1.37 % and 1.43 % with seed 5 and
+    // six or twelve repeats. Row by row (the mean over the middle third of x, fourth-order
+    // differences), what is left is a systematic error that follows 0.85 %·cos(2π·u(y)): a bias
+    // of about 0.0013 px·sin(2π·u) per pair, the sub-pixel bias of the B-spline resampling of
+    // frame B (bicubic: 0.019 px, 10 %; symmetric deformation doubles it, 1.5 %), +0.8 % at the
+    // centre where the second-order stencil's −0.44 % happens to offset it; and, about it, the
+    // particle-pattern error of the slow rows near the centre (u < 0.25 px: the same particles
+    // for most pairs), 0.5–0.9 % standard deviation along x, which makes the worst vector.
+    // Particle settings do not lower it: 0.07 per px² 1.27 %, 16-bit images 1.25 %, 4 px at
+    // 0.06 1.74 %, 6 px at 0.035 1.71 %, 7 px at 0.03 5.5 %; nor do linear correlation
+    // (1.32 %), the 2-D Gaussian peak (1.50 %), 20 px windows (1.62 %) or the quintic spline
+    // (1.69 %, 0.30 % RMS). docs/time-series.md has more.
+    let bounds = [(0.015, 0.008), (0.03, 0.008)];
+    for ((max, rms), (bound, rms_bound)) in e.measured[2..].iter().zip(bounds) {
+        assert!(
+            *rms < rms_bound && *max < bound,
+            "PIV shear strain: {max} / {rms}"
+        );
+    }
 }
 
 /// Material points in a Rankine vortex over 100 pairs: with exact increments the sampling
