@@ -2,10 +2,12 @@
 //! a time: either the increments alone (dims t, y, x) or, through [`crate::cumulative`], with
 //! their Eulerian and Lagrangian cumulative displacement and finite strain. A pair without a
 //! usable file enters as "no correlation" everywhere, so the cumulative fields count it as
-//! missing instead of silently bridging the gap. Calibrated pairs (mm) are accumulated in
+//! missing instead of silently bridging the gap; lost pairs that a batch stepped over with a
+//! [`super::bridge`] pair are replaced by it (one time step for the run they span). Calibrated pairs (mm) are accumulated in
 //! pixels and written back in mm: from rectified frames by their scale, from frames as taken
 //! through the project's calibration (see [`crate::cumulative`]).
 
+use super::bridge::{self, Bridge};
 use super::masks::Follower;
 use super::store::Store;
 use crate::cumulative::{missing_increment, write_cumulative_series, SeriesOptions, SeriesReport};
@@ -23,6 +25,8 @@ pub struct CumulateReport {
     pub frames: usize,
     /// Pairs without a usable per-pair file, and why.
     pub missing: Vec<(Pair, String)>,
+    /// Pairs over bad frames used in place of the lost pairs they span.
+    pub bridged: Vec<Pair>,
     /// Counts of the cumulative fields, when they were computed.
     pub cumulative: Option<SeriesReport>,
     /// The followed region of interest at the last frame, when the project has one.
@@ -58,6 +62,28 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
             store.pairs_dir().display()
         )));
     };
+    // The time steps: the pairs, with a bridge in place of the lost pairs it spans.
+    let bridges: Vec<Bridge> = bridge::candidates(&pairs, |k| !store.is_finished(pairs[k]))
+        .into_iter()
+        .filter(|b| store.is_finished(b.pair))
+        .collect();
+    let mut bridged = Vec::new();
+    let mut steps = Vec::new();
+    let mut k = 0;
+    while k < pairs.len() {
+        match bridges.iter().find(|b| b.spans.start == k) {
+            Some(b) => {
+                bridged.push(b.pair);
+                steps.push(b.pair);
+                k = b.spans.end;
+            }
+            None => {
+                steps.push(pairs[k]);
+                k += 1;
+            }
+        }
+    }
+    let pairs = steps;
     let (times, units): (Vec<f64>, &str) = match project.dt {
         Some(dt) => (pairs.iter().map(|p| p.b as f64 * dt).collect(), "s"),
         None => (pairs.iter().map(|p| p.b as f64).collect(), "frame"),
@@ -114,6 +140,7 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         path,
         frames: pairs.len(),
         missing,
+        bridged,
         cumulative,
         region,
     })

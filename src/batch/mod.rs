@@ -1,12 +1,14 @@
 //! A streaming batch over the pairs of a [`Project`]: frames are decoded on a reader thread
 //! while the previous pair is correlated, each frame once for both of its pairs; each pair's
 //! field is written atomically under a deterministic name; finished pairs are skipped on a
-//! rerun; a frame that cannot be read fails its pairs and the batch goes on.
+//! rerun; a frame that cannot be read fails its pairs and the batch goes on, and where it
+//! sits inside a chain of pairs a [`bridge`] pair steps over it.
 //!
 //! Scale-out: a [`Selection`] (`--shard K/N`, `--pairs A:B`) takes a deterministic part of the
 //! pair list, so that a job array spreads one batch over nodes writing into one directory;
 //! [`cumulate`] then builds the series file from the per-pair files.
 
+pub mod bridge;
 mod cumulate;
 mod masks;
 mod progress;
@@ -25,6 +27,7 @@ use crate::correlate::Engine;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image::Image;
+use crate::image_io::read_image;
 use crate::output::write_field_as;
 use crate::pipeline::{PairSettings, Pipeline};
 use crate::postprocess::PostSettings;
@@ -48,11 +51,13 @@ pub struct PairFailure {
 pub struct BatchReport {
     /// Pairs in the selection.
     pub selected: usize,
-    /// Pairs correlated and written by this run.
+    /// Pairs correlated and written by this run, bridges included.
     pub computed: Vec<Pair>,
     /// Pairs already finished by an earlier run.
     pub skipped: Vec<Pair>,
     pub failed: Vec<PairFailure>,
+    /// Pairs over bad frames written by this run or an earlier one (see [`bridge`]).
+    pub bridged: Vec<Pair>,
     /// Frames that could not be read, with the reason (naming the file).
     pub bad_frames: Vec<(PathBuf, String)>,
     /// Temporary files of killed runs removed.
@@ -80,6 +85,12 @@ impl BatchReport {
             s.push_str(&format!(
                 "\n  failed pair {}-{}: {}",
                 f.pair.a, f.pair.b, f.reason
+            ));
+        }
+        for p in &self.bridged {
+            s.push_str(&format!(
+                "\n  bridged frames {}-{} by pair {}-{}",
+                p.a, p.b, p.a, p.b
             ));
         }
         s
@@ -114,8 +125,13 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
     report.skipped = skipped;
 
     // Made before any frame is read, so that a bad calibration stops the batch at once.
-    let mut pipelines = Pipelines::new(project, pending.first().copied())?;
-    let mut masker = project.mask.as_ref().map(Masker::new).transpose()?;
+    let mut worker = Worker {
+        project,
+        store: &store,
+        engine,
+        pipelines: Pipelines::new(project, pending.first().copied())?,
+        masker: project.mask.as_ref().map(Masker::new).transpose()?,
+    };
     let mut frames = FrameSource::start(&project.frames, &pending, READ_AHEAD);
     let mut progress = Progress::new(pending.len(), options.progress);
     let mut bad_reported = std::collections::HashSet::new();
@@ -123,14 +139,7 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         let (a, b) = frames.pair(pos, pair);
         let path = store.pair_path(pair);
         let outcome = match (a, b) {
-            (Ok(a), Ok(b)) => pipelines
-                .get(project, pair)
-                .and_then(|p| {
-                    check_pair(project, p, pair, (&a, &b))?;
-                    let field = p.process(engine, masker.as_mut(), (&a, &b))?;
-                    write_pair(project, field, pair, &path)
-                })
-                .map_err(|e| e.to_string()),
+            (Ok(a), Ok(b)) => worker.compute(pair, (&a, &b)),
             (a, b) => {
                 let mut reasons = Vec::new();
                 for (f, r) in [(pair.a, a), (pair.b, b)] {
@@ -162,8 +171,60 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         }
         progress.update(pos + 1, report.failed.len(), &name);
     }
+    drop(frames);
+
+    // Pairs over the bad frames, each frame read again (bad frames are rare).
+    let lost: Vec<bool> = selected
+        .iter()
+        .map(|p| report.failed.iter().any(|f| f.pair == *p))
+        .collect();
+    for b in bridge::over_bad_frames(selected, &lost, |f| bad_reported.contains(&f)) {
+        let pair = b.pair;
+        if !store.is_finished(pair) {
+            report.stale_removed += store.remove_stale_temporaries(&[pair])?;
+            let read = |f: usize| read_image(&project.frames[f]).map_err(|e| e.to_string());
+            let outcome = read(pair.a).and_then(|a| {
+                let b = read(pair.b)?;
+                worker.compute(pair, (&a, &b))
+            });
+            if let Err(reason) = outcome {
+                progress.message(&format!(
+                    "tecpiv: pair {}-{} over bad frames failed: {reason}",
+                    pair.a, pair.b
+                ));
+                report.failed.push(PairFailure { pair, reason });
+                continue;
+            }
+            report.computed.push(pair);
+        }
+        report.bridged.push(pair);
+    }
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// What every pair of a run is computed with.
+struct Worker<'a> {
+    project: &'a Project,
+    store: &'a Store,
+    engine: &'a dyn Engine,
+    pipelines: Pipelines,
+    masker: Option<Masker>,
+}
+
+impl Worker<'_> {
+    /// Correlates, post-processes and writes one pair whose frames were read.
+    fn compute(&mut self, pair: Pair, (a, b): (&Image, &Image)) -> std::result::Result<(), String> {
+        let project = self.project;
+        self.pipelines
+            .get(project, pair)
+            .and_then(|p| {
+                check_pair(project, p, pair, (a, b))?;
+                let field = p.process(self.engine, self.masker.as_mut(), (a, b))?;
+                write_pair(project, field, pair, &self.store.pair_path(pair))
+            })
+            .map_err(|e| e.to_string())
+    }
 }
 
 /// The pipeline of the current pair: pairs as far apart as the last share it (one for a

@@ -102,6 +102,12 @@ fn cumulate(project: &Project) -> Result<i32> {
     for (p, reason) in &r.missing {
         eprintln!("tecpiv: series: pair {}-{} missing: {reason}", p.a, p.b);
     }
+    for p in &r.bridged {
+        eprintln!(
+            "series: frames {}-{} stepped over by pair {}-{} (bad frames in between)",
+            p.a, p.b, p.a, p.b
+        );
+    }
     let extra = match &r.cumulative {
         Some(c) => format!(
             " with cumulative fields ({} Eulerian vectors short of an increment, {} material \

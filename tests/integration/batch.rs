@@ -1,4 +1,4 @@
-//! `tecpiv run` as a batch: a corrupt frame fails only its pairs; a killed run resumes without
+//! `tecpiv run` as a batch: a corrupt frame fails only its pairs, and one pair steps over it; a killed run resumes without
 //! recomputing finished pairs and ends byte-identical to an uninterrupted run; shards together
 //! make the same files as one whole run.
 
@@ -120,8 +120,13 @@ fn corrupt_frame_fails_only_its_pairs() {
         stderr.contains("failed pair 2-3") && stderr.contains("failed pair 3-4"),
         "{stderr}"
     );
+    // Frames 2 and 4 are good: one pair steps over the bad frame.
     assert!(
-        stderr.contains("3 computed") && stderr.contains("2 failed"),
+        stderr.contains("4 computed") && stderr.contains("2 failed"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("bridged frames 2-4 by pair 2-4"),
         "{stderr}"
     );
     let results = dir.path().join("out");
@@ -134,26 +139,47 @@ fn corrupt_frame_fails_only_its_pairs() {
         [
             "pair_00000_00001.nc",
             "pair_00001_00002.nc",
+            "pair_00002_00004.nc",
             "pair_00004_00005.nc"
         ]
     );
     for p in pair_files(&results) {
         let f = tecpiv::output::read_field(&p).unwrap();
+        let steps = if p.ends_with("pair_00002_00004.nc") {
+            2.0
+        } else {
+            1.0
+        };
         let mid = f.len() / 2;
-        assert!((f.u[mid] - 1.25).abs() < 0.1 && (f.v[mid] + 0.5).abs() < 0.1);
-        assert_eq!(f.delta_t, Some(2.0));
+        assert!(
+            (f.u[mid] - 1.25 * steps).abs() < 0.1 && (f.v[mid] + 0.5 * steps).abs() < 0.1,
+            "{p:?}: ({}, {})",
+            f.u[mid],
+            f.v[mid]
+        );
+        assert_eq!(f.delta_t, Some(2.0 * f64::from(steps)));
     }
-    // The series has all five pairs, the lost ones as missing everywhere.
+    // The series steps over frame 3 (time 6): four time steps, none missing, and the
+    // cumulative fields reach the whole motion of the five frame steps.
     let series = tecpiv::output::read_series(&results.join("series.nc")).unwrap();
-    assert_eq!(series.times, [2.0, 4.0, 6.0, 8.0, 10.0]);
-    assert!(series.fields[2].u.iter().all(|u| u.is_nan()));
-    assert!(series.fields[4].u.iter().all(|u| u.is_finite()));
-    // A rerun skips the three finished pairs and fails the same two again.
+    assert_eq!(series.times, [2.0, 4.0, 8.0, 10.0]);
+    assert!(series
+        .fields
+        .iter()
+        .all(|f| f.u.iter().all(|u| u.is_finite())));
+    let last = series.fields.last().unwrap();
+    let mid = last.len() / 2;
+    let get = |name: &str| last.extra(name).unwrap().values[mid];
+    assert!((get("u_eul") - 5.0 * 1.25).abs() < 0.2, "{}", get("u_eul"));
+    assert!((get("v_lag") + 5.0 * 0.5).abs() < 0.2, "{}", get("v_lag"));
+    assert_eq!(get("tracked_pairs"), 4.0);
+    // A rerun skips the three finished pairs, fails the same two again and keeps the bridge.
     let stderr = run_expecting(&[], &project, 1);
     assert!(
         stderr.contains("0 computed") && stderr.contains("3 already finished"),
         "{stderr}"
     );
+    assert!(stderr.contains("bridged frames 2-4"), "{stderr}");
 }
 
 #[test]
