@@ -10,7 +10,9 @@
 use super::bridge::{self, Bridge};
 use super::masks::Follower;
 use super::store::Store;
-use crate::cumulative::{missing_increment, write_cumulative_series, SeriesOptions, SeriesReport};
+use crate::cumulative::{
+    missing_increment, write_cumulative_series, IncrementUnits, SeriesOptions, SeriesReport,
+};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::output::{read_field, write_series_with};
@@ -88,7 +90,14 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         Some(dt) => (pairs.iter().map(|p| p.b as f64 * dt).collect(), "s"),
         None => (pairs.iter().map(|p| p.b as f64).collect(), "frame"),
     };
+    // Fields from frames correlated as taken go back to pixels through the map.
+    let calibration = match &project.settings.calibration {
+        Some(using) if !using.rectify => Some(crate::calibration::load(&using.file)?),
+        _ => None,
+    };
     let mut follower = project.roi.as_ref().map(Follower::new).transpose()?;
+    // The region moves on the pixel grid, with calibrated increments taken back to pixels.
+    let mut pixel_units = IncrementUnits::new(calibration.clone());
     let increments = pairs.iter().map(|&p| {
         let f = store.pair_path(p);
         let read = if store.is_finished(p) {
@@ -104,7 +113,8 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
             }
         };
         if let Some(f) = follower.as_mut() {
-            f.step(&mut field)?;
+            let pixels = pixel_units.to_pixels(&field)?;
+            f.step(&mut field, &pixels)?;
         }
         Ok(field)
     });
@@ -117,11 +127,7 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
                 .derivatives
                 .map(|d| d.scheme)
                 .unwrap_or_default(),
-            // Fields from frames correlated as taken go back to pixels through the map.
-            calibration: match &project.settings.calibration {
-                Some(using) if !using.rectify => Some(crate::calibration::load(&using.file)?),
-                _ => None,
-            },
+            calibration,
             ..SeriesOptions::default()
         };
         Some(write_cumulative_series(

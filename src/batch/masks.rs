@@ -87,17 +87,18 @@ impl Follower {
         })
     }
 
-    /// Masks the vectors of `increment` (pixels) outside the region at its first frame, and
-    /// moves the region on to its second frame with the increment as measured. Returns how
-    /// many vectors were masked.
-    pub fn step(&mut self, increment: &mut VectorField) -> Result<usize> {
+    /// Masks the vectors of `increment` outside the region at its first frame, and moves the
+    /// region on to its second frame with the increment as measured, given in pixels of its
+    /// grid as `pixels` (the increment itself when it is in pixels). Returns how many vectors
+    /// were masked.
+    pub fn step(&mut self, increment: &mut VectorField, pixels: &VectorField) -> Result<usize> {
         let outside = match self {
             Follower::Rectangle(r) => r.outside(&increment.grid),
             Follower::Polygon(p) => p.outside(&increment.grid)?,
         };
         match self {
-            Follower::Rectangle(r) => r.advance(increment)?,
-            Follower::Polygon(p) => p.advance(increment)?,
+            Follower::Rectangle(r) => r.advance(pixels)?,
+            Follower::Polygon(p) => p.advance(pixels)?,
         }
         apply_mask(increment, &outside)
     }

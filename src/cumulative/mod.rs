@@ -31,8 +31,8 @@ pub use eulerian::Eulerian;
 pub use lagrangian::{Lagrangian, Track};
 pub use sample::{Interpolation, Sample, Sampler};
 pub use series::{
-    missing_increment, write_cumulative_series, Cumulative, SeriesOptions, SeriesReport,
-    EULERIAN_NAMES, LAGRANGIAN_NAMES,
+    missing_increment, write_cumulative_series, Cumulative, IncrementUnits, SeriesOptions,
+    SeriesReport, EULERIAN_NAMES, LAGRANGIAN_NAMES,
 };
 pub use strain::{
     add_finite_strain, add_finite_strain_with, board_deformation_gradients, deformation_gradients,

@@ -417,28 +417,21 @@ impl Units {
     }
 }
 
-/// Running cumulative state: feed increments, read frames of the series.
-pub struct Cumulative {
-    eulerian: Eulerian,
-    lagrangian: Lagrangian,
-    finite_strain: bool,
-    scheme: Scheme,
-    /// Units of the increments, fixed by the first one.
+/// The units of a series' increments, fixed by the first one, and their way back to the
+/// pixels of their grid: what the sums, the material points and a followed region move in.
+pub struct IncrementUnits {
     units: Option<Units>,
     calibration: Option<Calibration>,
     /// The calibration's map on this grid, once an increment from frames as taken came.
     source: Option<SourceMap>,
 }
 
-impl Cumulative {
-    pub fn new(grid: &Grid, options: &SeriesOptions) -> Self {
-        Cumulative {
-            eulerian: Eulerian::new(*grid),
-            lagrangian: Lagrangian::on_grid(grid).with_interpolation(options.interpolation),
-            finite_strain: options.finite_strain,
-            scheme: options.derivatives,
+impl IncrementUnits {
+    /// `calibration`: the map of frames correlated as taken (see [`SeriesOptions`]).
+    pub fn new(calibration: Option<Calibration>) -> Self {
+        IncrementUnits {
             units: None,
-            calibration: options.calibration.clone(),
+            calibration,
             source: None,
         }
     }
@@ -462,11 +455,9 @@ impl Cumulative {
         })
     }
 
-    /// Adds `increment` to both cumulative fields and returns it with their fields added:
-    /// in pixels for a pixel increment, in board units and axes for a physical one (from
-    /// rectified frames, or from frames as taken given their calibration).
-    pub fn push(&mut self, mut increment: VectorField) -> Result<VectorField> {
-        let units = self.units_of(&increment)?;
+    /// The units of `increment`, which must be those of the first.
+    fn check(&mut self, increment: &VectorField) -> Result<Units> {
+        let units = self.units_of(increment)?;
         match &self.units {
             None => self.units = Some(units.clone()),
             Some(first) if *first != units => {
@@ -478,6 +469,51 @@ impl Cumulative {
             }
             Some(_) => {}
         }
+        Ok(units)
+    }
+
+    /// `increment` in pixels of its grid (x right, y down), without its extras.
+    pub fn to_pixels(&mut self, increment: &VectorField) -> Result<VectorField> {
+        Ok(match self.check(increment)? {
+            Units::Pixels => VectorField {
+                extra: Vec::new(),
+                ..increment.clone()
+            },
+            Units::Rectified(m) => m.to_pixels(increment),
+            Units::Source => self
+                .source
+                .as_ref()
+                .expect("set by units_of")
+                .to_pixels(increment),
+        })
+    }
+}
+
+/// Running cumulative state: feed increments, read frames of the series.
+pub struct Cumulative {
+    eulerian: Eulerian,
+    lagrangian: Lagrangian,
+    finite_strain: bool,
+    scheme: Scheme,
+    units: IncrementUnits,
+}
+
+impl Cumulative {
+    pub fn new(grid: &Grid, options: &SeriesOptions) -> Self {
+        Cumulative {
+            eulerian: Eulerian::new(*grid),
+            lagrangian: Lagrangian::on_grid(grid).with_interpolation(options.interpolation),
+            finite_strain: options.finite_strain,
+            scheme: options.derivatives,
+            units: IncrementUnits::new(options.calibration.clone()),
+        }
+    }
+
+    /// Adds `increment` to both cumulative fields and returns it with their fields added:
+    /// in pixels for a pixel increment, in board units and axes for a physical one (from
+    /// rectified frames, or from frames as taken given their calibration).
+    pub fn push(&mut self, mut increment: VectorField) -> Result<VectorField> {
+        let units = self.units.check(&increment)?;
         let cumulative = match &units {
             Units::Rectified(m) => self
                 .cumulative_fields(&m.to_pixels(&increment))?
@@ -514,7 +550,7 @@ impl Cumulative {
     /// The cumulative fields, in board units and axes, after adding `increment`, in mm
     /// through the calibration's map (see the module documentation).
     fn source_fields(&mut self, increment: &VectorField) -> Result<Vec<ExtraField>> {
-        let map = self.source.as_mut().expect("set by units_of");
+        let map = self.units.source.as_mut().expect("set by units_of");
         let pixels = map.to_pixels(increment);
         let before = self.lagrangian.positions().to_vec();
         self.lagrangian.advance(&pixels)?;

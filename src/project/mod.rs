@@ -231,17 +231,6 @@ impl Project {
                     .into(),
             ));
         }
-        // Calibrated per-pair fields are in mm on the board; the series accumulates them in
-        // pixels (through the calibration's map for frames as taken) and writes mm. A
-        // followed region is advected on the pixel grid, which the mm fields do not carry.
-        if raw.calibration.is_some() && roi.is_some() {
-            return Err(bad(
-                "roi.follow",
-                "a followed region is advected on the pixel grid, which a calibrated (mm) \
-                 series does not have yet; remove [roi] or [calibration]"
-                    .into(),
-            ));
-        }
         if roi.is_some() && matches!(pairing, Pairing::Reference { .. }) {
             return Err(bad(
                 "roi.follow",

@@ -519,23 +519,30 @@ fn board_view() -> tecpiv::calibration::homography::Homography {
     tecpiv::calibration::homography::Homography([a, b, c, d, e, f, g, h, 1.0])
 }
 
-#[test]
-fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
-    use tecpiv::field::{Space, Status};
-    let dir = tempfile::tempdir().unwrap();
-    let cal =
-        board_common::board_calibration(&dir.path().join("cal.toml"), &board_view(), 420, 310);
+/// The calibration of [`board_view`] in `dir/cal.toml` and `n` frames of a uniform board
+/// motion, `shift` mm per frame: (1.25, 0.83) px per pair in the rectified frames; y up, the
+/// particles rise.
+fn board_motion_frames(dir: &Path, n: usize) -> (tecpiv::calibration::Calibration, [f64; 2]) {
+    let cal = board_common::board_calibration(&dir.join("cal.toml"), &board_view(), 420, 310);
     let s = cal.output.mm_per_px;
-    // (1.25, 0.83) px per pair in the rectified frames; y up: the particles rise.
     let shift = [0.75 * s / 0.6, 0.5 * s / 0.6];
-    let n = 5;
     board_common::write_board_frames(
-        dir.path(),
+        dir,
         &cal,
         &|w, t| [w[0] + t * shift[0], w[1] + t * shift[1]],
         n,
         0x9E37_79B9_7F4A_7C15,
     );
+    (cal, shift)
+}
+
+#[test]
+fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
+    use tecpiv::field::{Space, Status};
+    let dir = tempfile::tempdir().unwrap();
+    let n = 5;
+    let (cal, shift) = board_motion_frames(dir.path(), n);
+    let s = cal.output.mm_per_px;
     let project = dir.path().join("cal_series.toml");
     std::fs::write(
         &project,
@@ -719,4 +726,77 @@ fn calibrated_cumulative_fields_follow_the_board_axes() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("rectified"), "{err}");
+}
+
+/// A set-up line of the project, the polygon's vertices, and where a point of the first frame
+/// is at the end of the series.
+type FollowCase<'a> = (
+    &'a str,
+    &'a [(f64, f64)],
+    &'a dyn Fn((f64, f64)) -> (f64, f64),
+);
+
+/// A followed polygon in a calibrated series, from rectified frames and from frames as taken:
+/// its vertices, material points on the pixel grid moved by the mm increments taken back to
+/// pixels, end where the board's uniform motion puts them (through the true view for frames as
+/// taken), within the PIV's error over four pairs.
+#[test]
+fn a_followed_region_moves_with_the_board_in_a_calibrated_series() {
+    use tecpiv::project::{FollowRegion, Project};
+    let dir = tempfile::tempdir().unwrap();
+    let n = 5;
+    let pairs = (n - 1) as f64;
+    let (cal, shift) = board_motion_frames(dir.path(), n);
+    let s = cal.output.mm_per_px;
+    let view = board_view();
+    let to_world = view.inverse().unwrap();
+    let (w, h) = (cal.output.width as f64, cal.output.height as f64);
+    let rectified_corners = [
+        (0.35 * w, 0.35 * h),
+        (0.65 * w, 0.4 * h),
+        (0.5 * w, 0.65 * h),
+    ];
+    let taken_corners = [(150.0, 110.0), (260.0, 120.0), (200.0, 200.0)];
+    let cases: [FollowCase; 2] = [
+        ("rectify = true", &rectified_corners, &|(x, y)| {
+            (x + pairs * shift[0] / s, y - pairs * shift[1] / s)
+        }),
+        ("rectify = false", &taken_corners, &|(x, y)| {
+            let world = to_world.apply([x, y]);
+            let p = view.apply([world[0] + pairs * shift[0], world[1] + pairs * shift[1]]);
+            (p[0], p[1])
+        }),
+    ];
+    for (i, (rectify, corners, exact)) in cases.into_iter().enumerate() {
+        let polygon: Vec<String> = corners.iter().map(|(x, y)| format!("{x},{y}")).collect();
+        let project = dir.path().join(format!("roi{i}.toml"));
+        std::fs::write(
+            &project,
+            format!(
+                "dt = 0.5\n[images]\nglob = \"frames/*.tif\"\n[calibration]\nfile = \
+                 \"cal.toml\"\n{rectify}\n[piv]\nwindow = 32\nstep = 16\nwindow_offset = true\n\
+                 [[filters]]\nfilter = \"normalised_median\"\n[output]\ndirectory = \
+                 \"out{i}\"\nseries = true\ncumulative = true\n[roi]\nfollow = \"polygon\"\n\
+                 polygon = \"{}\"\nmax_edge = 1000.0\n",
+                polygon.join("; ")
+            ),
+        )
+        .unwrap();
+        run_expecting(&[], &project, 0);
+        let report = tecpiv::batch::cumulate(&Project::load(&project).unwrap()).unwrap();
+        let Some(FollowRegion::Polygon(p)) = report.region else {
+            panic!("{rectify}: no polygon");
+        };
+        let v = p.vertices();
+        assert_eq!(v.len(), corners.len(), "{rectify}");
+        for (&c, &got) in corners.iter().zip(v) {
+            let want = exact(c);
+            let err = (got.0 - want.0).hypot(got.1 - want.1);
+            eprintln!(
+                "{rectify}: {c:?} → ({:.3}, {:.3}), exact ({:.3}, {:.3}), error {err:.3} px",
+                got.0, got.1, want.0, want.1
+            );
+            assert!(err < 0.3, "{rectify}: {c:?} ended at {got:?}, not {want:?}");
+        }
+    }
 }

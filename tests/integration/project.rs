@@ -474,9 +474,8 @@ fn calibrated_cumulative_series_is_allowed_as_taken_and_rectified() {
     // A series of the mm increments alone needs no accumulation and is allowed.
     let p = Project::parse(&format!("{base}[output]\nseries = true\n"), &path).unwrap();
     assert!(p.output.series && !p.output.cumulative);
+    // A followed region moves on the pixel grid, the increments taken back to pixels.
     let roi = "[roi]\nfollow = \"rectangle\"\nrectangle = [0.0, 0.0, 9.0, 9.0]\n";
-    let err = Project::parse(&format!("{base}{roi}"), &path)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("`roi.follow`"), "{err}");
+    let p = Project::parse(&format!("{base}{roi}"), &path).unwrap();
+    assert!(p.roi.is_some() && p.output.series);
 }
