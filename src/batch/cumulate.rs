@@ -2,10 +2,10 @@
 //! a time: either the increments alone (dims t, y, x) or, through [`crate::cumulative`], with
 //! their Eulerian and Lagrangian cumulative displacement and finite strain. A pair without a
 //! usable file enters as "no correlation" everywhere, so the cumulative fields count it as
-//! missing instead of silently bridging the gap; lost pairs that a batch stepped over with a
-//! [`super::bridge`] pair are replaced by it (one time step for the run they span). Calibrated pairs (mm) are accumulated in
-//! pixels and written back in mm: from rectified frames by their scale, from frames as taken
-//! through the project's calibration (see [`crate::cumulative`]).
+//! missing instead of taking it for zero motion; lost pairs that the batch stepped over with a
+//! [`super::bridge`] pair are replaced by it, one time step for the run they span. Calibrated
+//! pairs (mm) are accumulated in pixels and written back in mm: from rectified frames by their
+//! scale, from frames as taken through the project's calibration (see [`crate::cumulative`]).
 
 use super::bridge::{self, Bridge};
 use super::masks::Follower;
@@ -17,6 +17,7 @@ use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::output::{read_field, write_series_with};
 use crate::project::{FollowRegion, Pair, Project};
+use crate::roi::apply_mask;
 use std::path::PathBuf;
 
 /// What building the series found.
@@ -113,8 +114,8 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
             }
         };
         if let Some(f) = follower.as_mut() {
-            let pixels = pixel_units.to_pixels(&field)?;
-            f.step(&mut field, &pixels)?;
+            let outside = f.step(&*pixel_units.to_pixels(&field)?)?;
+            apply_mask(&mut field, &outside)?;
         }
         Ok(field)
     });

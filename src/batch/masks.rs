@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::project::{FollowRegion, StaticMask};
-use crate::roi::{apply_mask, AdvectedPolygon, AdvectedRect, PixelMask};
+use crate::roi::{AdvectedPolygon, AdvectedRect, PixelMask};
 
 /// The static mask, its image loaded once, its polygon rasterised once per frame size.
 pub struct Masker {
@@ -87,20 +87,19 @@ impl Follower {
         })
     }
 
-    /// Masks the vectors of `increment` outside the region at its first frame, and moves the
-    /// region on to its second frame with the increment as measured, given in pixels of its
-    /// grid as `pixels` (the increment itself when it is in pixels). Returns how many vectors
-    /// were masked.
-    pub fn step(&mut self, increment: &mut VectorField, pixels: &VectorField) -> Result<usize> {
+    /// Moves the region from the first frame of an increment to its second with the
+    /// increment as measured, given in pixels of its grid; returns the vectors outside the
+    /// region at the first frame, which the increment is to be masked at (`roi::apply_mask`).
+    pub fn step(&mut self, pixels: &VectorField) -> Result<Vec<bool>> {
         let outside = match self {
-            Follower::Rectangle(r) => r.outside(&increment.grid),
-            Follower::Polygon(p) => p.outside(&increment.grid)?,
+            Follower::Rectangle(r) => r.outside(&pixels.grid),
+            Follower::Polygon(p) => p.outside(&pixels.grid)?,
         };
         match self {
             Follower::Rectangle(r) => r.advance(pixels)?,
             Follower::Polygon(p) => p.advance(pixels)?,
         }
-        apply_mask(increment, &outside)
+        Ok(outside)
     }
 
     /// The region now (after the increments given so far).

@@ -32,6 +32,7 @@ use crate::error::{Error, Result};
 use crate::field::{ExtraField, PhysicalPositions, Space, Status, VectorField};
 use crate::grid::Grid;
 use crate::output::write_series_with;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// What the series holds besides the increments.
@@ -472,19 +473,18 @@ impl IncrementUnits {
         Ok(units)
     }
 
-    /// `increment` in pixels of its grid (x right, y down), without its extras.
-    pub fn to_pixels(&mut self, increment: &VectorField) -> Result<VectorField> {
+    /// `increment` in pixels of its grid (x right, y down): itself when it is in pixels, else
+    /// a converted copy without its extras.
+    pub fn to_pixels<'a>(&mut self, increment: &'a VectorField) -> Result<Cow<'a, VectorField>> {
         Ok(match self.check(increment)? {
-            Units::Pixels => VectorField {
-                extra: Vec::new(),
-                ..increment.clone()
-            },
-            Units::Rectified(m) => m.to_pixels(increment),
-            Units::Source => self
-                .source
-                .as_ref()
-                .expect("set by units_of")
-                .to_pixels(increment),
+            Units::Pixels => Cow::Borrowed(increment),
+            Units::Rectified(m) => Cow::Owned(m.to_pixels(increment)),
+            Units::Source => Cow::Owned(
+                self.source
+                    .as_ref()
+                    .expect("set by units_of")
+                    .to_pixels(increment),
+            ),
         })
     }
 }

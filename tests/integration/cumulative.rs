@@ -200,7 +200,7 @@ struct ShearSeries {
 /// `v_right` px per pair along x, 24 px windows at a 16 px step, no particles injected, so that
 /// gaps N·|u(y)| wide open on the left where u > 0 and on the right where u < 0. Checks the
 /// cumulative machinery on exact increments first.
-fn shear_series(width: usize, v_left: f64, v_right: f64, deform: Deform) -> ShearSeries {
+fn shear_series(width: usize, v_left: f64, v_right: f64) -> ShearSeries {
     let (height, frames) = (384, 300);
     let pairs = frames - 1;
     let flow = Flow::ShearZone {
@@ -236,13 +236,9 @@ fn shear_series(width: usize, v_left: f64, v_right: f64, deform: Deform) -> Shea
     // The same increments through fourth-order differences, alongside.
     let mut state4 = Cumulative::new(&grid, &fourth);
     let mut last4 = None;
-    let settings = multipass::MultipassSettings {
-        interpolation: deform,
-        ..converged_settings()
-    };
     let report = write_cumulative_series(
         &path,
-        increments(width, height, &flow, frames, 11, settings).inspect(|inc| {
+        increments(width, height, &flow, frames, 11, converged_settings()).inspect(|inc| {
             if let Ok(inc) = inc {
                 last4 = Some(state4.push(inc.clone()).unwrap());
             }
@@ -259,8 +255,7 @@ fn shear_series(width: usize, v_left: f64, v_right: f64, deform: Deform) -> Shea
     assert_eq!(series.times, times);
     let measured = shear_errors(series.fields.last().unwrap(), &flow, pairs, v_right);
     println!(
-        "shear zone {width}x{height}, {pairs} pairs from {v_left} to {v_right} px, {deform:?} \
-         deformation; max / RMS error relative to the largest exact value:\n  exact \
+        "shear zone {width}x{height}, {pairs} pairs from {v_left} to {v_right} px; max / RMS error relative to the largest exact value:\n  exact \
          increments: {}\n  PIV increments ({elapsed:.1} s): {}\n  fourth-order differences, \
          exact increments: {}\n  fourth-order differences, PIV increments: {}",
         describe(&exact),
@@ -296,7 +291,7 @@ fn shear_series(width: usize, v_left: f64, v_right: f64, deform: Deform) -> Shea
 /// centre) at every vector outside the gaps and two vectors from the image edges.
 #[test]
 fn shear_zone_series_cumulative_displacement_and_strain() {
-    let e = shear_series(2048, 0.0, 5.0, Deform::Bspline);
+    let e = shear_series(2048, 0.0, 5.0);
     for (max, _) in &e.measured[..2] {
         assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
     }
@@ -324,7 +319,7 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
 /// quintic spline (1.21 % cubic).
 #[test]
 fn shear_zone_with_a_stationary_centre() {
-    let e = shear_series(768, -1.5, 1.5, Deform::Bspline);
+    let e = shear_series(768, -1.5, 1.5);
     for (max, _) in &e.measured[..2] {
         assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
     }
