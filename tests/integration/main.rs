@@ -13,6 +13,7 @@ mod correlation;
 mod cumulative;
 mod cumulative_calibrated;
 mod dng_import;
+mod engine_conformance;
 #[cfg(feature = "gpu")]
 mod gpu_deform;
 #[cfg(feature = "gpu")]
@@ -33,4 +34,5 @@ mod project;
 mod render;
 mod roi;
 mod shaders_validate;
+mod slurm;
 mod synth;
