@@ -171,7 +171,7 @@ impl VectorField {
 
     /// Adds or replaces a named extra quantity.
     pub fn set_extra(&mut self, name: &str, units: &str, long_name: &str, values: Vec<f32>) {
-        debug_assert_eq!(values.len(), self.len());
+        assert_eq!(values.len(), self.len());
         let field = ExtraField {
             name: name.into(),
             units: units.into(),

@@ -35,7 +35,7 @@ pub fn minimise<F>(residuals: F, start: &[f64], free: &[bool], opts: LmOptions) 
 where
     F: Fn(&[f64], &mut Vec<f64>),
 {
-    debug_assert_eq!(start.len(), free.len());
+    assert_eq!(start.len(), free.len());
     let idx: Vec<usize> = (0..start.len()).filter(|&k| free[k]).collect();
     let mut p = start.to_vec();
     let mut r = Vec::new();

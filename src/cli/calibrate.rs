@@ -207,6 +207,7 @@ pub struct RectifyArgs {
     /// File type of the rectified images.
     #[arg(long, value_enum, default_value = "tif")]
     pub format: ImageFormat,
+    /// How the source image is sampled at each rectified pixel.
     #[arg(long, value_enum, default_value = "bilinear")]
     pub interpolation: Interpolation,
     /// Bit depth of the written images, 8 or 16 [default: 16 when a frame has values above 255].

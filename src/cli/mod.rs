@@ -95,3 +95,87 @@ pub(crate) fn fatal(e: &dyn std::fmt::Display) -> i32 {
     eprintln!("tecpiv: error: {e}");
     EXIT_FATAL
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+    use std::collections::HashSet;
+
+    /// What clap's own `debug_assert` would catch and more, checked in release builds too (clap
+    /// compiles its checks only with debug assertions): unique ids, long and short names within
+    /// each command, help on every option, positionals numbered without gaps, and a help page
+    /// that renders.
+    fn problems(cmd: &mut clap::Command, path: &str, out: &mut Vec<String>) {
+        cmd.build();
+        let path = format!("{path} {}", cmd.get_name()).trim().to_string();
+        let (mut ids, mut longs, mut shorts) = (HashSet::new(), HashSet::new(), HashSet::new());
+        let mut positions = Vec::new();
+        for arg in cmd.get_arguments() {
+            let id = arg.get_id().as_str().to_string();
+            if !ids.insert(id.clone()) {
+                out.push(format!("{path}: argument id `{id}` twice"));
+            }
+            for long in arg.get_long_and_visible_aliases().unwrap_or_default() {
+                if !longs.insert(long.to_string()) {
+                    out.push(format!("{path}: --{long} twice"));
+                }
+            }
+            for short in arg.get_short_and_visible_aliases().unwrap_or_default() {
+                if !shorts.insert(short) {
+                    out.push(format!("{path}: -{short} twice"));
+                }
+            }
+            if arg.is_positional() {
+                positions.push(arg.get_index().unwrap_or(0));
+            }
+            let builtin = matches!(id.as_str(), "help" | "version");
+            if !builtin && !arg.is_hide_set() && arg.get_help().is_none() {
+                out.push(format!("{path}: `{id}` has no help text"));
+            }
+        }
+        positions.sort_unstable();
+        if positions.iter().enumerate().any(|(k, &i)| i != k + 1) {
+            out.push(format!(
+                "{path}: positional indices {positions:?} have gaps"
+            ));
+        }
+        if cmd.get_about().is_none() && path != "tecpiv" {
+            out.push(format!("{path}: no description"));
+        }
+        if cmd.render_help().to_string().trim().is_empty() {
+            out.push(format!("{path}: empty help"));
+        }
+        for sub in cmd.get_subcommands_mut() {
+            problems(sub, &path, out);
+        }
+    }
+
+    /// Fails with every problem [`problems`] finds in `cmd` and its subcommands.
+    pub(crate) fn assert_consistent(mut cmd: clap::Command) {
+        let mut found = Vec::new();
+        problems(&mut cmd, "", &mut found);
+        assert!(found.is_empty(), "{}", found.join("\n"));
+        cmd.debug_assert();
+    }
+
+    #[test]
+    fn whole_command_line_is_consistent() {
+        assert_consistent(Cli::command());
+    }
+
+    #[test]
+    fn every_subcommand_answers_help() {
+        let names: Vec<String> = Cli::command()
+            .get_subcommands()
+            .map(|s| s.get_name().to_string())
+            .collect();
+        assert!(names.len() >= 12, "{names:?}");
+        for name in names {
+            let err = Cli::command()
+                .try_get_matches_from(["tecpiv", name.as_str(), "--help"])
+                .expect_err("--help stops parsing");
+            assert_eq!(err.kind(), clap::error::ErrorKind::DisplayHelp, "{name}");
+        }
+    }
+}

@@ -322,7 +322,7 @@ mod tests {
 
     #[test]
     fn clap_definition_is_consistent() {
-        Cli::command().debug_assert();
+        crate::cli::tests::assert_consistent(Cli::command());
     }
 
     #[test]

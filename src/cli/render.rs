@@ -358,7 +358,7 @@ mod tests {
     #[test]
     fn arguments_parse() {
         use clap::CommandFactory;
-        Cli::command().debug_assert();
+        crate::cli::tests::assert_consistent(Cli::command());
         let cli = Cli::try_parse_from([
             "t",
             "render",

@@ -81,7 +81,7 @@ pub fn field_from_peaks(
     offsets: &[[i32; 2]],
     info: &EngineInfo,
 ) -> VectorField {
-    debug_assert_eq!(peaks.len(), grid.len());
+    assert_eq!(peaks.len(), grid.len());
     let mut field = VectorField::zeros(*grid);
     for (k, r) in peaks.iter().enumerate() {
         let o = offsets.get(k).copied().unwrap_or([0, 0]);

@@ -117,7 +117,7 @@ pub struct Sampler<'a> {
 
 impl<'a> Sampler<'a> {
     pub fn new(grid: &'a Grid, values: &'a [f32]) -> Self {
-        debug_assert_eq!(values.len(), grid.len());
+        assert_eq!(values.len(), grid.len());
         Sampler { grid, values }
     }
 
