@@ -26,18 +26,20 @@ mod lagrangian;
 mod sample;
 mod series;
 pub mod strain;
+mod units;
 
 pub use eulerian::Eulerian;
 pub use lagrangian::{Lagrangian, Track};
 pub use sample::{Interpolation, Sample, Sampler};
 pub use series::{
-    missing_increment, write_cumulative_series, Cumulative, IncrementUnits, SeriesOptions,
-    SeriesReport, EULERIAN_NAMES, LAGRANGIAN_NAMES,
+    missing_increment, write_cumulative_series, Cumulative, SeriesOptions, SeriesReport,
+    EULERIAN_NAMES, LAGRANGIAN_NAMES,
 };
 pub use strain::{
     add_finite_strain, add_finite_strain_with, board_deformation_gradients, deformation_gradients,
     polar, set_finite_strain, Mat2, Polar,
 };
+pub use units::IncrementUnits;
 
 /// Time covered by a cumulative result after one more increment; unknown once any is unknown.
 fn summed_time(total: Option<f64>, increment: Option<f64>) -> Option<f64> {
