@@ -41,6 +41,7 @@ pub mod cli;
 pub mod correlate;
 pub mod cumulative;
 pub mod derivatives;
+pub mod engine;
 pub mod enhance;
 pub mod error;
 pub mod field;

@@ -24,6 +24,7 @@ pub use select::{parse_pairs, parse_shard, Selection};
 pub use store::{Store, SERIES_NAME};
 
 use crate::correlate::Engine;
+use crate::engine::{run_in, Threads};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image::Image;
@@ -98,11 +99,13 @@ impl BatchReport {
 }
 
 /// Options of a batch run besides the project.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct BatchOptions {
     pub selection: Selection,
     /// Print the progress line and failures on stderr.
     pub progress: bool,
+    /// The pool that decodes and computes every pair (`None`: the caller's).
+    pub threads: Option<Threads>,
 }
 
 /// Runs the selected pairs of `project` on `engine`, writing one file per pair. Errors only
@@ -131,8 +134,14 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         engine,
         pipelines: Pipelines::new(project, pending.first().copied())?,
         masker: project.mask.as_ref().map(Masker::new).transpose()?,
+        threads: options.threads.clone(),
     };
-    let mut frames = FrameSource::start(&project.frames, &pending, READ_AHEAD);
+    let mut frames = FrameSource::start(
+        &project.frames,
+        &pending,
+        READ_AHEAD,
+        options.threads.clone(),
+    );
     let mut progress = Progress::new(pending.len(), options.progress);
     let mut bad_reported = std::collections::HashSet::new();
     for (pos, &pair) in pending.iter().enumerate() {
@@ -182,7 +191,10 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         let pair = b.pair;
         if !store.is_finished(pair) {
             report.stale_removed += store.remove_stale_temporaries(&[pair])?;
-            let read = |f: usize| read_image(&project.frames[f]).map_err(|e| e.to_string());
+            let read = |f: usize| {
+                run_in(options.threads.as_ref(), || read_image(&project.frames[f]))
+                    .map_err(|e| e.to_string())
+            };
             let outcome = read(pair.a).and_then(|a| {
                 let b = read(pair.b)?;
                 worker.compute(pair, (&a, &b))
@@ -210,20 +222,22 @@ struct Worker<'a> {
     engine: &'a dyn Engine,
     pipelines: Pipelines,
     masker: Option<Masker>,
+    threads: Option<Threads>,
 }
 
 impl Worker<'_> {
     /// Correlates, post-processes and writes one pair whose frames were read.
     fn compute(&mut self, pair: Pair, (a, b): (&Image, &Image)) -> std::result::Result<(), String> {
-        let project = self.project;
-        self.pipelines
-            .get(project, pair)
-            .and_then(|p| {
+        let (project, engine, store) = (self.project, self.engine, self.store);
+        let (pipelines, masker) = (&mut self.pipelines, &mut self.masker);
+        run_in(self.threads.as_ref(), || {
+            pipelines.get(project, pair).and_then(|p| {
                 check_pair(project, p, pair, (a, b))?;
-                let field = p.process(self.engine, self.masker.as_mut(), (a, b))?;
-                write_pair(project, field, pair, &self.store.pair_path(pair))
+                let field = p.process(engine, masker.as_mut(), (a, b))?;
+                write_pair(project, field, pair, &store.pair_path(pair))
             })
-            .map_err(|e| e.to_string())
+        })
+        .map_err(|e| e.to_string())
     }
 }
 

@@ -6,6 +6,7 @@
 //! frame instead of starting another, which makes the peak the same at every pair and not
 //! depend on whether decoding or correlation is faster.
 
+use crate::engine::{run_in, Threads};
 use crate::image::Image;
 use crate::image_io::read_image;
 use crate::project::Pair;
@@ -41,7 +42,13 @@ fn first_need_order(pairs: &[Pair]) -> Vec<usize> {
 impl FrameSource {
     /// Starts decoding the frames of `pairs` (frame index → path in `paths`), with at most
     /// `ahead` decoded frames waiting in the channel besides the one the reader holds.
-    pub fn start(paths: &[PathBuf], pairs: &[Pair], ahead: usize) -> FrameSource {
+    /// Decoding runs in `threads` when given.
+    pub fn start(
+        paths: &[PathBuf],
+        pairs: &[Pair],
+        ahead: usize,
+        threads: Option<Threads>,
+    ) -> FrameSource {
         let order: Vec<(usize, PathBuf)> = first_need_order(pairs)
             .into_iter()
             .map(|f| (f, paths[f].clone()))
@@ -56,7 +63,9 @@ impl FrameSource {
             .name("tecpiv-reader".into())
             .spawn(move || {
                 for (f, path) in order {
-                    let frame = read_image(&path).map(Arc::new).map_err(|e| e.to_string());
+                    let frame = run_in(threads.as_ref(), || read_image(&path))
+                        .map(Arc::new)
+                        .map_err(|e| e.to_string());
                     // The batch stopped listening: nothing more to read.
                     if tx.send((f, frame)).is_err() {
                         break;
@@ -137,7 +146,7 @@ mod tests {
             crate::image_io::write_image(p, &img, crate::image_io::BitDepth::U8).unwrap();
         }
         let pairs: Vec<Pair> = (0..3).map(|i| Pair { a: i, b: i + 1 }).collect();
-        let mut src = FrameSource::start(&paths, &pairs, 0);
+        let mut src = FrameSource::start(&paths, &pairs, 0, None);
         for (pos, &p) in pairs.iter().enumerate() {
             let (a, b) = src.pair(pos, p);
             assert!(a.is_ok());
@@ -154,7 +163,7 @@ mod tests {
         assert_eq!(src.held(), 0);
         // Against a fixed reference, the reference stays until its last pair.
         let pairs: Vec<Pair> = (1..3).map(|b| Pair { a: 0, b }).collect();
-        let mut src = FrameSource::start(&paths, &pairs, 0);
+        let mut src = FrameSource::start(&paths, &pairs, 0, None);
         for (pos, &p) in pairs.iter().enumerate() {
             let (a, b) = src.pair(pos, p);
             assert!(a.is_ok() && b.is_ok());

@@ -1,13 +1,8 @@
-//! `--backend auto|cpu|gpu` and `--adapter NAME`: which engine correlates.
-//!
-//! `auto` uses a hardware GPU when one is found and the CPU engine otherwise (a software
-//! adapter such as lavapipe is slower than the CPU engine); `gpu` takes any adapter, software
-//! included, and fails with a clear error when there is none; `cpu` never touches the GPU.
-//! Naming an adapter is an explicit choice: `auto` then uses it even if it is a software one.
+//! `--backend auto|cpu|gpu` and `--adapter NAME`: the command line's side of
+//! [`crate::engine`], which applies the `auto` rule and owns the threads.
 
-use crate::correlate::cpu::CpuEngine;
-use crate::correlate::Engine;
-use crate::error::{Error, Result};
+use crate::engine::{self, EngineBuilder, Runtime};
+use crate::error::Result;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Backend {
@@ -20,6 +15,16 @@ pub enum Backend {
     Gpu,
 }
 
+impl From<Backend> for engine::Backend {
+    fn from(b: Backend) -> Self {
+        match b {
+            Backend::Auto => engine::Backend::Auto,
+            Backend::Cpu => engine::Backend::Cpu,
+            Backend::Gpu => engine::Backend::Gpu,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default, PartialEq, Eq, clap::Args)]
 pub struct BackendArgs {
     /// Correlation engine.
@@ -30,75 +35,14 @@ pub struct BackendArgs {
     pub adapter: Option<String>,
 }
 
-/// The chosen engine and why it was chosen (worth printing in `auto` mode).
-pub struct EngineChoice {
-    pub engine: Box<dyn Engine>,
-    pub reason: String,
-}
-
-/// The engine `args` ask for, with the CPU engine on `cpu_threads` threads (`None`: all cores).
-pub fn choose_engine(args: &BackendArgs, cpu_threads: Option<usize>) -> Result<EngineChoice> {
-    let cpu = || -> Box<dyn Engine> {
-        Box::new(match cpu_threads {
-            Some(n) => CpuEngine::with_threads(n),
-            None => CpuEngine::new(),
-        })
-    };
-    match args.backend {
-        Backend::Cpu => {
-            if args.adapter.is_some() {
-                return Err(Error::Settings(
-                    "--adapter selects a GPU adapter; it cannot be used with --backend cpu".into(),
-                ));
-            }
-            Ok(EngineChoice {
-                engine: cpu(),
-                reason: "--backend cpu".into(),
-            })
-        }
-        Backend::Gpu => {
-            let engine = gpu_engine(args, false)?;
-            Ok(EngineChoice {
-                engine,
-                reason: "--backend gpu".into(),
-            })
-        }
-        Backend::Auto => match gpu_engine(args, true) {
-            Ok(engine) => Ok(EngineChoice {
-                engine,
-                reason: "auto: a hardware GPU was found".into(),
-            }),
-            // A named adapter that cannot be used is an error, not a silent fallback.
-            Err(e) if args.adapter.is_some() => Err(e),
-            Err(e) => Ok(EngineChoice {
-                engine: cpu(),
-                reason: format!("auto: using the CPU engine ({e})"),
-            }),
-        },
-    }
-}
-
-/// The engine `args` ask for (CPU engine on all cores).
-pub fn make_engine(args: &BackendArgs) -> Result<Box<dyn Engine>> {
-    Ok(choose_engine(args, None)?.engine)
-}
-
-#[cfg(feature = "gpu")]
-fn gpu_engine(args: &BackendArgs, hardware_only: bool) -> Result<Box<dyn Engine>> {
-    use crate::gpu::{AdapterRequest, GpuEngine};
-    let request = match &args.adapter {
-        Some(name) => AdapterRequest::named(name.clone()),
-        None if hardware_only => AdapterRequest::hardware(),
-        None => AdapterRequest::any(),
-    };
-    Ok(Box::new(GpuEngine::new(&request)?))
-}
-
-#[cfg(not(feature = "gpu"))]
-fn gpu_engine(_args: &BackendArgs, _hardware_only: bool) -> Result<Box<dyn Engine>> {
-    Err(Error::Gpu(
-        "this build of tecpiv has no GPU support (built without the \"gpu\" feature)".into(),
-    ))
+/// The engine `args` ask for and the pool of `threads` (`None`: one per core) that every
+/// stage of the run uses.
+pub fn runtime(args: &BackendArgs, threads: Option<usize>) -> Result<Runtime> {
+    EngineBuilder::new()
+        .backend(args.backend.into())
+        .adapter(args.adapter.clone())
+        .threads(threads)
+        .build()
 }
 
 #[cfg(test)]
@@ -129,27 +73,8 @@ mod tests {
             backend: Backend::Cpu,
             adapter: None,
         };
-        let choice = choose_engine(&args, Some(1)).unwrap();
-        assert_eq!(choice.engine.info().engine, "cpu");
-        let bad = BackendArgs {
-            backend: Backend::Cpu,
-            adapter: Some("x".into()),
-        };
-        assert!(choose_engine(&bad, None).is_err());
-    }
-
-    #[test]
-    fn unknown_adapter_name_is_an_error_naming_it() {
-        for backend in [Backend::Auto, Backend::Gpu] {
-            let args = BackendArgs {
-                backend,
-                adapter: Some("no-such-adapter-xyz".into()),
-            };
-            let e = choose_engine(&args, None).err().expect("no such adapter");
-            assert!(
-                e.to_string().contains("no-such-adapter-xyz") || e.to_string().contains("GPU"),
-                "{e}"
-            );
-        }
+        let rt = runtime(&args, Some(1)).unwrap();
+        assert_eq!(rt.engine().info().engine, "cpu");
+        assert_eq!(rt.threads().count(), 1);
     }
 }

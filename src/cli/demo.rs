@@ -1,6 +1,6 @@
 //! `tecpiv demo`: the whole chain on built-in defaults, with its error against the exact field.
 
-use super::backend::{choose_engine, BackendArgs};
+use super::backend::{runtime, BackendArgs};
 use super::{fatal, EXIT_OK};
 use crate::accuracy::{compare, one_window_border};
 use crate::correlate::{self, CorrelationSettings};
@@ -69,14 +69,14 @@ fn run_inner(args: &DemoArgs) -> Result<()> {
     write_image(&dir.join("frame_a.tif"), &a, BitDepth::U8)?;
     write_image(&dir.join("frame_b.tif"), &b, BitDepth::U8)?;
 
-    let choice = choose_engine(&args.backend, None)?;
-    let engine = choice.engine.as_ref();
+    let rt = runtime(&args.backend, None)?;
+    let engine = rt.engine();
     let settings = CorrelationSettings {
         window_offset: true,
         ..CorrelationSettings::default()
     };
     let start = Instant::now();
-    let mut field = correlate::run(engine, &a, &b, &grid, &settings)?;
+    let mut field = rt.install(|engine| correlate::run(engine, &a, &b, &grid, &settings))?;
     let piv_s = start.elapsed().as_secs_f64();
     field.provenance.input_files = vec!["frame_a.tif".into(), "frame_b.tif".into()];
     field.provenance.settings = toml::to_string(&settings).unwrap_or_default();
@@ -99,7 +99,7 @@ fn run_inner(args: &DemoArgs) -> Result<()> {
         field.len(),
         info.engine,
         info.adapter,
-        choice.reason
+        rt.reason()
     );
     println!("error against the exact field (border of one window excluded): {error}");
     println!(

@@ -1,6 +1,6 @@
 //! `tecpiv piv A B -o OUT`: one pair, from files to a written field.
 
-use super::backend::{choose_engine, BackendArgs};
+use super::backend::{runtime, BackendArgs};
 use super::post::PostArgs;
 use super::{fatal, EXIT_OK};
 use crate::correlate::multipass::{
@@ -38,7 +38,8 @@ pub struct PivArgs {
     pub passes: PassArgs,
     #[command(flatten)]
     pub backend: BackendArgs,
-    /// Worker threads of the CPU engine [default: one per core].
+    /// Worker threads for every stage: decoding, enhancement, correlation, deformation and
+    /// post-processing [default: one per core].
     #[arg(long)]
     pub threads: Option<usize>,
     #[command(flatten)]
@@ -317,16 +318,14 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         None => Format::from_path(&args.output)?,
     };
     let pipeline = Pipeline::new(args.pair_settings()?)?;
-    let (a, b) = crate::image_io::read_pair(&args.frame_a, &args.frame_b)?;
+    let rt = runtime(&args.backend, args.threads)?;
+    let (a, b) = rt
+        .threads()
+        .install(|| crate::image_io::read_pair(&args.frame_a, &args.frame_b))?;
     pipeline.check_frame(a.width, a.height, &args.frame_a.display().to_string())?;
-    let choice = choose_engine(&args.backend, args.threads)?;
-    eprintln!(
-        "engine: {} ({})",
-        choice.engine.info().engine,
-        choice.reason
-    );
+    eprintln!("engine: {} ({})", rt.engine().info().engine, rt.reason());
     let start = Instant::now();
-    let (mut field, report) = pipeline.process(choice.engine.as_ref(), (&a, &b))?;
+    let (mut field, report) = rt.install(|engine| pipeline.process(engine, (&a, &b)))?;
     if report != Default::default() {
         eprintln!("post-processing: {report}");
     }

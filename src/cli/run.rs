@@ -1,6 +1,6 @@
 //! `tecpiv run project.toml [--shard K/N | --pairs A:B]` and `tecpiv cumulate project.toml`.
 
-use super::backend::{choose_engine, BackendArgs};
+use super::backend::{runtime, BackendArgs};
 use super::{fatal, EXIT_OK, EXIT_PARTIAL};
 use crate::batch::{self, parse_pairs, parse_shard, BatchOptions, Selection};
 use crate::error::Result;
@@ -21,7 +21,8 @@ pub struct RunArgs {
     pub pairs: Option<Selection>,
     #[command(flatten)]
     pub backend: BackendArgs,
-    /// Worker threads of the CPU engine [default: one per core].
+    /// Worker threads for every stage: decoding, enhancement, correlation, deformation and
+    /// post-processing [default: one per core].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Do not write the series file at the end, even when the whole batch ran.
@@ -59,7 +60,7 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
     let selection = args.shard.or(args.pairs).unwrap_or_default();
     let total = project.pairs().len();
     let range = selection.range(total)?;
-    let choice = choose_engine(&args.backend, args.threads)?;
+    let rt = runtime(&args.backend, args.threads)?;
     eprintln!(
         "{}: {} frames, {} pairs; running pairs {}..{} on {} ({})",
         args.project.display(),
@@ -67,14 +68,15 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
         total,
         range.start,
         range.end,
-        choice.engine.info().engine,
-        choice.reason
+        rt.engine().info().engine,
+        rt.reason()
     );
     let options = BatchOptions {
         selection,
         progress: !args.quiet,
+        threads: Some(rt.threads().clone()),
     };
-    let report = batch::run(&project, choice.engine.as_ref(), options)?;
+    let report = batch::run(&project, rt.engine(), options)?;
     eprintln!("{}", report.summary());
     if let Some(mib) = batch::peak_memory_mib() {
         eprintln!("peak memory (VmHWM) after the pairs: {mib:.0} MiB");
@@ -88,7 +90,7 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
     let series = project.output.series && !args.no_series && selection == Selection::All;
     let stale = !project.output.directory.join(batch::SERIES_NAME).is_file();
     if series && (!report.computed.is_empty() || stale) {
-        code = code.max(cumulate(&project)?);
+        code = code.max(rt.threads().install(|| cumulate(&project))?);
         if let Some(mib) = batch::peak_memory_mib() {
             eprintln!("peak memory (VmHWM) after the series: {mib:.0} MiB");
         }

@@ -5,6 +5,7 @@
 use super::fft2d::Fft2dPlan;
 use super::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
 use super::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
+use crate::engine::Threads;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::grid::Grid;
@@ -18,23 +19,34 @@ use rayon::prelude::*;
 /// FFT cross-correlation on the CPU.
 #[derive(Clone, Debug, Default)]
 pub struct CpuEngine {
-    /// Worker threads; `None` uses rayon's global pool (one per core).
-    pub threads: Option<usize>,
+    /// The pool to correlate in; `None` uses the pool of the caller (rayon's global pool
+    /// outside any [`Threads::install`]). A pool that could not be started keeps its error.
+    pool: Option<std::result::Result<Threads, String>>,
 }
 
 impl CpuEngine {
     pub fn new() -> Self {
-        CpuEngine { threads: None }
+        CpuEngine { pool: None }
     }
 
+    /// An engine with a pool of its own, started once.
     pub fn with_threads(threads: usize) -> Self {
+        let pool = Threads::new(Some(threads.max(1))).map_err(|e| e.to_string());
+        CpuEngine { pool: Some(pool) }
+    }
+
+    /// An engine on a pool shared with the other stages of a run.
+    pub fn in_pool(threads: Threads) -> Self {
         CpuEngine {
-            threads: Some(threads.max(1)),
+            pool: Some(Ok(threads)),
         }
     }
 
     fn thread_count(&self) -> usize {
-        self.threads.unwrap_or_else(rayon::current_num_threads)
+        match &self.pool {
+            Some(Ok(t)) => t.count(),
+            _ => rayon::current_num_threads(),
+        }
     }
 }
 
@@ -56,13 +68,10 @@ impl Engine for CpuEngine {
     ) -> Result<VectorField> {
         check_pair(a, b, grid)?;
         check_offsets(grid, offsets)?;
-        let peaks = match self.threads {
+        let peaks = match &self.pool {
             None => correlate_all(a, b, grid, settings, offsets),
-            Some(n) => rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map_err(|e| Error::Settings(format!("cannot start {n} threads: {e}")))?
-                .install(|| correlate_all(a, b, grid, settings, offsets)),
+            Some(Ok(t)) => t.install(|| correlate_all(a, b, grid, settings, offsets)),
+            Some(Err(e)) => return Err(Error::Settings(e.clone())),
         };
         Ok(field_from_peaks(grid, &peaks, offsets, &self.info()))
     }

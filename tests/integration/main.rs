@@ -36,3 +36,4 @@ mod roi;
 mod shaders_validate;
 mod slurm;
 mod synth;
+mod threads;
