@@ -164,3 +164,94 @@ fn every_shader_validates_and_matches_its_twin() {
         );
     }
 }
+
+/// The named constants of a shader and their values (scalar literals only, as the kernels use).
+fn shader_constants(stem: &str) -> BTreeMap<String, f64> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("shaders/{stem}.wgsl"));
+    let src = std::fs::read_to_string(&path).unwrap();
+    let module = naga::front::wgsl::parse_str(&src).unwrap();
+    let mut out = BTreeMap::new();
+    for (_, c) in module.constants.iter() {
+        let Some(name) = &c.name else { continue };
+        let value = match module.global_expressions[c.init] {
+            naga::Expression::Literal(l) => match l {
+                naga::Literal::U32(v) => v as f64,
+                naga::Literal::I32(v) => v as f64,
+                naga::Literal::F32(v) => v as f64,
+                naga::Literal::Bool(v) => v as u8 as f64,
+                other => panic!("{stem}: constant {name} is a {other:?}"),
+            },
+            ref other => panic!("{stem}: constant {name} is not a literal: {other:?}"),
+        };
+        out.insert(name.clone(), value);
+    }
+    out
+}
+
+/// Every constant of every shader equals its twin's, or is listed as the shader's own (a
+/// workgroup size, which the twin has no use for): a constant added to a shader without its
+/// twin's counterpart fails here.
+#[test]
+fn shader_constants_equal_their_twins() {
+    let twin: BTreeMap<&str, Vec<(&str, f64)>> = BTreeMap::from([
+        (
+            "deform",
+            vec![
+                ("INTERP_BILINEAR", deform::INTERP_BILINEAR as f64),
+                ("INTERP_BICUBIC", deform::INTERP_BICUBIC as f64),
+                ("INTERP_BSPLINE5", deform::INTERP_BSPLINE5 as f64),
+            ],
+        ),
+        (
+            "enhance_affine",
+            vec![("MODE_INVERT", enhance_affine::MODE_INVERT as f64)],
+        ),
+        ("fft", vec![("GROUP_VALUES", fft::GROUP_VALUES as f64)]),
+        (
+            "peak_fit",
+            vec![
+                ("SUBPIXEL_GAUSS2D", peak_fit::SUBPIXEL_GAUSS2D as f64),
+                ("STATUS_VALID", peak_fit::STATUS_VALID as f64),
+                (
+                    "STATUS_NO_CORRELATION",
+                    peak_fit::STATUS_NO_CORRELATION as f64,
+                ),
+                ("LOWEST", f32::MIN as f64),
+                ("F32_MIN_POSITIVE", f32::MIN_POSITIVE as f64),
+            ],
+        ),
+    ]);
+    let own: BTreeMap<&str, Vec<&str>> = BTreeMap::from([
+        ("enhance_minmax", vec!["THREADS", "PER_THREAD"]),
+        ("extract_windows", vec!["THREADS"]),
+        ("peak_fit", vec!["THREADS"]),
+    ]);
+    for path in shaders() {
+        let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let consts = shader_constants(&stem);
+        let pairs = twin.get(stem.as_str()).cloned().unwrap_or_default();
+        for (name, value) in &pairs {
+            let Some(&v) = consts.get(*name) else {
+                panic!("shaders/{stem}.wgsl has no constant {name} (its twin has)");
+            };
+            let tol = 1e-6 * value.abs().max(1e-300);
+            assert!(
+                (v - value).abs() <= tol,
+                "shaders/{stem}.wgsl: {name} = {v}, its twin's = {value}"
+            );
+        }
+        let listed = own.get(stem.as_str()).cloned().unwrap_or_default();
+        for name in consts.keys() {
+            assert!(
+                pairs.iter().any(|(n, _)| n == name) || listed.contains(&name.as_str()),
+                "shaders/{stem}.wgsl: constant {name} has no twin counterpart in this test"
+            );
+        }
+    }
+    // The min/max kernel's group covers THREADS × PER_THREAD values, the twin's GROUP_VALUES.
+    let mm = shader_constants("enhance_minmax");
+    assert_eq!(
+        (mm["THREADS"] * mm["PER_THREAD"]) as usize,
+        enhance_minmax::GROUP_VALUES
+    );
+}
