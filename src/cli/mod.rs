@@ -10,6 +10,7 @@ pub mod import;
 pub mod init;
 pub mod piv;
 pub mod post;
+pub mod pre;
 pub mod render;
 pub mod run;
 pub mod synth;
@@ -51,6 +52,8 @@ pub enum Command {
     Init(init::InitArgs),
     /// Build the series file (with cumulative fields) from the per-pair files of a project.
     Cumulate(run::CumulateArgs),
+    /// Write a frame after the pre-processing chain: what the correlation sees.
+    Pre(Box<pre::PreArgs>),
 }
 
 /// Exit code for success.
@@ -87,6 +90,7 @@ where
         Command::Run(args) => run::run(args),
         Command::Init(args) => init::run(args),
         Command::Cumulate(args) => run::run_cumulate(args),
+        Command::Pre(args) => pre::run(args),
     }
 }
 

@@ -7,7 +7,7 @@ use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
 use crate::correlate::{CorrelationSettings, SubPixel};
-use crate::enhance::{Background, EnhanceSettings};
+use crate::enhance::{Background, EnhanceSettings, Step};
 use crate::error::Result;
 use crate::grid::{GridSpec, Roi};
 use crate::output::{self, Format};
@@ -215,6 +215,15 @@ pub struct EnhanceArgs {
     /// Stretch each frame's grey levels to [0, 1].
     #[arg(long)]
     pub normalize: bool,
+    /// Pre-processing chain, after the switches above: STEP[,STEP…].
+    #[arg(
+        long,
+        value_name = "STEPS",
+        value_delimiter = ',',
+        value_parser = parse_step,
+        long_help = crate::enhance::steps_help()
+    )]
+    pub pre: Option<Vec<Step>>,
 }
 
 impl WindowArgs {
@@ -256,6 +265,7 @@ impl EnhanceArgs {
             invert: self.invert,
             background: self.background,
             normalize: self.normalize,
+            steps: self.pre.clone().unwrap_or_default(),
         }
     }
 }
@@ -276,6 +286,10 @@ fn parse_size(text: &str) -> std::result::Result<(usize, usize), String> {
 
 fn parse_roi(text: &str) -> std::result::Result<Roi, String> {
     Roi::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_step(text: &str) -> std::result::Result<Step, String> {
+    Step::parse(text).map_err(|e| e.to_string())
 }
 
 fn parse_background(text: &str) -> std::result::Result<Background, String> {

@@ -80,6 +80,9 @@ pub struct RenderArgs {
     pub frame: Option<usize>,
     #[command(flatten)]
     pub figure: FigureArgs,
+    /// Pre-processing of --image (as `tecpiv piv`), to show what the correlation saw.
+    #[command(flatten)]
+    pub enhance: super::piv::EnhanceArgs,
 }
 
 /// Sample quantities along a segment: a CSV and a PNG line plot.
@@ -220,7 +223,11 @@ fn render_inner(args: &RenderArgs) -> Result<()> {
         std::slice::from_ref(&settings.show),
         settings.px_per_mm,
     )?;
-    let image = args.image.as_deref().map(read_image).transpose()?;
+    let enhance = args.enhance.settings();
+    let image = match args.image.as_deref().map(read_image).transpose()? {
+        Some(img) if !enhance.is_identity() => Some(crate::enhance::apply(&img, &enhance)?),
+        other => other,
+    };
     let fig = render::render_to_png(&field, image.as_ref(), &settings, &args.output)?;
     eprintln!(
         "tecpiv render: {} ({}×{} px), {} {}…{}, α {}",

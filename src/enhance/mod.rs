@@ -1,6 +1,20 @@
-//! Image enhancement applied on the fly to both frames before correlation and never stored
-//! (TecPIV §3.2.2): inversion, Gaussian background subtraction, intensity normalisation.
-//! All off by default; applied in that order.
+//! Pre-processing applied on the fly to both frames before correlation and never stored: an
+//! ordered chain of steps (one module each), so that lamps, exposure flicker and shadows of a
+//! real experiment do not decide the correlation. The project's and the command line's older
+//! switches (`invert`, `background`, `normalize`) run first, in that order, then `steps`.
+
+mod blur;
+mod cap;
+mod clahe;
+mod highpass;
+mod localnorm;
+mod quantile;
+mod step;
+mod stretch;
+mod wiener;
+
+pub use blur::{gaussian, gaussian_blur, gaussian_kernel, subtract_background};
+pub use step::{parse_chain, steps_help, Step};
 
 use crate::error::{Error, Result};
 use crate::image::Image;
@@ -18,7 +32,7 @@ pub struct Background {
     pub sigma: f64,
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnhanceSettings {
     /// Dark particles on a bright model become bright: v → (min + max) − v.
@@ -26,11 +40,28 @@ pub struct EnhanceSettings {
     pub background: Option<Background>,
     /// Linear stretch of the frame's range to [0, 1].
     pub normalize: bool,
+    /// The chain after the switches above, in order (`["cap:2", "clahe:64:0.01"]`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub steps: Vec<Step>,
 }
 
 impl EnhanceSettings {
     pub fn is_identity(&self) -> bool {
-        !self.invert && self.background.is_none() && !self.normalize
+        !self.invert && self.background.is_none() && !self.normalize && self.steps.is_empty()
+    }
+
+    /// Every step in the order it runs: the switches, then `steps`.
+    pub fn chain(&self) -> Vec<Step> {
+        let switches = [
+            self.invert.then_some(Step::Invert),
+            self.background.map(Step::Background),
+            self.normalize.then_some(Step::Normalize),
+        ];
+        switches
+            .into_iter()
+            .flatten()
+            .chain(self.steps.iter().copied())
+            .collect()
     }
 
     pub fn check(&self) -> Result<()> {
@@ -42,37 +73,22 @@ impl EnhanceSettings {
                 )));
             }
         }
-        Ok(())
+        self.steps.iter().try_for_each(Step::check)
     }
 }
 
-/// Returns the enhanced copy of `img` (or a plain copy when nothing is enabled).
+/// Returns the pre-processed copy of `img` (or a plain copy when the chain is empty).
 pub fn apply(img: &Image, settings: &EnhanceSettings) -> Result<Image> {
     settings.check()?;
     let mut out = img.clone();
-    if settings.invert {
-        invert(&mut out);
-    }
-    if let Some(bg) = settings.background {
-        subtract_background(&mut out, &bg);
-    }
-    if settings.normalize {
-        normalize(&mut out);
+    for step in settings.chain() {
+        step.apply(&mut out);
     }
     Ok(out)
 }
 
 pub fn invert(img: &mut Image) {
     affine(img, enhance_affine::MODE_INVERT);
-}
-
-/// Image minus its Gaussian blur, clipped at zero (particles are brighter than the background).
-pub fn subtract_background(img: &mut Image, bg: &Background) {
-    let blurred = gaussian_blur(img, bg);
-    img.data
-        .par_iter_mut()
-        .zip(blurred.data.par_iter())
-        .for_each(|(v, &b)| *v = (*v - b).max(0.0));
 }
 
 /// Linear stretch of [min, max] to [0, 1]; a constant image becomes 0.
@@ -87,48 +103,6 @@ fn affine(img: &mut Image, mode: u32) {
     img.data
         .par_iter_mut()
         .for_each(|v| *v = (*v - offset) * scale);
-}
-
-/// Normalised Gaussian weights for offsets −r … r, r = window / 2.
-pub fn gaussian_kernel(bg: &Background) -> Vec<f32> {
-    let r = (bg.window / 2) as i64;
-    let w: Vec<f64> = (-r..=r)
-        .map(|k| (-(k as f64).powi(2) / (2.0 * bg.sigma * bg.sigma)).exp())
-        .collect();
-    let sum: f64 = w.iter().sum();
-    w.iter().map(|&x| (x / sum) as f32).collect()
-}
-
-/// Separable Gaussian blur with edge pixels replicated.
-pub fn gaussian_blur(img: &Image, bg: &Background) -> Image {
-    let kernel = gaussian_kernel(bg);
-    let r = (kernel.len() / 2) as i64;
-    let (w, h) = (img.width, img.height);
-    let mut rows = Image::zeros(w, h);
-    rows.data
-        .par_chunks_mut(w)
-        .zip(img.data.par_chunks(w))
-        .for_each(|(out, src)| {
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = kernel
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &k)| {
-                        k * src[(x as i64 + i as i64 - r).clamp(0, w as i64 - 1) as usize]
-                    })
-                    .sum();
-            }
-        });
-    let mut out = Image::zeros(w, h);
-    out.data.par_chunks_mut(w).enumerate().for_each(|(y, dst)| {
-        for (i, &k) in kernel.iter().enumerate() {
-            let sy = (y as i64 + i as i64 - r).clamp(0, h as i64 - 1) as usize;
-            for (d, &s) in dst.iter_mut().zip(rows.row(sy)) {
-                *d += k * s;
-            }
-        }
-    });
-    out
 }
 
 #[cfg(test)]

@@ -85,6 +85,11 @@ impl GpuEnhancer {
     /// The enhanced copy of `img`; equals [`crate::enhance::apply`] up to f32 rounding.
     pub fn apply(&self, img: &Image, settings: &EnhanceSettings) -> Result<Image> {
         settings.check()?;
+        if let Some(step) = settings.steps.first() {
+            return Err(crate::error::Error::Gpu(format!(
+                "the pre-processing step '{step}' has no GPU kernel yet: it runs on the CPU"
+            )));
+        }
         if settings.is_identity() || img.data.is_empty() {
             return Ok(img.clone());
         }

@@ -66,6 +66,7 @@ fn gpu_enhancement_equals_cpu_whole_and_in_bands() {
                 sigma: 6.0,
             }),
             normalize: true,
+            ..Default::default()
         },
     ];
     let whole = GpuEnhancer::new(ctx.clone()).unwrap();

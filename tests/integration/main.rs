@@ -29,6 +29,7 @@ mod image_io;
 mod multipass;
 mod output;
 mod postprocess;
+mod preprocess;
 mod project;
 mod render;
 mod roi;
