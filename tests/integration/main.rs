@@ -30,6 +30,7 @@ mod multipass;
 mod output;
 mod postprocess;
 mod preprocess;
+mod preprocess_texture;
 mod project;
 mod render;
 mod roi;

@@ -363,3 +363,117 @@ fn steps_in_settings_are_written_and_read_as_text() {
         "{bad}"
     );
 }
+
+fn tecpiv(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+        .args(args)
+        .output()
+        .expect("run tecpiv")
+}
+
+fn data(name: &str) -> String {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    dir.join(name).display().to_string()
+}
+
+#[test]
+fn the_command_line_runs_the_chain_and_records_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (data("B001_1.tif"), data("B001_2.tif"));
+    let nc = dir.path().join("pair.nc");
+    let nc = nc.to_str().unwrap();
+    let out = tecpiv(&[
+        "piv",
+        &a,
+        &b,
+        "-o",
+        nc,
+        "--window",
+        "64",
+        "--pre",
+        "cap:2,clahe:64:0.01",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let field = tecpiv::output::read_field(std::path::Path::new(nc)).unwrap();
+    assert!(
+        field
+            .provenance
+            .settings
+            .contains(r#"steps = ["cap:2", "clahe:64:0.01"]"#),
+        "{}",
+        field.provenance.settings
+    );
+
+    // `tecpiv pre` writes what the correlation sees, stretched to 16 bits.
+    let png = dir.path().join("pre.png");
+    let out = tecpiv(&[
+        "pre",
+        &a,
+        "-o",
+        png.to_str().unwrap(),
+        "--pre",
+        "highpass:3",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let shown = tecpiv::image_io::read_image(&png).unwrap();
+    let frame = tecpiv::image_io::read_image(std::path::Path::new(&a)).unwrap();
+    let expected = run(&frame, "highpass:3");
+    let (lo, hi) = expected.min_max();
+    let worst = shown
+        .data
+        .iter()
+        .zip(&expected.data)
+        .map(|(&s, &e)| (s as f64 - (e - lo) as f64 * 65535.0 / (hi - lo) as f64).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 0.51, "pre image off by {worst} levels");
+
+    let help = String::from_utf8_lossy(&tecpiv(&["piv", "--help"]).stdout).into_owned();
+    assert!(help.contains("localnorm:S1:S2 [default 4:6]"), "{help}");
+}
+
+#[test]
+fn bad_steps_on_the_command_line_and_in_projects_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (data("B001_1.tif"), data("B001_2.tif"));
+    let csv = dir.path().join("pair.csv");
+    for (pre, message) in [
+        ("sharpen", "unknown pre-processing step 'sharpen'"),
+        ("clahe:4", "'clahe:4': TILE must be an integer from 8"),
+        (
+            "localnorm:-1",
+            "'localnorm:-1': S1 must be a number above 0",
+        ),
+    ] {
+        let out = tecpiv(&["piv", &a, &b, "-o", csv.to_str().unwrap(), "--pre", pre]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{pre}: {err}");
+        assert!(err.contains(message), "{pre}: {err}");
+    }
+    assert!(!csv.exists());
+
+    let project = dir.path().join("project.toml");
+    std::fs::write(
+        &project,
+        "[images]\nlist = [\"a.tif\", \"b.tif\"]\n[enhance]\nsteps = [\"wiener:1\"]\n\
+         [piv]\nwindow = 32\n",
+    )
+    .unwrap();
+    let err = tecpiv::project::Project::load(&project)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("project.toml"), "{err}");
+    assert!(
+        err.contains("'wiener:1': N must be an integer from 2"),
+        "{err}"
+    );
+}

@@ -1,0 +1,266 @@
+//! Pre-processing on real texture with exact truth: a photograph of sand (PIVlab's
+//! Fuerteventura frame) is warped by a known smooth field, B(x + d(x)) = A(x), with a Lanczos-4
+//! interpolation, and the two frames are lit differently (a lamp that moves, 12 % less
+//! exposure, a soft shadow) before 8-bit quantisation.
+
+use std::path::Path;
+use tecpiv::correlate::cpu::CpuEngine;
+use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
+use tecpiv::correlate::{self, CorrelationSettings};
+use tecpiv::enhance::{self, EnhanceSettings};
+use tecpiv::field::{Status, VectorField};
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::image::Image;
+use tecpiv::image_io::read_image;
+
+fn photo() -> Image {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/Fuerteventura_000000.jpeg");
+    read_image(&path).unwrap()
+}
+
+/// The exact displacement at frame-A position (x, y): smooth, non-integer, u ≠ v.
+fn exact(x: f64, y: f64) -> (f64, f64) {
+    use std::f64::consts::TAU;
+    (
+        1.35 + 0.3 * (TAU * (x + 0.5 * y) / 500.0).sin(),
+        -0.85 + 0.25 * (TAU * y / 400.0 + 0.3).cos(),
+    )
+}
+
+/// Lanczos kernel of order 4.
+fn lanczos(t: f64) -> f64 {
+    const A: f64 = 4.0;
+    if t == 0.0 {
+        return 1.0;
+    }
+    if t.abs() >= A {
+        return 0.0;
+    }
+    let p = std::f64::consts::PI * t;
+    A * p.sin() * (p / A).sin() / (p * p)
+}
+
+/// `img` at (x, y) by Lanczos-4 interpolation, edges replicated.
+fn sample(img: &Image, x: f64, y: f64) -> f64 {
+    let (x0, y0) = (x.floor() as i64, y.floor() as i64);
+    let taps = |c: f64, c0: i64| -> Vec<(i64, f64)> {
+        let t: Vec<(i64, f64)> = (c0 - 3..=c0 + 4)
+            .map(|k| (k, lanczos(c - k as f64)))
+            .collect();
+        let sum: f64 = t.iter().map(|p| p.1).sum();
+        t.into_iter().map(|(k, w)| (k, w / sum)).collect()
+    };
+    let (tx, ty) = (taps(x, x0), taps(y, y0));
+    let mut s = 0.0;
+    for &(ky, wy) in &ty {
+        let yy = ky.clamp(0, img.height as i64 - 1) as usize;
+        for &(kx, wx) in &tx {
+            let xx = kx.clamp(0, img.width as i64 - 1) as usize;
+            s += wy * wx * img.get(xx, yy) as f64;
+        }
+    }
+    s
+}
+
+/// Frame B: at each pixel p, the A position x with x + d(x) = p by fixed-point iteration.
+fn warp(a: &Image) -> Vec<f64> {
+    let mut out = Vec::with_capacity(a.data.len());
+    for py in 0..a.height {
+        for px in 0..a.width {
+            let (p, q) = (px as f64, py as f64);
+            let (mut x, mut y) = (p, q);
+            for _ in 0..30 {
+                let (u, v) = exact(x, y);
+                (x, y) = (p - u, q - v);
+            }
+            out.push(sample(a, x, y));
+        }
+    }
+    out
+}
+
+/// The light of the uneven pair: a lamp over a dim ambient light, moved between the frames,
+/// less exposure and a soft shadow in frame B.
+pub struct Light {
+    pub ambient: f64,
+    pub falloff: f64,
+    pub lamp_a: (f64, f64),
+    pub lamp_b: (f64, f64),
+    pub exposure_b: f64,
+    pub shadow_depth: f64,
+    pub shadow_sigma: f64,
+}
+
+/// A lamp with an 80-px fall-off over 5 % ambient light, moved by (200, 100) px; frame B
+/// 12 % darker with a shadow 80 % deep (σ 15 px): without pre-processing the multi-pass error
+/// is five times that under even light.
+pub const UNEVEN: Light = Light {
+    ambient: 0.05,
+    falloff: 80.0,
+    lamp_a: (150.0, 80.0),
+    lamp_b: (350.0, 180.0),
+    exposure_b: 0.88,
+    shadow_depth: 0.8,
+    shadow_sigma: 15.0,
+};
+
+impl Light {
+    fn lamp(&self, x: f64, y: f64, (cx, cy): (f64, f64)) -> f64 {
+        let r2 = (x - cx).powi(2) + (y - cy).powi(2);
+        self.ambient + (1.0 - self.ambient) * (-r2 / (2.0 * self.falloff.powi(2))).exp()
+    }
+
+    fn shadow(&self, x: f64, y: f64) -> f64 {
+        let r2 = (x - 420.0).powi(2) + (y - 200.0).powi(2);
+        1.0 - self.shadow_depth * (-r2 / (2.0 * self.shadow_sigma.powi(2))).exp()
+    }
+}
+
+/// Quantised to 8 bits after the light `light(x, y)`.
+fn lit(w: usize, h: usize, data: &[f64], light: impl Fn(f64, f64) -> f64) -> Image {
+    let out = data
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            (v * light(x, y)).round().clamp(0.0, 255.0) as f32
+        })
+        .collect();
+    Image::from_vec(w, h, out).unwrap()
+}
+
+pub struct Pairs {
+    pub even: (Image, Image),
+    pub uneven: (Image, Image),
+}
+
+pub fn pairs(light: &Light) -> Pairs {
+    let a = photo();
+    let (w, h) = (a.width, a.height);
+    let b = warp(&a);
+    let a64: Vec<f64> = a.data.iter().map(|&v| v as f64).collect();
+    let even = (lit(w, h, &a64, |_, _| 1.0), lit(w, h, &b, |_, _| 1.0));
+    let uneven = (
+        lit(w, h, &a64, |x, y| light.lamp(x, y, light.lamp_a)),
+        lit(w, h, &b, |x, y| {
+            light.exposure_b * light.lamp(x, y, light.lamp_b) * light.shadow(x, y)
+        }),
+    );
+    Pairs { even, uneven }
+}
+
+/// RMS error (px) of the valid vectors against the exact field, one window from the edges;
+/// every vector there must be valid.
+pub fn rms(field: &VectorField) -> f64 {
+    let g = &field.grid;
+    let border = g.window_x.div_ceil(g.step_x);
+    let (mut s2, mut n) = (0.0, 0usize);
+    for iy in border..g.ny - border {
+        for ix in border..g.nx - border {
+            let k = field.index(ix, iy);
+            let (x, y) = field.position(ix, iy);
+            let (u, v) = exact(x, y);
+            if field.status[k] != Status::Valid {
+                return f64::INFINITY;
+            }
+            s2 += (field.u[k] as f64 - u).powi(2) + (field.v[k] as f64 - v).powi(2);
+            n += 1;
+        }
+    }
+    (s2 / n as f64).sqrt()
+}
+
+/// Errors of (multi-pass 64 → 32 at 50 %, single pass w = 32 step 16) after `chain`.
+pub fn errors((a, b): &(Image, Image), chain: &str) -> (f64, f64) {
+    let settings = EnhanceSettings {
+        steps: enhance::parse_chain(chain).unwrap(),
+        ..Default::default()
+    };
+    let (a, b) = (
+        enhance::apply(a, &settings).unwrap(),
+        enhance::apply(b, &settings).unwrap(),
+    );
+    let engine = CpuEngine::new();
+    let corr = CorrelationSettings::default();
+    let m = MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap();
+    let multi = multipass::run(&engine, &a, &b, &m, &corr).unwrap().0;
+    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+    let single = correlate::run(&engine, &a, &b, &grid, &corr).unwrap();
+    (rms(&multi), rms(&single))
+}
+
+#[test]
+fn localnorm_measures_real_texture_under_uneven_light() {
+    let p = pairs(&UNEVEN);
+    let (even_multi, even_single) = errors(&p.even, "");
+    let (none_multi, none_single) = errors(&p.uneven, "");
+    let (multi, single) = errors(&p.uneven, "localnorm");
+    println!(
+        "multi-pass / single w=32: even light {even_multi:.4} / {even_single:.4} px; uneven \
+         light {none_multi:.4} / {none_single:.4} px, with localnorm {multi:.4} / {single:.4} px"
+    );
+    assert!(multi <= 0.02, "localnorm multi-pass {multi}");
+    assert!(
+        none_multi >= 2.5 * multi,
+        "uneven light without pre-processing {none_multi}"
+    );
+    // The single pass's error on this texture is the peak fit's locking at the fractional
+    // displacements (0.108 px under even light without any step), not the light: localnorm
+    // must take the light's share away entirely.
+    assert!(
+        single <= 1.02 * even_single,
+        "localnorm single pass {single}"
+    );
+    assert!(single < none_single);
+}
+
+#[test]
+fn each_light_levelling_step_keeps_its_bound_under_uneven_light() {
+    let p = pairs(&UNEVEN);
+    let (none, _) = errors(&p.uneven, "");
+    // Bounds 15 % above the values measured when they were set (docs/preprocessing.md).
+    for (chain, bound) in [
+        ("clahe", 0.040),
+        ("clahe:32:0.01", 0.035),
+        ("highpass", 0.023),
+        ("highpass:4", 0.025),
+        ("background", 0.037),
+        ("localnorm:3:4", 0.0215),
+    ] {
+        let (multi, _) = errors(&p.uneven, chain);
+        println!("uneven light, {chain}: multi-pass {multi:.4} px (none {none:.4})");
+        assert!(multi <= bound, "{chain}: {multi} > {bound}");
+        assert!(multi < none, "{chain}: {multi} vs none {none}");
+    }
+}
+
+#[test]
+fn no_step_makes_even_light_more_than_ten_percent_worse() {
+    let p = pairs(&UNEVEN);
+    let (none_multi, none_single) = errors(&p.even, "");
+    println!("even light, none: {none_multi:.4} / {none_single:.4} px");
+    // Not listed: `background` (clipped at zero, it removes the darker half of the texture:
+    // +76 %) and `wiener` (wiener2's noise estimate, the mean local variance, is the texture's
+    // own on a clean photograph, which it then smooths: +30 %); docs/preprocessing.md.
+    for chain in [
+        "localnorm",
+        "clahe",
+        "highpass",
+        "cap",
+        "stretch",
+        "normalize",
+        "invert",
+        "cap:2,clahe:64:0.01",
+    ] {
+        let (multi, single) = errors(&p.even, chain);
+        println!("even light, {chain}: {multi:.4} / {single:.4} px");
+        assert!(
+            multi <= 1.1 * none_multi,
+            "{chain}: multi-pass {multi} vs {none_multi}"
+        );
+        assert!(
+            single <= 1.1 * none_single,
+            "{chain}: single pass {single} vs {none_single}"
+        );
+    }
+}
