@@ -39,20 +39,27 @@ pub fn gaussian_blur(img: &Image, bg: &Background) -> Image {
     let r = (kernel.len() / 2) as i64;
     let (w, h) = (img.width, img.height);
     let mut rows = Image::zeros(w, h);
+    // Each row padded with its replicated edge pixels, so that the tap loop runs over
+    // contiguous slices without a clamp and the compiler vectorises it; the taps still add
+    // in the order the kernel twin adds them.
+    let pad = r as usize;
     rows.data
-        .par_chunks_mut(w)
-        .zip(img.data.par_chunks(w))
-        .for_each(|(out, src)| {
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = kernel
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &k)| {
-                        k * src[(x as i64 + i as i64 - r).clamp(0, w as i64 - 1) as usize]
-                    })
-                    .sum();
-            }
-        });
+        .par_chunks_mut(w.max(1))
+        .zip(img.data.par_chunks(w.max(1)))
+        .for_each_init(
+            || vec![0.0f32; w + 2 * pad],
+            |padded, (out, src)| {
+                let (first, last) = (src[0], src[w - 1]);
+                padded[..pad].fill(first);
+                padded[pad..pad + w].copy_from_slice(src);
+                padded[pad + w..].fill(last);
+                for (i, &k) in kernel.iter().enumerate() {
+                    for (o, &s) in out.iter_mut().zip(&padded[i..i + w]) {
+                        *o += k * s;
+                    }
+                }
+            },
+        );
     let mut out = Image::zeros(w, h);
     out.data.par_chunks_mut(w).enumerate().for_each(|(y, dst)| {
         for (i, &k) in kernel.iter().enumerate() {

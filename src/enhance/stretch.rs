@@ -2,13 +2,12 @@
 //! percentiles go to 0 and 1 and the levels beyond are clipped, so that a few saturated or
 //! black pixels do not set the scale as they do for `normalize`.
 
-use super::quantile::quantile;
+use super::quantile::quantiles;
 use crate::image::Image;
 use rayon::prelude::*;
 
 pub fn apply(img: &mut Image, lo_percent: f64, hi_percent: f64) {
-    let lo = quantile(&img.data, lo_percent / 100.0);
-    let hi = quantile(&img.data, hi_percent / 100.0);
+    let [lo, hi] = quantiles(&img.data, [lo_percent / 100.0, hi_percent / 100.0]);
     let scale = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
     img.data
         .par_iter_mut()

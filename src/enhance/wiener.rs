@@ -7,89 +7,77 @@
 use crate::image::Image;
 use rayon::prelude::*;
 
+/// Rows a thread slides its neighbourhood sums over.
+const BAND: usize = 64;
+
 pub fn apply(img: &mut Image, n: usize) {
-    let (mean, var) = local_moments(img, n);
-    let noise = var.iter().sum::<f64>() / var.len().max(1) as f64;
-    img.data
-        .par_iter_mut()
-        .zip(mean.par_iter().zip(var.par_iter()))
-        .for_each(|(v, (&mu, &s2))| {
-            let gain = (s2 - noise).max(0.0) / s2.max(noise);
-            let gain = if gain.is_finite() { gain } else { 0.0 };
-            *v = (mu + gain * (*v as f64 - mu)) as f32;
+    let (w, h) = (img.width, img.height);
+    let total: f64 = (0..h.div_ceil(BAND))
+        .into_par_iter()
+        .map(|b| {
+            let mut t = 0.0;
+            band_moments(img, n, b, |_, _, var| t += var.iter().sum::<f64>());
+            t
+        })
+        .sum();
+    let noise = total / img.data.len().max(1) as f64;
+    let mut out = vec![0.0f32; img.data.len()];
+    out.par_chunks_mut((BAND * w).max(1))
+        .enumerate()
+        .for_each(|(b, chunk)| {
+            band_moments(img, n, b, |y, mean, var| {
+                let row = &mut chunk[(y - b * BAND) * w..(y - b * BAND + 1) * w];
+                for (((o, &mu), &s2), &v) in row.iter_mut().zip(mean).zip(var).zip(img.row(y)) {
+                    let gain = (s2 - noise).max(0.0) / s2.max(noise);
+                    let gain = if gain.is_finite() { gain } else { 0.0 };
+                    *o = (mu + gain * (v as f64 - mu)) as f32;
+                }
+            })
         });
+    img.data = out;
 }
 
-/// Local mean and variance (divided by n², zero padded), in f64: 16-bit squares in f32
-/// would cancel.
-fn local_moments(img: &Image, n: usize) -> (Vec<f64>, Vec<f64>) {
-    let sums = box_sum(img, n, |v| v);
-    let squares = box_sum(img, n, |v| v * v);
-    let area = (n * n) as f64;
-    let mean: Vec<f64> = sums.par_iter().map(|s| s / area).collect();
-    let var = squares
-        .par_iter()
-        .zip(mean.par_iter())
-        .map(|(s2, m)| (s2 / area - m * m).max(0.0))
-        .collect();
-    (mean, var)
-}
-
-/// Sum of f(v) over the n × n neighbourhood of each pixel, outside the frame counting zero.
-fn box_sum(img: &Image, n: usize, f: impl Fn(f64) -> f64 + Sync) -> Vec<f64> {
+/// Calls `f(row, local mean, local variance)` for each row of band `b` (rows b·BAND …), the
+/// n × n sums slid down the band column by column (f64: exact for integer 16-bit frames).
+fn band_moments(img: &Image, n: usize, b: usize, mut f: impl FnMut(usize, &[f64], &[f64])) {
     let (w, h) = (img.width, img.height);
     let ahead = n / 2;
     let behind = n - 1 - ahead;
-    // Prefix sums turn each row's window sum into one subtraction.
-    let window = |prefix: &[f64], i: usize, len: usize| {
-        let hi = (i + ahead + 1).min(len);
-        let lo = i.saturating_sub(behind);
-        prefix[hi] - prefix[lo]
-    };
-    let mut rows = vec![0.0; w * h];
-    rows.par_chunks_mut(w.max(1))
-        .zip(img.data.par_chunks(w.max(1)))
-        .for_each(|(out, src)| {
-            let mut prefix = Vec::with_capacity(w + 1);
-            prefix.push(0.0);
-            for &v in src {
-                prefix.push(prefix.last().unwrap() + f(v as f64));
-            }
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = window(&prefix, x, w);
-            }
-        });
-    let mut out = vec![0.0; w * h];
-    // Columns in strips of 64 so that each thread reads whole cache lines.
-    const STRIP: usize = 64;
-    let strips: Vec<usize> = (0..w).step_by(STRIP).collect();
-    let cols: Vec<Vec<f64>> = strips
-        .par_iter()
-        .map(|&x0| {
-            let x1 = (x0 + STRIP).min(w);
-            let sw = x1 - x0;
-            let mut prefix = vec![0.0; (h + 1) * sw];
-            for y in 0..h {
-                for c in 0..sw {
-                    prefix[(y + 1) * sw + c] = prefix[y * sw + c] + rows[y * w + x0 + c];
-                }
-            }
-            let mut col = vec![0.0; h * sw];
-            for y in 0..h {
-                let hi = (y + ahead + 1).min(h);
-                let lo = y.saturating_sub(behind);
-                for c in 0..sw {
-                    col[y * sw + c] = prefix[hi * sw + c] - prefix[lo * sw + c];
-                }
-            }
-            col
-        })
-        .collect();
-    for (&x0, col) in strips.iter().zip(&cols) {
-        let sw = col.len() / h.max(1);
-        for y in 0..h {
-            out[y * w + x0..y * w + x0 + sw].copy_from_slice(&col[y * sw..(y + 1) * sw]);
+    let area = (n * n) as f64;
+    let (y0, y1) = (b * BAND, ((b + 1) * BAND).min(h));
+    let mut sum = vec![0.0f64; w];
+    let mut sq = vec![0.0f64; w];
+    let add = |sum: &mut [f64], sq: &mut [f64], y: usize, sign: f64| {
+        for ((s, q), &v) in sum.iter_mut().zip(sq.iter_mut()).zip(img.row(y)) {
+            let v = v as f64;
+            *s += sign * v;
+            *q += sign * v * v;
         }
+    };
+    for y in y0.saturating_sub(behind)..(y0 + ahead + 1).min(h) {
+        add(&mut sum, &mut sq, y, 1.0);
     }
-    out
+    let (mut mean, mut var) = (vec![0.0; w], vec![0.0; w]);
+    let (mut ps, mut pq) = (vec![0.0; w + 1], vec![0.0; w + 1]);
+    for y in y0..y1 {
+        if y > y0 {
+            if y + ahead < h {
+                add(&mut sum, &mut sq, y + ahead, 1.0);
+            }
+            if y > behind {
+                add(&mut sum, &mut sq, y - behind - 1, -1.0);
+            }
+        }
+        for x in 0..w {
+            ps[x + 1] = ps[x] + sum[x];
+            pq[x + 1] = pq[x] + sq[x];
+        }
+        for x in 0..w {
+            let (lo, hi) = (x.saturating_sub(behind), (x + ahead + 1).min(w));
+            let m = (ps[hi] - ps[lo]) / area;
+            mean[x] = m;
+            var[x] = ((pq[hi] - pq[lo]) / area - m * m).max(0.0);
+        }
+        f(y, &mean, &var);
+    }
 }

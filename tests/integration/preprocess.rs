@@ -213,7 +213,7 @@ fn clahe_with_one_tile_and_no_clip_is_histogram_equalisation() {
 
 #[test]
 fn clahe_keeps_sixteen_bit_resolution() {
-    // 16-bit levels over 40 000 grey levels: 157 levels a bin. Equalisation inside one bin
+    // 16-bit levels spread over some 36 000 grey levels: about 140 levels a bin. Equalisation inside one bin
     // follows the count level by level, so the distinct input levels stay distinct.
     let img = speckle(64, 48, 9, 40000.0);
     let out = run(&img, "clahe:64:1");
