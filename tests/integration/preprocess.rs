@@ -133,10 +133,7 @@ fn cap_and_stretch_match_sorted_levels() {
     let capped: Vec<f64> = as_f64(&img).iter().map(|&v| v.min(level)).collect();
     let d = rel_diff(&run(&img, "cap:1.5"), &capped);
     assert!(d <= 1e-6, "cap: {d:e}");
-    assert!(
-        capped.iter().any(|&v| v == level),
-        "some levels were capped"
-    );
+    assert!(capped.contains(&level), "some levels were capped");
 
     let (lo, hi) = (percentile(&s, 2.5), percentile(&s, 97.0));
     let stretched: Vec<f64> = as_f64(&img)
