@@ -434,6 +434,26 @@ fn the_command_line_runs_the_chain_and_records_it() {
         .fold(0.0, f64::max);
     assert!(worst <= 0.51, "pre image off by {worst} levels");
 
+    // The field over the frame as the correlation saw it.
+    let fig = dir.path().join("fig.png");
+    let out = tecpiv(&[
+        "render",
+        nc,
+        "--image",
+        &a,
+        "--pre",
+        "localnorm",
+        "-o",
+        fig.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(fig.exists());
+
     let help = String::from_utf8_lossy(&tecpiv(&["piv", "--help"]).stdout).into_owned();
     assert!(help.contains("localnorm:S1:S2 [default 4:6]"), "{help}");
 }
