@@ -25,6 +25,8 @@ mod gpu_fft;
 mod gpu_kernels;
 #[cfg(feature = "gpu")]
 mod gpu_multipass;
+#[cfg(feature = "gpu")]
+mod gpu_preprocess;
 mod image_io;
 mod multipass;
 mod output;
