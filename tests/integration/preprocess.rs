@@ -478,6 +478,27 @@ fn bad_steps_on_the_command_line_and_in_projects_are_clear_errors() {
     }
     assert!(!csv.exists());
 
+    // `tecpiv pre` without a chain, or to a format it cannot write, leaves nothing behind.
+    for (args, message) in [
+        (vec!["-o", "seen.png"], "no pre-processing asked for"),
+        (
+            vec!["-o", "seen.jpg", "--pre", "localnorm"],
+            "use .tif, .tiff or .png",
+        ),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+            .current_dir(dir.path())
+            .arg("pre")
+            .arg(&a)
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(message), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+
     let project = dir.path().join("project.toml");
     std::fs::write(
         &project,
