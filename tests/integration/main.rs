@@ -26,10 +26,14 @@ mod gpu_fft;
 mod gpu_kernels;
 #[cfg(feature = "gpu")]
 mod gpu_multipass;
+#[cfg(feature = "gpu")]
+mod gpu_preprocess;
 mod image_io;
 mod multipass;
 mod output;
 mod postprocess;
+mod preprocess;
+mod preprocess_texture;
 mod project;
 mod render;
 mod roi;
