@@ -6,7 +6,9 @@
 // i of an axis of n samples is the shift ((i + n/2) mod n) − n/2. One workgroup per window:
 // the maximum (first index on ties), the mean, the variance about the mean and the second peak
 // are reduced in workgroup memory; invocation 0 fits the peak, after dividing its 3×3
-// neighbourhood by the windows' overlap at each shift.
+// neighbourhood by the windows' overlap at each shift. A peak the window cannot measure (its
+// neighbourhood crosses the aliasing edge at ±n/2, a higher neighbour outside the search
+// radius, or a sub-pixel correction of a pixel or more) is no correlation.
 
 struct PeakParams {
     nx: u32,
@@ -47,6 +49,7 @@ const THREADS: u32 = 256u;
 const SUBPIXEL_GAUSS2D: u32 = 1u;
 const STATUS_VALID: u32 = 0u;
 const STATUS_NO_CORRELATION: u32 = 6u;
+const MAX_SUBPIXEL: f32 = 1.0;
 const LOWEST: f32 = -3.40282347e38;
 const F32_MIN_POSITIVE: f32 = 1.17549435e-38;
 
@@ -68,6 +71,11 @@ fn at(x: u32, y: u32) -> f32 {
 
 fn shift_of(i: u32, n: u32) -> i32 {
     return i32((i + n / 2u) % n) - i32(n / 2u);
+}
+
+// Largest |integer shift| whose 3-point neighbourhood stays inside −n/2 … n/2 − 1.
+fn measurable_shift(n: u32) -> i32 {
+    return i32(n / 2u) - 1;
 }
 
 fn circular_distance(a: u32, b: u32, n: u32) -> u32 {
@@ -299,15 +307,27 @@ fn main(
     // 3×3 neighbourhood of the peak, wrapping circularly, divided by the overlap.
     let sx = shift_of(px, nx);
     let sy = shift_of(py, ny);
+    if (abs(sx) > measurable_shift(nx) || abs(sy) > measurable_shift(ny)) {
+        results[k] = no_correlation();
+        return;
+    }
     let wx = select(params.window_x, nx, params.window_x == 0u);
     let wy_n = select(params.window_y, ny, params.window_y == 0u);
     var nb: array<array<f32, 3>, 3>;
+    var higher_neighbour = false;
     for (var j = 0u; j < 3u; j++) {
         let wy = overlap(sy + i32(j) - 1, wy_n);
         for (var i = 0u; i < 3u; i++) {
             let c = at((px + nx + i - 1u) % nx, (py + ny + j - 1u) % ny);
+            if (c > best) {
+                higher_neighbour = true;
+            }
             nb[j][i] = c / (wy * overlap(sx + i32(i) - 1, wx));
         }
+    }
+    if (higher_neighbour) {
+        results[k] = no_correlation();
+        return;
     }
     var sub = gauss3(nb);
     if (params.subpixel == SUBPIXEL_GAUSS2D) {
@@ -315,6 +335,10 @@ fn main(
         if (g.z > 0.0) {
             sub = g.xy;
         }
+    }
+    if (!(abs(sub.x) < MAX_SUBPIXEL && abs(sub.y) < MAX_SUBPIXEL)) {
+        results[k] = no_correlation();
+        return;
     }
     results[k] = PeakResult(
         f32(sx) + sub.x,

@@ -19,9 +19,14 @@ use bytemuck::{Pod, Zeroable};
 pub const SUBPIXEL_GAUSS3: u32 = 0;
 pub const SUBPIXEL_GAUSS2D: u32 = 1;
 
-/// `status` codes (the same numbers as `field::Status`).
+/// `status` codes (the same numbers as `field::Status`). A peak the window cannot measure
+/// (see [`measurable_shift`]) or that the sub-pixel fit cannot place is no correlation too.
 pub const STATUS_VALID: u32 = 0;
 pub const STATUS_NO_CORRELATION: u32 = 6;
+
+/// Largest sub-pixel correction (px per axis) a fit may make: beyond one pixel the integer
+/// peak was not the maximum and the fit extrapolates.
+pub const MAX_SUBPIXEL: f32 = 1.0;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
@@ -84,6 +89,15 @@ pub fn shift_of(i: usize, n: usize) -> i32 {
     ((i + n / 2) % n) as i32 - (n / 2) as i32
 }
 
+/// Largest |integer shift| whose 3-point neighbourhood stays inside the shifts an axis of `n`
+/// plane samples holds, −n/2 … n/2 − 1: a peak beyond it wraps across the aliasing edge,
+/// so the measured displacement is always below n/2 (half the window for circular
+/// correlation, the window for linear).
+#[inline]
+pub fn measurable_shift(n: usize) -> i32 {
+    (n / 2) as i32 - 1
+}
+
 /// Circular distance between two indices on an axis of `n` samples.
 #[inline]
 fn circular_distance(a: usize, b: usize, n: usize) -> usize {
@@ -134,6 +148,10 @@ pub fn fit_window(
         return PeakResult::no_correlation();
     }
     let (px, py) = (best_i % nx, best_i / nx);
+    let (ix, iy) = (shift_of(px, nx), shift_of(py, ny));
+    if ix.abs() > measurable_shift(nx) || iy.abs() > measurable_shift(ny) {
+        return PeakResult::no_correlation();
+    }
 
     // Second peak: the highest 3×3 local maximum outside the exclusion square.
     let excl = p.exclusion as usize;
@@ -167,15 +185,22 @@ pub fn fit_window(
             *v = at((px + nx + i - 1) % nx, (py + ny + j - 1) % ny);
         }
     }
+    // A searched maximum with a higher neighbour sits on the edge of the search radius.
+    if nb.iter().flatten().any(|&c| c > best) {
+        return PeakResult::no_correlation();
+    }
     let (wx, wy) = p.window();
-    unbias(&mut nb, shift_of(px, nx), shift_of(py, ny), wx, wy);
+    unbias(&mut nb, ix, iy, wx, wy);
     let (sx, sy) = match p.subpixel {
         SUBPIXEL_GAUSS2D => gauss2d(&nb).unwrap_or_else(|| gauss3(&nb)),
         _ => gauss3(&nb),
     };
+    if !(sx.abs() < MAX_SUBPIXEL && sy.abs() < MAX_SUBPIXEL) {
+        return PeakResult::no_correlation();
+    }
     PeakResult {
-        dx: shift_of(px, nx) as f32 + sx,
-        dy: shift_of(py, ny) as f32 + sy,
+        dx: ix as f32 + sx,
+        dy: iy as f32 + sy,
         snr: ((best as f64 - mean) / std) as f32,
         peak_ratio,
         status: STATUS_VALID,

@@ -33,4 +33,5 @@ mod project;
 mod render;
 mod roi;
 mod shaders_validate;
+mod status_limits;
 mod synth;
