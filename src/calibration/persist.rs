@@ -46,6 +46,45 @@ impl Calibration {
                 self.model.method().name()
             ));
         }
+        self.check_round_trip()
+    }
+
+    /// The two maps are finite and undo each other over the middle of the rectified area,
+    /// where the board was photographed: a singular or mismatched pair of maps (all zeros,
+    /// an edited coefficient) would give NaN or wrong positions for every vector.
+    fn check_round_trip(&self) -> std::result::Result<(), String> {
+        let o = &self.output;
+        let (w_mm, h_mm) = (o.width as f64 * o.mm_per_px, o.height as f64 * o.mm_per_px);
+        // A hundredth of the area's diagonal: far above any fit's error, far below a broken map.
+        let tolerance = 0.01 * w_mm.hypot(h_mm);
+        for fy in [0.25, 0.5, 0.75] {
+            for fx in [0.25, 0.5, 0.75] {
+                let w = [o.x0_mm + fx * w_mm, o.y0_mm - fy * h_mm];
+                let p = self.model.to_image(w);
+                if !(p[0].is_finite() && p[1].is_finite()) {
+                    return Err(format!(
+                        "the world-to-image map gives no finite pixel for board point \
+                         ({:.1}, {:.1}) mm (singular or corrupt coefficients)",
+                        w[0], w[1]
+                    ));
+                }
+                let back = self.model.to_world(p).ok_or_else(|| {
+                    format!(
+                        "the image-to-world map gives no finite board point for pixel \
+                         ({:.1}, {:.1}) (singular or corrupt coefficients)",
+                        p[0], p[1]
+                    )
+                })?;
+                let err = (back[0] - w[0]).hypot(back[1] - w[1]);
+                if err.is_nan() || err > tolerance {
+                    return Err(format!(
+                        "the image-to-world and world-to-image maps do not invert each other: \
+                         board point ({:.1}, {:.1}) mm comes back {err:.3} mm away",
+                        w[0], w[1]
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -53,9 +92,14 @@ impl Calibration {
 /// Reads a calibration written by [`Calibration::save`].
 pub fn load(path: &Path) -> Result<Calibration> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let cal: Calibration = toml::from_str(&text).map_err(|e| Error::BadImage {
-        path: path.into(),
-        reason: format!("not a tecpiv calibration: {}", e.message()),
+    let cal: Calibration = toml::from_str(&text).map_err(|e| {
+        let line = e.span().map_or(String::new(), |s| {
+            format!("line {}: ", crate::project::keys::line_of(&text, s.start))
+        });
+        Error::BadImage {
+            path: path.into(),
+            reason: format!("not a tecpiv calibration: {line}{}", e.message().trim()),
+        }
     })?;
     cal.validate().map_err(|reason| Error::BadImage {
         path: path.into(),

@@ -71,14 +71,22 @@ thread_local! {
     static GUARDED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
+/// How many guarded decoders run in the process: a decoder that splits its work over rayon
+/// panics on a worker thread, and that panic reaches the guard as well.
+static GUARDED_ANYWHERE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// Installs, once, a panic hook that stays silent for panics inside [`guarded`] (they become
-/// errors naming the file) and defers to the previous hook for every other panic.
+/// errors naming the file), on its thread or on a rayon worker while it runs, and defers to
+/// the previous hook for every other panic.
 fn install_quiet_hook() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let previous = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
-            if GUARDED.with(|g| g.get()) == 0 {
+            let here = GUARDED.with(|g| g.get()) > 0;
+            let worker = rayon::current_thread_index().is_some()
+                && GUARDED_ANYWHERE.load(std::sync::atomic::Ordering::Relaxed) > 0;
+            if !(here || worker) {
                 previous(info);
             }
         }));
@@ -88,9 +96,12 @@ fn install_quiet_hook() {
 /// Runs a decoder, turning a panic inside it (third-party decoders on hostile input) into an
 /// error naming the file.
 pub(crate) fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    use std::sync::atomic::Ordering;
     install_quiet_hook();
     GUARDED.with(|g| g.set(g.get() + 1));
+    GUARDED_ANYWHERE.fetch_add(1, Ordering::Relaxed);
     let outcome = catch_unwind(AssertUnwindSafe(f));
+    GUARDED_ANYWHERE.fetch_sub(1, Ordering::Relaxed);
     GUARDED.with(|g| g.set(g.get() - 1));
     outcome.unwrap_or_else(|panic| {
         let why = panic

@@ -18,6 +18,17 @@ fn image_error(path: &Path, name: &str, e: ImageError) -> Error {
             path: path.into(),
             reason: format!("{name} variant: {u}"),
         },
+        // A JPEG's markers were walked to its end first: running out of data inside a
+        // complete file means its compressed data is damaged.
+        ImageError::IoError(io)
+            if io.kind() == std::io::ErrorKind::UnexpectedEof && name == "JPEG" =>
+        {
+            Error::bad_image(
+                path,
+                "corrupt JPEG: its compressed data is damaged (the decoder ran out of data \
+                 inside a complete file)",
+            )
+        }
         ImageError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
             Error::bad_image(path, format!("truncated {name}: the file ends too early"))
         }

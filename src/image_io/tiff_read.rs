@@ -60,7 +60,24 @@ fn samples_f32(buf: DecodingResult) -> Vec<f32> {
     }
 }
 
-/// Decodes the first image of a TIFF file into a grey plane.
+/// Pages after the current one that are images of their own, not reduced-resolution previews
+/// (NewSubfileType bit 0); counted up to a thousand, and an unreadable chain ends the count.
+fn full_size_pages_after(dec: &mut Decoder<Cursor<&[u8]>>) -> usize {
+    let mut pages = 0;
+    while pages < 1000 && dec.more_images() && dec.next_image().is_ok() {
+        let subfile = dec
+            .find_tag_unsigned::<u32>(Tag::NewSubfileType)
+            .ok()
+            .flatten()
+            .unwrap_or(0);
+        if subfile & 1 == 0 {
+            pages += 1;
+        }
+    }
+    pages
+}
+
+/// Decodes the only image of a TIFF file into a grey plane.
 pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
     let mut dec = open(path, bytes)?;
     let err = |e| tiff_error(path, e);
@@ -89,6 +106,13 @@ pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
         == Some(2);
     let mut buf = DecodingResult::U8(Vec::new());
     dec.read_image_to_buffer(&mut buf).map_err(err)?;
+    let pages = 1 + full_size_pages_after(&mut dec);
+    if pages > 1 {
+        return Err(unsupported(format!(
+            "TIFF with {pages} pages: tecpiv reads one frame per file (split the pages, e.g. \
+             with tiffsplit)"
+        )));
+    }
     let samples = samples_f32(buf);
     let n = w * h;
     if samples.len() < n * channels {

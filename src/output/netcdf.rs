@@ -761,7 +761,15 @@ fn read_f64(path: &Path, r: &mut FileReader, name: &str, rec: Option<usize>) -> 
         Some(i) => r.read_record(name, i),
         None => r.read_var(name),
     }
-    .map_err(|e| Error::bad_image(path, format!("cannot read variable '{name}': {e}")))?;
+    .map_err(|e| {
+        let why = match e {
+            netcdf3::error::ReadError::IOErrorKind(std::io::ErrorKind::UnexpectedEof) => {
+                "truncated: the file ends inside its data".to_string()
+            }
+            other => other.to_string(),
+        };
+        Error::bad_image(path, format!("cannot read variable '{name}': {why}"))
+    })?;
     Ok(match data {
         DataVector::I8(v) => v.into_iter().map(f64::from).collect(),
         DataVector::U8(v) => v.into_iter().map(f64::from).collect(),

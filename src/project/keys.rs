@@ -10,12 +10,17 @@ pub fn describe(path: &Path, text: &str, err: &toml::de::Error) -> String {
         return format!("{}: {message}", path.display());
     };
     let start = span.start.min(text.len());
-    let line_no = text[..start].matches('\n').count();
+    let line_no = line_of(text, start);
     let key = key_at(text, start, message);
     match key {
-        Some(key) => format!("{}:{}: key `{key}`: {message}", path.display(), line_no + 1),
-        None => format!("{}:{}: {message}", path.display(), line_no + 1),
+        Some(key) => format!("{}:{line_no}: key `{key}`: {message}", path.display()),
+        None => format!("{}:{line_no}: {message}", path.display()),
     }
+}
+
+/// The line (from 1) of byte `pos` of `text`.
+pub fn line_of(text: &str, pos: usize) -> usize {
+    text[..pos.min(text.len())].matches('\n').count() + 1
 }
 
 /// The dotted key at byte `pos`: the table header above it, then the key(s) on its line.

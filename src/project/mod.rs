@@ -8,7 +8,7 @@
 
 mod file;
 mod images;
-mod keys;
+pub(crate) mod keys;
 mod region;
 
 pub use file::PairingMode;

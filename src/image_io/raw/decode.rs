@@ -122,6 +122,7 @@ fn rawler_error(path: &Path, e: rawler::RawlerError) -> Error {
 
 /// Decodes the main raw image of a DNG held in memory.
 pub fn decode_raw(path: &Path, bytes: &[u8]) -> Result<RawData> {
+    super::structure::check(path, bytes)?;
     let source = RawSource::new_from_slice(bytes);
     let decoder = rawler::get_decoder(&source).map_err(|e| rawler_error(path, e))?;
     let params = RawDecodeParams::default();
@@ -145,6 +146,7 @@ fn from_rawler(path: &Path, raw: RawImage) -> Result<RawData> {
             samples.len()
         )));
     }
+    check_sample_range(path, &samples, raw.bps)?;
     let layout = match (&raw.photometric, cpp) {
         (RawPhotometricInterpretation::Cfa(_), 1) => {
             let cfa = &raw.camera.cfa;
@@ -226,6 +228,31 @@ fn from_rawler(path: &Path, raw: RawImage) -> Result<RawData> {
         }
     }
     Ok(data)
+}
+
+/// Integer samples must fit their stated bit depth. A lossless-JPEG stream whose compressed
+/// data is damaged still decodes (nothing in it tells a wrong difference from a right one),
+/// but its predictions then drift and wrap beyond 2^bits − 1, which no intact stream gives.
+fn check_sample_range(path: &Path, samples: &Samples, bits: usize) -> Result<()> {
+    let Samples::U16(v) = samples else {
+        return Ok(());
+    };
+    if !(1..16).contains(&bits) {
+        return Ok(());
+    }
+    let largest = (1u16 << bits) - 1;
+    let beyond = v.iter().filter(|&&s| s > largest).count();
+    if beyond > 0 {
+        return Err(Error::bad_image(
+            path,
+            format!(
+                "corrupt DNG: {beyond} of {} samples exceed {largest}, the largest value of its \
+                 {bits}-bit data (damaged compressed data)",
+                v.len()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Keeps the active area only. The CFA pattern is re-anchored at its top-left pixel (rawler

@@ -8,6 +8,7 @@ pub mod decode;
 pub mod grey;
 pub mod import;
 pub mod meta;
+mod structure;
 
 pub use decode::{decode_raw, RawData};
 pub use grey::{to_grey, GreyMode};
