@@ -50,6 +50,7 @@ pub mod grid;
 pub mod image;
 pub mod image_io;
 pub mod kernels_cpu;
+pub mod limits;
 pub mod output;
 pub mod pipeline;
 pub mod plan;

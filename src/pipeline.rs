@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::grid::{Grid, GridSpec};
 use crate::image::Image;
+use crate::limits;
 use crate::postprocess::{PostReport, PostSettings};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -59,8 +60,17 @@ impl PairSettings {
     pub fn check(&self) -> Result<()> {
         self.enhance.check()?;
         self.post.check()?;
-        if let Some(m) = &self.multipass {
-            m.check()?;
+        if let Some(bg) = self.enhance.background {
+            limits::check_background(bg.window, bg.sigma)?;
+        }
+        match &self.multipass {
+            Some(m) => {
+                m.check()?;
+                for p in &m.passes {
+                    limits::check_window("pass window", p.window.0, p.window.1)?;
+                }
+            }
+            None => limits::check_window("window", self.grid.window_x, self.grid.window_y)?,
         }
         if let Some(dt) = self.dt.filter(|dt| !(dt.is_finite() && *dt > 0.0)) {
             return Err(Error::Settings(format!(

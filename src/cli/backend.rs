@@ -38,6 +38,9 @@ pub struct EngineChoice {
 
 /// The engine `args` ask for, with the CPU engine on `cpu_threads` threads (`None`: all cores).
 pub fn choose_engine(args: &BackendArgs, cpu_threads: Option<usize>) -> Result<EngineChoice> {
+    if let Some(n) = cpu_threads {
+        crate::limits::check_threads("--threads", n)?;
+    }
     let cpu = || -> Box<dyn Engine> {
         Box::new(match cpu_threads {
             Some(n) => CpuEngine::with_threads(n),
@@ -91,7 +94,9 @@ fn gpu_engine(args: &BackendArgs, hardware_only: bool) -> Result<Box<dyn Engine>
         None if hardware_only => AdapterRequest::hardware(),
         None => AdapterRequest::any(),
     };
-    Ok(Box::new(GpuEngine::new(&request)?))
+    Ok(Box::new(super::quiet::without_stderr(|| {
+        GpuEngine::new(&request)
+    })?))
 }
 
 #[cfg(not(feature = "gpu"))]

@@ -10,6 +10,8 @@ pub mod import;
 pub mod init;
 pub mod piv;
 pub mod post;
+mod quality;
+mod quiet;
 pub mod render;
 pub mod run;
 pub mod synth;

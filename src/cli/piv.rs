@@ -316,10 +316,13 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         Some(f) => f,
         None => Format::from_path(&args.output)?,
     };
+    let mut inputs = vec![args.frame_a.as_path(), args.frame_b.as_path()];
+    inputs.extend(args.calibration.calib.as_deref());
+    output::check_field_target(&args.output, format, &inputs)?;
     let pipeline = Pipeline::new(args.pair_settings()?)?;
+    let choice = choose_engine(&args.backend, args.threads)?;
     let (a, b) = crate::image_io::read_pair(&args.frame_a, &args.frame_b)?;
     pipeline.check_frame(a.width, a.height, &args.frame_a.display().to_string())?;
-    let choice = choose_engine(&args.backend, args.threads)?;
     eprintln!(
         "engine: {} ({})",
         choice.engine.info().engine,
@@ -345,5 +348,8 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         field.provenance.engine,
         field.provenance.adapter
     );
+    if let Some(warning) = super::quality::warning(&field) {
+        eprintln!("{warning}");
+    }
     Ok(())
 }

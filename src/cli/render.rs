@@ -212,7 +212,29 @@ pub fn run_render(args: &RenderArgs) -> i32 {
     }
 }
 
+/// A figure's output: writable, none of `inputs`, and named `.png` (or `.apng` where
+/// `animated`), since figures are written as PNG whatever the name says.
+fn check_png_target(path: &Path, inputs: &[&Path], animated: bool) -> Result<()> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if !(ext == "png" || (animated && ext == "apng")) {
+        return Err(Error::Output {
+            path: path.to_path_buf(),
+            reason: format!(
+                "figures are written as PNG{}: name the output .png",
+                if animated { " (APNG)" } else { "" }
+            ),
+        });
+    }
+    crate::output::check_target(path, inputs)
+}
+
 fn render_inner(args: &RenderArgs) -> Result<()> {
+    let mut inputs = vec![args.field.as_path()];
+    inputs.extend(args.image.as_deref());
+    check_png_target(&args.output, &inputs, false)?;
     let settings = args.figure.settings(&args.field);
     let mut field = read_one(&args.field, args.frame)?;
     ensure_derivatives(
@@ -256,6 +278,8 @@ fn profile_inner(args: &ProfileArgs) -> Result<()> {
             csv.display()
         )));
     }
+    check_png_target(&args.output, &[&args.field], false)?;
+    crate::output::check_target(&csv, &[&args.field])?;
     let settings = ProfileSettings {
         from: args.from,
         to: args.to,
@@ -292,6 +316,13 @@ pub fn run_animate(args: &AnimateArgs) -> i32 {
 }
 
 fn animate_inner(args: &AnimateArgs) -> Result<()> {
+    let inputs: Vec<&Path> = args
+        .fields
+        .iter()
+        .chain(&args.image)
+        .map(PathBuf::as_path)
+        .collect();
+    check_png_target(&args.output, &inputs, true)?;
     let mut fields = Vec::new();
     for path in &args.fields {
         fields.extend(read_fields(path)?);

@@ -79,6 +79,13 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
     if let Some(mib) = batch::peak_memory_mib() {
         eprintln!("peak memory (VmHWM) after the pairs: {mib:.0} MiB");
     }
+    if report.selected > 0 && report.failed.len() == report.selected {
+        let first = &report.failed[0];
+        return Err(crate::Error::Settings(format!(
+            "every one of the {} pairs failed, so no series was made; the first, pair {}-{}: {}",
+            report.selected, first.pair.a, first.pair.b, first.reason
+        )));
+    }
     let mut code = if report.failed.is_empty() {
         EXIT_OK
     } else {

@@ -263,6 +263,12 @@ fn synthesise(args: &SynthArgs) -> Result<()> {
     let flow = args.flow();
     settings.validate()?;
     flow.validate()?;
+    let size = format!("--size {width}x{height}");
+    crate::limits::check_pixels(&size, width, height)?;
+    crate::limits::check_memory(
+        &size,
+        crate::synth::memory_estimate(width, height, &settings, &flow),
+    )?;
     let grid = Grid::new(&GridSpec::square(args.window, args.step), width, height)?;
     let depth = if args.bits == 16 {
         BitDepth::U16

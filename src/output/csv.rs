@@ -91,9 +91,9 @@ fn fixed_columns(field: &VectorField) -> Vec<Column> {
         .collect()
 }
 
-/// Writes the CSV, then its sidecar; if the sidecar fails, the CSV is removed again.
+/// Writes the sidecar, then the CSV; if the CSV fails, the sidecar is removed again. The CSV
+/// appears last, so a run stopped in between never leaves a CSV without its sidecar.
 pub fn write(path: &Path, field: &VectorField) -> Result<()> {
-    write_text(path, |w| write_rows(w, field))?;
     let mut columns = fixed_columns(field);
     columns.extend(field.extra.iter().map(|e| Column {
         name: e.name.clone(),
@@ -110,12 +110,13 @@ pub fn write(path: &Path, field: &VectorField) -> Result<()> {
         columns,
     };
     let side = sidecar_path(path);
-    let result = write_text(&side, |w| {
+    write_text(&side, |w| {
         serde_json::to_writer_pretty(&mut *w, &sidecar)?;
         w.write_all(b"\n")
-    });
+    })?;
+    let result = write_text(path, |w| write_rows(w, field));
     if result.is_err() {
-        let _ = std::fs::remove_file(path);
+        let _ = std::fs::remove_file(&side);
     }
     result
 }

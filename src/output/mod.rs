@@ -19,12 +19,14 @@ mod numfmt;
 mod openpiv;
 mod pivlab;
 mod pivpy_text;
+mod target;
 mod tecplot;
 mod vtk;
 
 pub use self::csv::sidecar_path;
 pub use self::netcdf::{read_series, write_series, write_series_with, Series};
 pub use grid_infer::infer_grid;
+pub use target::check_target;
 
 use crate::error::{Error, Result};
 use crate::field::VectorField;
@@ -113,6 +115,16 @@ impl FromStr for Format {
             ))
         })
     }
+}
+
+/// Checks before any work that a field can be written to `path` in `format` without touching
+/// `inputs` (for CSV, its sidecar too).
+pub fn check_field_target(path: &Path, format: Format, inputs: &[&Path]) -> Result<()> {
+    check_target(path, inputs)?;
+    if format == Format::Csv {
+        check_target(&sidecar_path(path), inputs)?;
+    }
+    Ok(())
 }
 
 /// Writes `field` in the format implied by the extension of `path`.

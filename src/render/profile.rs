@@ -116,6 +116,18 @@ pub fn profile(field: &VectorField, settings: &ProfileSettings) -> Result<Profil
             exact,
         });
     }
+    if columns.iter().all(|c| c.values.iter().all(|v| v.is_nan())) {
+        return Err(Error::Settings(format!(
+            "profile from {},{} to {},{}: no sample falls on the field (the line lies outside \
+             its vectors, or on none that has a value); positions are in the field's \
+             coordinates ({})",
+            a.0,
+            a.1,
+            b.0,
+            b.1,
+            field.length_unit()
+        )));
+    }
     Ok(Profile {
         s,
         x,

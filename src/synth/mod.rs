@@ -117,6 +117,22 @@ pub fn render_series(
     })
 }
 
+/// Bytes a series of `width × height` needs at its peak, over-estimated: the seeded particles
+/// (the image and its seeding margin at the settings' density), the rendered frame (f32), its
+/// encoded copy and the writer's buffer (up to 16 bit).
+pub fn memory_estimate(
+    width: usize,
+    height: usize,
+    settings: &ParticleSettings,
+    flow: &Flow,
+) -> u64 {
+    let region =
+        SeedRegion::around_image(width, height, seeding_margin(width, height, settings, flow));
+    let particles = (region.area() * settings.density).max(0.0) * 1.1;
+    let pixels = width as f64 * height as f64;
+    (particles * std::mem::size_of::<Particle>() as f64 + pixels * (4.0 + 2.0 + 2.0)) as u64
+}
+
 impl Series {
     /// Particle positions of the most recently rendered frame (of frame 0 before the first).
     pub fn particles(&self) -> &[Particle] {
