@@ -25,11 +25,13 @@ mod gpu_fft;
 mod gpu_kernels;
 #[cfg(feature = "gpu")]
 mod gpu_multipass;
+mod guard_rails;
 mod image_io;
 mod multipass;
 mod output;
 mod postprocess;
 mod project;
+mod reader_fuzz;
 mod render;
 mod roi;
 mod shaders_validate;

@@ -130,7 +130,10 @@ fn no_valid_vector_beyond_what_its_window_can_measure() {
         }
     }
     println!("{vectors} vectors, {valid} valid, {flagged_far} far ones flagged");
-    assert!(vectors > 1000 && valid > vectors / 10, "{valid} of {vectors}");
+    assert!(
+        vectors > 1000 && valid > vectors / 10,
+        "{valid} of {vectors}"
+    );
 }
 
 /// The rule rejects only what cannot be measured: a well-seeded pair whose shift lies well
