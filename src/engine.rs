@@ -16,6 +16,8 @@ use crate::correlate::Engine;
 use crate::error::{Error, Result};
 use std::sync::Arc;
 
+mod quiet;
+
 /// Which engine correlates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Backend {
@@ -144,7 +146,9 @@ impl EngineBuilder {
             None if hardware_only => AdapterRequest::hardware(),
             None => AdapterRequest::any(),
         };
-        Ok(Box::new(GpuEngine::new(&request)?))
+        Ok(Box::new(quiet::without_stderr(|| {
+            GpuEngine::new(&request)
+        })?))
     }
 
     #[cfg(not(feature = "gpu"))]

@@ -38,6 +38,9 @@ pub struct BackendArgs {
 /// The engine `args` ask for and the pool of `threads` (`None`: one per core) that every
 /// stage of the run uses.
 pub fn runtime(args: &BackendArgs, threads: Option<usize>) -> Result<Runtime> {
+    if let Some(n) = threads {
+        crate::limits::check_threads("--threads", n)?;
+    }
     EngineBuilder::new()
         .backend(args.backend.into())
         .adapter(args.adapter.clone())

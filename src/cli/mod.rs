@@ -11,6 +11,7 @@ pub mod init;
 pub mod piv;
 pub mod post;
 pub mod pre;
+mod quality;
 pub mod render;
 pub mod run;
 pub mod synth;

@@ -331,6 +331,9 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         Some(f) => f,
         None => Format::from_path(&args.output)?,
     };
+    let mut inputs = vec![args.frame_a.as_path(), args.frame_b.as_path()];
+    inputs.extend(args.calibration.calib.as_deref());
+    output::check_field_target(&args.output, format, &inputs)?;
     let pipeline = Pipeline::new(args.pair_settings()?)?;
     let rt = runtime(&args.backend, args.threads)?;
     let (a, b) = rt
@@ -358,5 +361,8 @@ fn run_inner(args: &PivArgs) -> Result<()> {
         field.provenance.engine,
         field.provenance.adapter
     );
+    if let Some(warning) = super::quality::warning(&field) {
+        eprintln!("{warning}");
+    }
     Ok(())
 }

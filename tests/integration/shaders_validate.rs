@@ -216,6 +216,7 @@ fn shader_constants_equal_their_twins() {
                     "STATUS_NO_CORRELATION",
                     peak_fit::STATUS_NO_CORRELATION as f64,
                 ),
+                ("MAX_SUBPIXEL", peak_fit::MAX_SUBPIXEL as f64),
                 ("LOWEST", f32::MIN as f64),
                 ("F32_MIN_POSITIVE", f32::MIN_POSITIVE as f64),
             ],
