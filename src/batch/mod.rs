@@ -28,7 +28,7 @@ use crate::engine::{run_in, Threads};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image::Image;
-use crate::image_io::read_image;
+use crate::image_io::read_image_as;
 use crate::output::write_field_as;
 use crate::pipeline::{PairSettings, Pipeline};
 use crate::postprocess::PostSettings;
@@ -136,11 +136,13 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         masker: project.mask.as_ref().map(Masker::new).transpose()?,
         threads: options.threads.clone(),
     };
-    let mut frames = FrameSource::start(
+    let grey = project.settings.enhance.grey;
+    let mut frames = FrameSource::start_with(
         &project.frames,
         &pending,
         READ_AHEAD,
         options.threads.clone(),
+        move |path| read_image_as(path, grey),
     );
     let mut progress = Progress::new(pending.len(), options.progress);
     let mut bad_reported = std::collections::HashSet::new();
@@ -192,8 +194,10 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         if !store.is_finished(pair) {
             report.stale_removed += store.remove_stale_temporaries(&[pair])?;
             let read = |f: usize| {
-                run_in(options.threads.as_ref(), || read_image(&project.frames[f]))
-                    .map_err(|e| e.to_string())
+                run_in(options.threads.as_ref(), || {
+                    read_image_as(&project.frames[f], grey)
+                })
+                .map_err(|e| e.to_string())
             };
             let outcome = read(pair.a).and_then(|a| {
                 let b = read(pair.b)?;

@@ -7,11 +7,12 @@
 //! depend on whether decoding or correlation is faster.
 
 use crate::engine::{run_in, Threads};
+use crate::error::Result;
 use crate::image::Image;
 use crate::image_io::read_image;
 use crate::project::Pair;
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -49,6 +50,17 @@ impl FrameSource {
         ahead: usize,
         threads: Option<Threads>,
     ) -> FrameSource {
+        Self::start_with(paths, pairs, ahead, threads, read_image)
+    }
+
+    /// [`Self::start`] with frames decoded by `read` (a project's grey conversion).
+    pub fn start_with(
+        paths: &[PathBuf],
+        pairs: &[Pair],
+        ahead: usize,
+        threads: Option<Threads>,
+        read: impl Fn(&Path) -> Result<Image> + Send + Sync + 'static,
+    ) -> FrameSource {
         let order: Vec<(usize, PathBuf)> = first_need_order(pairs)
             .into_iter()
             .map(|f| (f, paths[f].clone()))
@@ -63,7 +75,7 @@ impl FrameSource {
             .name("tecpiv-reader".into())
             .spawn(move || {
                 for (f, path) in order {
-                    let frame = run_in(threads.as_ref(), || read_image(&path))
+                    let frame = run_in(threads.as_ref(), || read(&path))
                         .map(Arc::new)
                         .map_err(|e| e.to_string());
                     // The batch stopped listening: nothing more to read.

@@ -10,6 +10,7 @@ use crate::correlate::{CorrelationSettings, SubPixel};
 use crate::enhance::{Background, EnhanceSettings, Step};
 use crate::error::Result;
 use crate::grid::{GridSpec, Roi};
+use crate::image_io::Grey;
 use crate::output::{self, Format};
 use crate::pipeline::{CalibrationUse, PairSettings, Pipeline};
 use std::path::PathBuf;
@@ -207,6 +208,10 @@ pub struct CorrelationArgs {
 #[derive(clap::Args, Debug, Clone, Default)]
 #[command(next_help_heading = "Enhancement")]
 pub struct EnhanceArgs {
+    /// Colour to grey when the frames are read: luma (Rec. 709, default), mean, r, g or b
+    /// (`grey` in a project's [enhance]; `render` has its own --grey for the drawn range).
+    #[arg(long, value_name = "MODE", default_value = "luma")]
+    pub grey_from: Grey,
     /// Invert grey levels (dark particles on a bright model).
     #[arg(long)]
     pub invert: bool,
@@ -263,6 +268,7 @@ impl CorrelationArgs {
 impl EnhanceArgs {
     pub fn settings(&self) -> EnhanceSettings {
         EnhanceSettings {
+            grey: self.grey_from,
             invert: self.invert,
             background: self.background,
             normalize: self.normalize,
@@ -333,9 +339,9 @@ fn run_inner(args: &PivArgs) -> Result<()> {
     };
     let pipeline = Pipeline::new(args.pair_settings()?)?;
     let rt = runtime(&args.backend, args.threads)?;
-    let (a, b) = rt
-        .threads()
-        .install(|| crate::image_io::read_pair(&args.frame_a, &args.frame_b))?;
+    let (a, b) = rt.threads().install(|| {
+        crate::image_io::read_pair_as(&args.frame_a, &args.frame_b, args.enhance.grey_from)
+    })?;
     pipeline.check_frame(a.width, a.height, &args.frame_a.display().to_string())?;
     eprintln!("engine: {} ({})", rt.engine().info().engine, rt.reason());
     let start = Instant::now();

@@ -6,7 +6,7 @@ use super::{fatal, EXIT_OK};
 use crate::enhance;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::image_io::{read_image, write_image_described, BitDepth};
+use crate::image_io::{read_image_as, write_image_described, BitDepth};
 use std::path::PathBuf;
 
 /// Write a frame after pre-processing, its range stretched linearly to the output's depth
@@ -45,7 +45,7 @@ fn run_inner(args: &PreArgs) -> Result<()> {
     } else {
         BitDepth::U16
     };
-    let frame = read_image(&args.frame)?;
+    let frame = read_image_as(&args.frame, settings.grey)?;
     let out = to_depth(&enhance::apply(&frame, &settings)?, depth);
     let chain: Vec<String> = settings.chain().iter().map(|s| s.to_string()).collect();
     let description = format!(

@@ -224,7 +224,12 @@ fn render_inner(args: &RenderArgs) -> Result<()> {
         settings.px_per_mm,
     )?;
     let enhance = args.enhance.settings();
-    let image = match args.image.as_deref().map(read_image).transpose()? {
+    let image = match args
+        .image
+        .as_deref()
+        .map(|p| crate::image_io::read_image_as(p, enhance.grey))
+        .transpose()?
+    {
         Some(img) if !enhance.is_identity() => Some(crate::enhance::apply(&img, &enhance)?),
         other => other,
     };

@@ -18,6 +18,7 @@ pub use step::{parse_chain, steps_help, Step};
 
 use crate::error::{Error, Result};
 use crate::image::Image;
+use crate::image_io::Grey;
 use crate::kernels_cpu::enhance_affine;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -35,6 +36,9 @@ pub struct Background {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnhanceSettings {
+    /// How colour frames become grey when read (Rec. 709 luminance unless set).
+    #[serde(skip_serializing_if = "Grey::is_default")]
+    pub grey: Grey,
     /// Dark particles on a bright model become bright: v → (min + max) − v.
     pub invert: bool,
     pub background: Option<Background>,

@@ -5,7 +5,8 @@
 //!   Deflate, PackBits, JPEG compression), PNG, JPEG, BMP and PGM/PPM/PBM/PAM; a DNG gives its
 //!   linear 2×2 super-pixel grey (0–65535 from black to white level, see [`raw`]).
 //! - Values keep the file's native scale (0–255, 0–65535, floats as stored). Colour becomes grey
-//!   with the Rec. 709 weights of [`luma`]; alpha is ignored.
+//!   with the Rec. 709 weights of [`luma`] unless a [`Grey`] mode says otherwise (mean, one
+//!   channel); a DNG keeps its own raw grey. Alpha is ignored.
 //! - A missing, empty, corrupt, truncated or unsupported file gives an [`Error`] naming the file
 //!   and the reason; a decoder that panics on garbage is caught and reported the same way.
 //! - [`write_image`] writes 8- or 16-bit grey TIFF or PNG atomically (see [`atomic`]).
@@ -19,6 +20,7 @@ pub mod raw;
 mod tiff_read;
 mod write;
 
+pub use luma::Grey;
 pub use write::{write_image, write_image_described, BitDepth};
 
 use crate::error::{Error, Result};
@@ -27,14 +29,24 @@ use format::{detect, Detected, Format};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
-/// Reads an image file into a grey plane in its native scale.
+/// Reads an image file into a grey plane in its native scale, colour as Rec. 709 luminance.
 pub fn read_image(path: &Path) -> Result<Image> {
+    read_image_as(path, Grey::Luma)
+}
+
+/// Reads an image file into a grey plane in its native scale, colour by `grey`.
+pub fn read_image_as(path: &Path, grey: Grey) -> Result<Image> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    decode_bytes(path, &bytes)
+    decode_bytes_as(path, &bytes, grey)
 }
 
 /// Decodes an image held in memory; `path` names it in errors.
 pub fn decode_bytes(path: &Path, bytes: &[u8]) -> Result<Image> {
+    decode_bytes_as(path, bytes, Grey::Luma)
+}
+
+/// Decodes an image held in memory, colour by `grey`; `path` names it in errors.
+pub fn decode_bytes_as(path: &Path, bytes: &[u8], grey: Grey) -> Result<Image> {
     if bytes.is_empty() {
         return Err(Error::bad_image(path, "empty file"));
     }
@@ -57,8 +69,8 @@ pub fn decode_bytes(path: &Path, bytes: &[u8]) -> Result<Image> {
         Format::Tiff if raw::is_dng(bytes) => {
             raw::decode_dng(path, bytes, raw::GreyMode::Superpixel)
         }
-        Format::Tiff => tiff_read::decode(path, bytes),
-        other => raster::decode(path, bytes, other),
+        Format::Tiff => tiff_read::decode(path, bytes, grey),
+        other => raster::decode(path, bytes, other, grey),
     })?;
     if img.width == 0 || img.height == 0 {
         return Err(Error::bad_image(path, "image has no pixels"));
@@ -107,7 +119,12 @@ pub(crate) fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T
 
 /// Reads the two frames of a PIV pair (in parallel) and checks that their sizes agree.
 pub fn read_pair(a: &Path, b: &Path) -> Result<(Image, Image)> {
-    let (ia, ib) = rayon::join(|| read_image(a), || read_image(b));
+    read_pair_as(a, b, Grey::Luma)
+}
+
+/// [`read_pair`] with colour made grey by `grey`.
+pub fn read_pair_as(a: &Path, b: &Path, grey: Grey) -> Result<(Image, Image)> {
+    let (ia, ib) = rayon::join(|| read_image_as(a, grey), || read_image_as(b, grey));
     let (ia, ib) = (ia?, ib?);
     if (ia.width, ia.height) != (ib.width, ib.height) {
         return Err(Error::Mismatch(format!(

@@ -44,7 +44,7 @@ pub(crate) fn handles(bytes: &[u8]) -> bool {
 }
 
 /// Decodes a PGM or PPM file held in memory.
-pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
+pub(crate) fn decode(path: &Path, bytes: &[u8], grey: luma::Grey) -> Result<Image> {
     let bad = |why: &str| Error::bad_image(path, format!("corrupt PNM: {why}"));
     let (tokens, body) = header_tokens(bytes, 4).ok_or_else(|| bad("incomplete header"))?;
     let kind = tokens[0];
@@ -93,5 +93,9 @@ pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
             values
         }
     };
-    Image::from_vec(w, h, luma::interleaved_to_grey(&samples, channels, true))
+    Image::from_vec(
+        w,
+        h,
+        luma::interleaved_to_grey(&samples, channels, true, grey),
+    )
 }

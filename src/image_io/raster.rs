@@ -2,7 +2,8 @@
 //! the file's native scale.
 
 use super::format::Format;
-use super::{luma, pnm};
+use super::luma::{self, Grey};
+use super::pnm;
 use crate::error::{Error, Result};
 use crate::image::Image;
 use image::{DynamicImage, ImageError, ImageFormat, ImageReader};
@@ -27,7 +28,7 @@ fn image_error(path: &Path, name: &str, e: ImageError) -> Error {
 }
 
 /// Decodes a PNG, JPEG, BMP or PNM file held in memory.
-pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format) -> Result<Image> {
+pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format, mode: Grey) -> Result<Image> {
     let name = format.name();
     let fmt = match format {
         Format::Png => ImageFormat::Png,
@@ -40,7 +41,7 @@ pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format) -> Result<Image>
         check_jpeg_complete(path, bytes)?;
     }
     if format == Format::Pnm && pnm::handles(bytes) {
-        return pnm::decode(path, bytes);
+        return pnm::decode(path, bytes, mode);
     }
     let mut reader = ImageReader::with_format(Cursor::new(bytes), fmt);
     let mut limits = image::Limits::default();
@@ -48,7 +49,7 @@ pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format) -> Result<Image>
     reader.limits(limits);
     let img = reader.decode().map_err(|e| image_error(path, name, e))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let data = grey(img).ok_or_else(|| Error::Unsupported {
+    let data = grey(img, mode).ok_or_else(|| Error::Unsupported {
         path: path.into(),
         reason: format!("{name} pixel layout"),
     })?;
@@ -56,22 +57,30 @@ pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format) -> Result<Image>
 }
 
 /// The decoded pixels as grey, native scale.
-fn grey(img: DynamicImage) -> Option<Vec<f32>> {
+fn grey(img: DynamicImage, mode: Grey) -> Option<Vec<f32>> {
     let to_f32 = |v: &[u8]| v.iter().map(|&x| f32::from(x)).collect::<Vec<_>>();
     let to_f32_16 = |v: &[u16]| v.iter().map(|&x| f32::from(x)).collect::<Vec<_>>();
     Some(match img {
         DynamicImage::ImageLuma8(b) => to_f32(b.as_raw()),
-        DynamicImage::ImageLumaA8(b) => luma::interleaved_to_grey(&to_f32(b.as_raw()), 2, false),
-        DynamicImage::ImageRgb8(b) => luma::interleaved_to_grey(&to_f32(b.as_raw()), 3, true),
-        DynamicImage::ImageRgba8(b) => luma::interleaved_to_grey(&to_f32(b.as_raw()), 4, true),
+        DynamicImage::ImageLumaA8(b) => {
+            luma::interleaved_to_grey(&to_f32(b.as_raw()), 2, false, mode)
+        }
+        DynamicImage::ImageRgb8(b) => luma::interleaved_to_grey(&to_f32(b.as_raw()), 3, true, mode),
+        DynamicImage::ImageRgba8(b) => {
+            luma::interleaved_to_grey(&to_f32(b.as_raw()), 4, true, mode)
+        }
         DynamicImage::ImageLuma16(b) => to_f32_16(b.as_raw()),
         DynamicImage::ImageLumaA16(b) => {
-            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 2, false)
+            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 2, false, mode)
         }
-        DynamicImage::ImageRgb16(b) => luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 3, true),
-        DynamicImage::ImageRgba16(b) => luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 4, true),
-        DynamicImage::ImageRgb32F(b) => luma::interleaved_to_grey(b.as_raw(), 3, true),
-        DynamicImage::ImageRgba32F(b) => luma::interleaved_to_grey(b.as_raw(), 4, true),
+        DynamicImage::ImageRgb16(b) => {
+            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 3, true, mode)
+        }
+        DynamicImage::ImageRgba16(b) => {
+            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 4, true, mode)
+        }
+        DynamicImage::ImageRgb32F(b) => luma::interleaved_to_grey(b.as_raw(), 3, true, mode),
+        DynamicImage::ImageRgba32F(b) => luma::interleaved_to_grey(b.as_raw(), 4, true, mode),
         _ => return None,
     })
 }

@@ -61,7 +61,7 @@ fn samples_f32(buf: DecodingResult) -> Vec<f32> {
 }
 
 /// Decodes the first image of a TIFF file into a grey plane.
-pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
+pub(crate) fn decode(path: &Path, bytes: &[u8], grey: luma::Grey) -> Result<Image> {
     let mut dec = open(path, bytes)?;
     let err = |e| tiff_error(path, e);
     let (w, h) = dec.dimensions().map_err(err)?;
@@ -110,12 +110,12 @@ pub(crate) fn decode(path: &Path, bytes: &[u8]) -> Result<Image> {
         let plane = |k: usize| &samples[k * n..(k + 1) * n];
         if rgb {
             let (r, g, b) = (plane(0), plane(1), plane(2));
-            (0..n).map(|i| luma::luminance(r[i], g[i], b[i])).collect()
+            (0..n).map(|i| grey.of(r[i], g[i], b[i])).collect()
         } else {
             plane(0).to_vec()
         }
     } else {
-        luma::interleaved_to_grey(&samples[..n * channels], channels, rgb)
+        luma::interleaved_to_grey(&samples[..n * channels], channels, rgb, grey)
     };
     Image::from_vec(w, h, data)
 }

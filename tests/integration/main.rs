@@ -28,6 +28,7 @@ mod gpu_kernels;
 mod gpu_multipass;
 #[cfg(feature = "gpu")]
 mod gpu_preprocess;
+mod grey_modes;
 mod image_io;
 mod multipass;
 mod output;
