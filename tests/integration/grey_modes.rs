@@ -230,3 +230,66 @@ fn the_command_line_and_the_project_choose_the_conversion() {
         .to_string();
     assert!(err.contains("project.toml") && err.contains("hue"), "{err}");
 }
+
+/// Mean (u, v) over the vectors of a field file.
+fn mean_shift(path: &Path) -> (f64, f64) {
+    let field = tecpiv::output::read_field(path).unwrap();
+    let n = field.u.len() as f64;
+    let sum = |v: &[f32]| v.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+    (sum(&field.u), sum(&field.v))
+}
+
+#[test]
+fn a_project_run_correlates_the_channel_it_names() {
+    // Red carries one particle flow, green another: the measured shift tells which channel the
+    // batch read.
+    let dir = tempfile::tempdir().unwrap();
+    let size = 96;
+    let settings = tecpiv::synth::ParticleSettings::default();
+    let (red, green) = ((1.3, -0.6), (-0.7, 0.9));
+    let flow = |(u, v)| tecpiv::synth::Flow::Uniform { u, v };
+    let (ra, rb) = tecpiv::synth::render_pair(size, size, &settings, &flow(red), 1);
+    let (ga, gb) = tecpiv::synth::render_pair(size, size, &settings, &flow(green), 2);
+    for (name, r, g) in [("a.png", &ra, &ga), ("b.png", &rb, &gb)] {
+        let s = size as u32;
+        let at = |img: &Image, x: u32, y: u32| img.get(x as usize, y as usize).round() as u8;
+        image::RgbImage::from_fn(s, s, |x, y| image::Rgb([at(r, x, y), at(g, x, y), 0]))
+            .save(dir.path().join(name))
+            .unwrap();
+    }
+    for (grey, (u, v)) in [("r", red), ("g", green)] {
+        let project = dir.path().join(format!("{grey}.toml"));
+        std::fs::write(
+            &project,
+            format!(
+                "[images]\nlist = [\"a.png\", \"b.png\"]\n[enhance]\ngrey = \"{grey}\"\n\
+                 [piv]\nwindow = 32\nstep = 16\n[output]\ndirectory = \"out_{grey}\"\n"
+            ),
+        )
+        .unwrap();
+        let out = tecpiv(
+            dir.path(),
+            &[
+                "run",
+                "--backend",
+                "cpu",
+                "--threads",
+                "1",
+                "-q",
+                &format!("{grey}.toml"),
+            ],
+        );
+        assert_ok(&out);
+        let pairs = dir.path().join(format!("out_{grey}/pairs"));
+        let file = std::fs::read_dir(&pairs)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|e| e == "nc"))
+            .unwrap();
+        let (mu, mv) = mean_shift(&file);
+        assert!(
+            (mu - u).abs() < 0.1 && (mv - v).abs() < 0.1,
+            "grey = {grey}: mean shift ({mu}, {mv}) instead of ({u}, {v})"
+        );
+    }
+}
