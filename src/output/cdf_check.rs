@@ -123,7 +123,7 @@ impl Walker<'_> {
         let left = self.b.len() - self.pos;
         if n.saturating_mul(min_bytes.max(1)) > left {
             return Err(format!(
-                "count {n} at byte {} exceeds the file",
+                "count {n} at byte {} runs past the end of the file (truncated or damaged)",
                 self.pos - 4
             ));
         }

@@ -376,3 +376,42 @@ fn a_batch_where_every_pair_fails_says_why() {
     );
     assert!(!dir.path().join("results/series.nc").exists());
 }
+
+/// Item 6: a truncated field file, a calibration that is not TOML, a window larger than the
+/// frame and `--threads 0` are each refused with the file or option named, and write nothing.
+#[test]
+fn truncated_fields_garbage_calibrations_and_oversized_windows_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (data("B001_1.tif"), data("B001_2.tif"));
+    let field = dir.path().join("f.nc");
+    assert_eq!(piv("cpu", &a, &b, &field, &[]).status.code(), Some(0));
+    let bytes = std::fs::read(&field).unwrap();
+    let trunc = dir.path().join("trunc.nc");
+    std::fs::write(&trunc, &bytes[..bytes.len() / 3]).unwrap();
+    let fig = dir.path().join("fig.png");
+    let out = tecpiv(&["render", s(&trunc), "-o", s(&fig)]);
+    assert_refused(&out, &["trunc.nc", "truncated"]);
+    assert!(!fig.exists());
+
+    let garbage = dir.path().join("garbage.toml");
+    std::fs::write(&garbage, "model = [[[\nfoo = 3\n").unwrap();
+    let nc = dir.path().join("g.nc");
+    let out = piv("cpu", &a, &b, &nc, &["--calib", s(&garbage)]);
+    assert_refused(&out, &["garbage.toml", "line "]);
+
+    let out = piv("cpu", &a, &b, &nc, &["--window", "1024"]);
+    assert_refused(
+        &out,
+        &[
+            "window 1024×1024",
+            "larger than the 512×512 image",
+            "B001_1.tif",
+        ],
+    );
+    let out = piv("cpu", &a, &b, &nc, &["--threads", "0"]);
+    assert_refused(&out, &["--threads 0"]);
+    assert!(!nc.exists());
+    let mut left = names(dir.path());
+    left.sort();
+    assert_eq!(left, ["f.nc", "garbage.toml", "trunc.nc"].map(String::from));
+}
