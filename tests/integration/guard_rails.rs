@@ -415,3 +415,15 @@ fn truncated_fields_garbage_calibrations_and_oversized_windows_are_named() {
     left.sort();
     assert_eq!(left, ["f.nc", "garbage.toml", "trunc.nc"].map(String::from));
 }
+
+/// Item 6: a CSV never appears without its sidecar: when the sidecar cannot be written, the
+/// CSV is not written either.
+#[test]
+fn no_csv_without_its_sidecar() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("x.csv");
+    std::fs::create_dir(dir.path().join("x.csv.json")).unwrap();
+    let out = piv("cpu", &data("B001_1.tif"), &data("B001_2.tif"), &csv, &[]);
+    assert_refused(&out, &["x.csv.json"]);
+    assert_eq!(names(dir.path()), ["x.csv.json"]);
+}
