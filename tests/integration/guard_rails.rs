@@ -427,3 +427,25 @@ fn no_csv_without_its_sidecar() {
     assert_refused(&out, &["x.csv.json"]);
     assert_eq!(names(dir.path()), ["x.csv.json"]);
 }
+
+/// Item 6: a JPEG of full length whose structure is damaged is corrupt, one cut short is
+/// truncated; neither writes anything.
+#[test]
+fn damaged_jpegs_are_named_corrupt_and_cut_ones_truncated() {
+    let dir = tempfile::tempdir().unwrap();
+    let photo = std::fs::read(data("Fuerteventura_000000.jpeg")).unwrap();
+    // The first segment after SOI claims a length of 1, which no segment can have.
+    let mut damaged = photo.clone();
+    assert_eq!(damaged[2], 0xFF);
+    damaged[4..6].copy_from_slice(&[0, 1]);
+    let (bad, cut) = (dir.path().join("bad.jpeg"), dir.path().join("cut.jpeg"));
+    std::fs::write(&bad, &damaged).unwrap();
+    std::fs::write(&cut, &photo[..photo.len() / 2]).unwrap();
+    let png = dir.path().join("out.png");
+    let out = tecpiv(&["pre", s(&bad), "--pre", "invert", "-o", s(&png)]);
+    assert_refused(&out, &["bad.jpeg", "corrupt JPEG"]);
+    assert!(!stderr(&out).contains("truncated"), "{}", stderr(&out));
+    let out = tecpiv(&["pre", s(&cut), "--pre", "invert", "-o", s(&png)]);
+    assert_refused(&out, &["cut.jpeg", "truncated JPEG"]);
+    assert!(!png.exists());
+}
