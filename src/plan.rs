@@ -9,15 +9,16 @@
 
 use crate::error::{Error, Result};
 use crate::grid::Grid;
+use std::mem::size_of;
 
 /// Bytes of one complex f32 value.
-pub const COMPLEX_BYTES: u64 = 8;
-/// Bytes of one per-window statistics record (`WindowStats`).
-pub const STATS_BYTES: u64 = 16;
-/// Bytes of one per-window result record (`PeakResult`).
-pub const RESULT_BYTES: u64 = 32;
+pub const COMPLEX_BYTES: u64 = size_of::<crate::kernels_cpu::Complex32>() as u64;
+/// Bytes of one per-window statistics record.
+pub const STATS_BYTES: u64 = size_of::<crate::kernels_cpu::extract_windows::WindowStats>() as u64;
+/// Bytes of one per-window result record.
+pub const RESULT_BYTES: u64 = size_of::<crate::kernels_cpu::peak_fit::PeakResult>() as u64;
 /// Bytes of one window offset of frame B (`vec2<i32>`).
-pub const OFFSET_BYTES: u64 = 8;
+pub const OFFSET_BYTES: u64 = size_of::<[i32; 2]>() as u64;
 /// Largest window buffer a chunk uses even where the device would allow more: beyond a few
 /// thousand windows a chunk is no faster, only larger.
 pub const DEFAULT_WINDOW_BUDGET: u64 = 512 << 20;

@@ -4,58 +4,46 @@
 use super::context::GpuContext;
 use crate::error::{Error, Result};
 
-/// Every kernel of `shaders/`, in pipeline order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Kernel {
-    ExtractWindows,
-    Fft,
-    CrossSpectrum,
-    PeakFit,
-    EnhanceMinMax,
-    EnhanceAffine,
-    EnhanceBlur,
-    Deform,
+/// One table of the kernels: variant and file stem (in `shaders/` and, for the twin, in
+/// `src/kernels_cpu/`), in pipeline order. The enum, its list, its names and its sources are
+/// all made from it.
+macro_rules! kernels {
+    ($($variant:ident => $stem:literal,)+) => {
+        /// Every kernel of `shaders/`, in pipeline order.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum Kernel {
+            $($variant,)+
+        }
+
+        impl Kernel {
+            pub const ALL: &[Kernel] = &[$(Kernel::$variant,)+];
+
+            /// File stem in `shaders/` (and in `src/kernels_cpu/` for the twin).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Kernel::$variant => $stem,)+
+                }
+            }
+
+            /// WGSL source, compiled into the binary.
+            pub fn source(self) -> &'static str {
+                match self {
+                    $(Kernel::$variant => include_str!(concat!("../../shaders/", $stem, ".wgsl")),)+
+                }
+            }
+        }
+    };
 }
 
-impl Kernel {
-    pub const ALL: [Kernel; 8] = [
-        Kernel::ExtractWindows,
-        Kernel::Fft,
-        Kernel::CrossSpectrum,
-        Kernel::PeakFit,
-        Kernel::EnhanceMinMax,
-        Kernel::EnhanceAffine,
-        Kernel::EnhanceBlur,
-        Kernel::Deform,
-    ];
-
-    /// File stem in `shaders/` (and in `src/kernels_cpu/` for the twin).
-    pub fn name(self) -> &'static str {
-        match self {
-            Kernel::ExtractWindows => "extract_windows",
-            Kernel::Fft => "fft",
-            Kernel::CrossSpectrum => "cross_spectrum",
-            Kernel::PeakFit => "peak_fit",
-            Kernel::EnhanceMinMax => "enhance_minmax",
-            Kernel::EnhanceAffine => "enhance_affine",
-            Kernel::EnhanceBlur => "enhance_blur",
-            Kernel::Deform => "deform",
-        }
-    }
-
-    /// WGSL source, compiled into the binary.
-    pub fn source(self) -> &'static str {
-        match self {
-            Kernel::ExtractWindows => include_str!("../../shaders/extract_windows.wgsl"),
-            Kernel::Fft => include_str!("../../shaders/fft.wgsl"),
-            Kernel::CrossSpectrum => include_str!("../../shaders/cross_spectrum.wgsl"),
-            Kernel::PeakFit => include_str!("../../shaders/peak_fit.wgsl"),
-            Kernel::EnhanceMinMax => include_str!("../../shaders/enhance_minmax.wgsl"),
-            Kernel::EnhanceAffine => include_str!("../../shaders/enhance_affine.wgsl"),
-            Kernel::EnhanceBlur => include_str!("../../shaders/enhance_blur.wgsl"),
-            Kernel::Deform => include_str!("../../shaders/deform.wgsl"),
-        }
-    }
+kernels! {
+    ExtractWindows => "extract_windows",
+    Fft => "fft",
+    CrossSpectrum => "cross_spectrum",
+    PeakFit => "peak_fit",
+    EnhanceMinMax => "enhance_minmax",
+    EnhanceAffine => "enhance_affine",
+    EnhanceBlur => "enhance_blur",
+    Deform => "deform",
 }
 
 /// A compiled kernel.

@@ -256,3 +256,21 @@ fn shader_constants_equal_their_twins() {
         enhance_minmax::GROUP_VALUES
     );
 }
+
+/// The kernel table names every shader file once, and its embedded sources are the files.
+#[cfg(feature = "gpu")]
+#[test]
+fn kernel_table_lists_every_shader() {
+    use tecpiv::gpu::kernels::Kernel;
+    let mut table: Vec<&str> = Kernel::ALL.iter().map(|k| k.name()).collect();
+    table.sort_unstable();
+    let files: Vec<String> = shaders()
+        .iter()
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(table, files);
+    for k in Kernel::ALL {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("shaders/{}.wgsl", k.name()));
+        assert_eq!(k.source(), std::fs::read_to_string(path).unwrap(), "{k:?}");
+    }
+}
