@@ -62,7 +62,7 @@ fn run_expecting(args: &[&str], project: &Path, code: i32) -> String {
 }
 
 /// Every file under `dir` (relative name → bytes).
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+pub(crate) fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -91,7 +91,7 @@ fn pair_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
-fn assert_same_files(a: &Path, b: &Path) {
+pub(crate) fn assert_same_files(a: &Path, b: &Path) {
     let (fa, fb) = (files(a), files(b));
     assert_eq!(
         fa.keys().collect::<Vec<_>>(),

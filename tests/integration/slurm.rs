@@ -33,25 +33,6 @@ fn write_project(dir: &Path, out: &str) -> std::path::PathBuf {
     path
 }
 
-/// Every file under `dir` as (relative name, bytes), sorted, leaving out the logs.
-fn results(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.push((rel, std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 /// Waits until none of `jobs` is queued or running; false on time-out.
 fn wait_for(jobs: &[String], limit: Duration) -> bool {
     let start = Instant::now();
@@ -164,21 +145,16 @@ fn slurm_array_equals_a_plain_run() {
         );
     }
 
-    let (a, b) = (
-        results(&dir.path().join("plain")),
-        results(&dir.path().join("arrayed")),
-    );
-    let names = |r: &[(String, Vec<u8>)]| r.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&a), names(&b), "{logs_text}");
-    assert!(names(&a).iter().any(|n| n == "series.nc"));
+    let names: Vec<String> = crate::batch::files(&dir.path().join("plain"))
+        .into_keys()
+        .collect();
+    assert!(names.iter().any(|n| n == "series.nc"), "{names:?}");
     assert_eq!(
-        names(&a)
+        names
             .iter()
             .filter(|n| n.starts_with("pairs/pair_"))
             .count(),
         6
     );
-    for ((name, x), (_, y)) in a.iter().zip(&b) {
-        assert!(x == y, "{name} differs between the plain and the Slurm run");
-    }
+    crate::batch::assert_same_files(&dir.path().join("plain"), &dir.path().join("arrayed"));
 }
