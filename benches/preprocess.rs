@@ -4,23 +4,10 @@
 
 use std::time::Instant;
 use tecpiv::enhance::Step;
-use tecpiv::image::Image;
 
-fn synthetic(w: usize, h: usize) -> Image {
-    // Hash noise over a gradient, integer 16-bit levels.
-    let data = (0..w * h)
-        .map(|k| {
-            let (x, y) = ((k % w) as u32, (k / w) as u32);
-            let mut s = x.wrapping_mul(0x9E37_79B9) ^ y.wrapping_mul(0x85EB_CA6B);
-            s ^= s >> 15;
-            s = s.wrapping_mul(0x2C1B_3C6D);
-            s ^= s >> 12;
-            ((s & 0x3FFF) + (x + y) % 49152) as f32
-        })
-        .collect();
-    Image::from_vec(w, h, data).expect("sized buffer")
-}
-
+#[path = "common/texture.rs"]
+mod texture;
+use texture::synthetic;
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let (w, h) = if quick { (2048, 2048) } else { (8192, 6144) };

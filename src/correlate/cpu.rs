@@ -31,7 +31,11 @@ impl CpuEngine {
 
     /// An engine with a pool of its own, started once.
     pub fn with_threads(threads: usize) -> Self {
-        let pool = Threads::new(Some(threads.max(1))).map_err(|e| e.to_string());
+        // Kept as the bare reason: `correlate_shifted` returns it as `Error::Settings` again.
+        let pool = Threads::new(Some(threads.max(1))).map_err(|e| match e {
+            Error::Settings(reason) => reason,
+            other => other.to_string(),
+        });
         CpuEngine { pool: Some(pool) }
     }
 
