@@ -41,7 +41,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Which part of the board plane the rectified images cover.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Extent {
     /// The whole image for maps valid everywhere (homography, camera), the board otherwise.
@@ -350,7 +350,7 @@ pub struct SeriesReport {
 }
 
 /// File type of rectified images.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ImageFormat {
     /// TIFF (Deflate, lossless), with the calibration summary in its ImageDescription.
     #[default]

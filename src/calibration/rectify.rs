@@ -83,7 +83,7 @@ impl OutputGrid {
 }
 
 /// How a value between pixel centres is computed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Interpolation {
     /// Four neighbours: smooth, never overshoots.

@@ -2,7 +2,7 @@
 //! image ↔ board maps, save the calibration and a residual figure.
 //! `tecpiv rectify --calib cal.toml IN... -o DIR`: resample images onto the board plane.
 
-use super::{fatal, EXIT_OK, EXIT_PARTIAL};
+use super::{parse, ExitCode};
 use crate::calibration::figure::write_residual_figure;
 use crate::calibration::models::residuals_px;
 use crate::calibration::{
@@ -20,9 +20,11 @@ fn parse_method(text: &str) -> std::result::Result<MethodChoice, String> {
     if text.eq_ignore_ascii_case("best") {
         return Ok(MethodChoice(None));
     }
-    <Method as clap::ValueEnum>::from_str(text, true)
+    Method::ALL
+        .into_iter()
+        .find(|m| m.name().eq_ignore_ascii_case(text))
         .map(|m| MethodChoice(Some(m)))
-        .map_err(|_| {
+        .ok_or_else(|| {
             let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
             format!("expected best, {}", names.join(", "))
         })
@@ -101,14 +103,7 @@ impl CalibrateArgs {
     }
 }
 
-pub fn run(args: &CalibrateArgs) -> i32 {
-    match run_calibrate(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn run_calibrate(args: &CalibrateArgs) -> Result<()> {
+pub fn run(args: &CalibrateArgs) -> Result<ExitCode> {
     let opts = args.options()?;
     let run = calibration::calibrate_files(&args.images, &opts)?;
     let cal = &run.calibration;
@@ -189,7 +184,7 @@ fn run_calibrate(args: &CalibrateArgs) -> Result<()> {
         args.output.display(),
         figure.display()
     );
-    Ok(())
+    Ok(ExitCode::Success)
 }
 
 /// Rectify images with a saved calibration.
@@ -211,47 +206,28 @@ pub struct RectifyArgs {
     #[arg(long, value_enum, default_value = "bilinear")]
     pub interpolation: Interpolation,
     /// Bit depth of the written images, 8 or 16 [default: 16 when a frame has values above 255].
-    #[arg(long, value_parser = parse_depth)]
+    #[arg(long, value_parser = parse::depth)]
     pub depth: Option<BitDepth>,
 }
 
-fn parse_depth(text: &str) -> std::result::Result<BitDepth, String> {
-    match text {
-        "8" => Ok(BitDepth::U8),
-        "16" => Ok(BitDepth::U16),
-        _ => Err("expected 8 or 16".into()),
+pub fn run_rectify(args: &RectifyArgs) -> Result<ExitCode> {
+    let cal = calibration::load(&args.calib)?;
+    let report = calibration::rectify_files(
+        &cal,
+        &args.inputs,
+        &args.output,
+        args.interpolation,
+        args.depth,
+        args.format,
+    )?;
+    for (path, e) in &report.failed {
+        eprintln!("tecpiv: error: {}: {e}", path.display());
     }
-}
-
-pub fn run_rectify(args: &RectifyArgs) -> i32 {
-    let outcome = (|| {
-        let cal = calibration::load(&args.calib)?;
-        calibration::rectify_files(
-            &cal,
-            &args.inputs,
-            &args.output,
-            args.interpolation,
-            args.depth,
-            args.format,
-        )
-    })();
-    match outcome {
-        Err(e) => fatal(&e),
-        Ok(report) => {
-            for (path, e) in &report.failed {
-                eprintln!("tecpiv: error: {}: {e}", path.display());
-            }
-            println!(
-                "rectified {} of {} images into {}",
-                report.written.len(),
-                args.inputs.len(),
-                args.output.display()
-            );
-            if report.failed.is_empty() {
-                EXIT_OK
-            } else {
-                EXIT_PARTIAL
-            }
-        }
-    }
+    println!(
+        "rectified {} of {} images into {}",
+        report.written.len(),
+        args.inputs.len(),
+        args.output.display()
+    );
+    Ok(ExitCode::partial_if(!report.failed.is_empty()))
 }

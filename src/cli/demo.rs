@@ -1,7 +1,7 @@
 //! `tecpiv demo`: the whole chain on built-in defaults, with its error against the exact field.
 
 use super::backend::{runtime, BackendArgs};
-use super::{fatal, EXIT_OK};
+use super::ExitCode;
 use crate::accuracy::{compare, one_window_border};
 use crate::correlate::{self, CorrelationSettings};
 use crate::error::Result;
@@ -35,14 +35,7 @@ pub struct DemoArgs {
     pub backend: BackendArgs,
 }
 
-pub fn run(args: &DemoArgs) -> i32 {
-    match run_inner(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn run_inner(args: &DemoArgs) -> Result<()> {
+pub fn run(args: &DemoArgs) -> Result<ExitCode> {
     let n = args.size as f64;
     let flow = Flow::Rankine {
         cx: n / 2.0,
@@ -106,5 +99,5 @@ fn run_inner(args: &DemoArgs) -> Result<()> {
         "wrote {}/{{frame_a.tif, frame_b.tif, field.nc, field.csv, exact.csv}}",
         dir.display()
     );
-    Ok(())
+    Ok(ExitCode::Success)
 }

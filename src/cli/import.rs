@@ -1,6 +1,7 @@
 //! `tecpiv import`: camera DNG files to linear 16-bit grey TIFF with JSON sidecars.
 
-use super::{EXIT_FATAL, EXIT_OK, EXIT_PARTIAL};
+use super::ExitCode;
+use crate::error::{Error, Result};
 use crate::image_io::raw::grey::GreyMode;
 use crate::image_io::raw::import::{import_batch, ImportOptions, Outcome};
 use crate::image_io::raw::meta::delta_t;
@@ -51,29 +52,18 @@ pub struct ImportArgs {
     pub jobs: Option<usize>,
 }
 
-/// Runs the import: 0 all files imported or skipped, 1 some failed, 2 fatal.
-pub fn run(args: &ImportArgs) -> i32 {
-    if let Err(e) = std::fs::create_dir_all(&args.output) {
-        eprintln!(
-            "tecpiv import: error: cannot create output folder {}: {e}",
-            args.output.display()
-        );
-        return EXIT_FATAL;
-    }
+/// Runs the import: [`ExitCode::Partial`] when some files failed (and the rest were imported
+/// or skipped).
+pub fn run(args: &ImportArgs) -> Result<ExitCode> {
+    std::fs::create_dir_all(&args.output).map_err(|e| Error::io(&args.output, e))?;
     let opts = ImportOptions {
         mode: args.mode.into(),
         overwrite: args.overwrite,
     };
-    let pool = match rayon::ThreadPoolBuilder::new()
+    let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
-    {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("tecpiv import: error: cannot start worker threads: {e}");
-            return EXIT_FATAL;
-        }
-    };
+        .map_err(|e| Error::Settings(format!("--jobs: cannot start worker threads: {e}")))?;
     let bar = ProgressBar::new(args.inputs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -124,11 +114,7 @@ pub fn run(args: &ImportArgs) -> i32 {
         args.output.display()
     );
     report_delta_t(&times);
-    if failed > 0 {
-        EXIT_PARTIAL
-    } else {
-        EXIT_OK
-    }
+    Ok(ExitCode::partial_if(failed > 0))
 }
 
 /// Prints the range of Δt between consecutive imported frames when capture times are known.

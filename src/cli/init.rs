@@ -1,6 +1,6 @@
 //! `tecpiv init [PATH]`: writes the commented project template.
 
-use super::{fatal, EXIT_OK};
+use super::ExitCode;
 use crate::error::{Error, Result};
 use crate::image_io::atomic::write_atomically;
 use crate::project::TEMPLATE;
@@ -18,19 +18,15 @@ pub struct InitArgs {
     pub force: bool,
 }
 
-pub fn run(args: &InitArgs) -> i32 {
-    match write_template(&args.path, args.force) {
-        Ok(()) => {
-            eprintln!(
-                "{}: project template written; put the frames in frames/ beside it (or edit \
-                 [images]) and run `tecpiv run {}`",
-                args.path.display(),
-                args.path.display()
-            );
-            EXIT_OK
-        }
-        Err(e) => fatal(&e),
-    }
+pub fn run(args: &InitArgs) -> Result<ExitCode> {
+    write_template(&args.path, args.force)?;
+    eprintln!(
+        "{}: project template written; put the frames in frames/ beside it (or edit \
+         [images]) and run `tecpiv run {}`",
+        args.path.display(),
+        args.path.display()
+    );
+    Ok(ExitCode::Success)
 }
 
 /// Writes [`TEMPLATE`] to `path`, refusing to replace a file unless `force`.

@@ -8,6 +8,7 @@ pub mod calibrate;
 mod demo;
 pub mod import;
 pub mod init;
+mod parse;
 pub mod piv;
 pub mod post;
 pub mod pre;
@@ -15,6 +16,7 @@ mod quality;
 pub mod render;
 pub mod run;
 pub mod synth;
+mod values;
 
 use clap::{Parser, Subcommand};
 
@@ -64,6 +66,39 @@ pub const EXIT_PARTIAL: i32 = 1;
 /// Exit code for a usage error or a failure that stopped the run.
 pub const EXIT_FATAL: i32 = 2;
 
+/// How a command that ran to its end finished; a failure that stopped it is the `Err` of its
+/// `run`, printed and turned into [`EXIT_FATAL`] by [`exit_code`] alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum ExitCode {
+    /// Everything asked for was done.
+    Success,
+    /// Part of the work failed and the rest completed.
+    Partial,
+}
+
+impl ExitCode {
+    /// [`ExitCode::Partial`] when some of the work failed.
+    pub fn partial_if(failed: bool) -> Self {
+        if failed {
+            ExitCode::Partial
+        } else {
+            ExitCode::Success
+        }
+    }
+}
+
+/// The process exit code of a command's result; a fatal error is printed here.
+pub fn exit_code(result: crate::Result<ExitCode>) -> i32 {
+    match result {
+        Ok(ExitCode::Success) => EXIT_OK,
+        Ok(ExitCode::Partial) => EXIT_PARTIAL,
+        Err(e) => {
+            eprintln!("tecpiv: error: {e}");
+            EXIT_FATAL
+        }
+    }
+}
+
 /// Runs the command line and returns the process exit code.
 pub fn main_with_args<I, T>(args: I) -> i32
 where
@@ -78,7 +113,7 @@ where
             return code;
         }
     };
-    match &cli.command {
+    exit_code(match &cli.command {
         Command::Piv(args) => piv::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Synth(args) => synth::run(args),
@@ -92,13 +127,7 @@ where
         Command::Init(args) => init::run(args),
         Command::Cumulate(args) => run::run_cumulate(args),
         Command::Pre(args) => pre::run(args),
-    }
-}
-
-/// Prints a fatal error and returns [`EXIT_FATAL`].
-pub(crate) fn fatal(e: &dyn std::fmt::Display) -> i32 {
-    eprintln!("tecpiv: error: {e}");
-    EXIT_FATAL
+    })
 }
 
 #[cfg(test)]

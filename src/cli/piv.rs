@@ -2,7 +2,7 @@
 
 use super::backend::{runtime, BackendArgs};
 use super::post::PostArgs;
-use super::{fatal, EXIT_OK};
+use super::{parse, ExitCode};
 use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
@@ -170,16 +170,16 @@ impl PassArgs {
 #[command(next_help_heading = "Interrogation grid")]
 pub struct WindowArgs {
     /// Window size in pixels: `128`, or `WxH` such as `64x32`.
-    #[arg(long, default_value = "128", value_parser = parse_size)]
+    #[arg(long, default_value = "128", value_parser = parse::size)]
     pub window: (usize, usize),
     /// Distance between windows in pixels: `32` or `XxY` [default: a quarter of the window].
-    #[arg(long, value_parser = parse_size, conflicts_with = "overlap")]
+    #[arg(long, value_parser = parse::size, conflicts_with = "overlap")]
     pub step: Option<(usize, usize)>,
     /// Overlap of neighbouring windows in percent (0 ≤ overlap < 100), instead of --step.
     #[arg(long)]
     pub overlap: Option<f64>,
     /// Region of interest in pixels, half-open: x0,y0,x1,y1 [default: the whole image].
-    #[arg(long, value_parser = parse_roi)]
+    #[arg(long, value_parser = Roi::parse)]
     pub roi: Option<Roi>,
 }
 
@@ -226,7 +226,7 @@ pub struct EnhanceArgs {
         long,
         value_name = "STEPS",
         value_delimiter = ',',
-        value_parser = parse_step,
+        value_parser = Step::parse,
         long_help = crate::enhance::steps_help()
     )]
     pub pre: Option<Vec<Step>>,
@@ -277,28 +277,6 @@ impl EnhanceArgs {
     }
 }
 
-fn parse_size(text: &str) -> std::result::Result<(usize, usize), String> {
-    let parse = |t: &str| {
-        t.trim()
-            .parse::<usize>()
-            .ok()
-            .filter(|&v| v > 0)
-            .ok_or_else(|| format!("'{text}': expected a positive size like 64 or 64x32"))
-    };
-    match text.split_once(['x', 'X']) {
-        Some((x, y)) => Ok((parse(x)?, parse(y)?)),
-        None => parse(text).map(|v| (v, v)),
-    }
-}
-
-fn parse_roi(text: &str) -> std::result::Result<Roi, String> {
-    Roi::parse(text).map_err(|e| e.to_string())
-}
-
-fn parse_step(text: &str) -> std::result::Result<Step, String> {
-    Step::parse(text).map_err(|e| e.to_string())
-}
-
 fn parse_background(text: &str) -> std::result::Result<Background, String> {
     let err = || format!("'{text}': expected WINDOW,SIGMA such as 100,10");
     let (w, s) = text.split_once(',').ok_or_else(err)?;
@@ -325,14 +303,7 @@ impl PivArgs {
     }
 }
 
-pub fn run(args: &PivArgs) -> i32 {
-    match run_inner(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn run_inner(args: &PivArgs) -> Result<()> {
+pub fn run(args: &PivArgs) -> Result<ExitCode> {
     let format = match args.format {
         Some(f) => f,
         None => Format::from_path(&args.output)?,
@@ -370,5 +341,5 @@ fn run_inner(args: &PivArgs) -> Result<()> {
     if let Some(warning) = super::quality::warning(&field) {
         eprintln!("{warning}");
     }
-    Ok(())
+    Ok(ExitCode::Success)
 }

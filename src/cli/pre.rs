@@ -2,7 +2,7 @@
 //! sees what the correlation sees.
 
 use super::piv::EnhanceArgs;
-use super::{fatal, EXIT_OK};
+use super::ExitCode;
 use crate::enhance;
 use crate::error::{Error, Result};
 use crate::image::Image;
@@ -25,14 +25,7 @@ pub struct PreArgs {
     pub enhance: EnhanceArgs,
 }
 
-pub fn run(args: &PreArgs) -> i32 {
-    match run_inner(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn run_inner(args: &PreArgs) -> Result<()> {
+pub fn run(args: &PreArgs) -> Result<ExitCode> {
     let settings = args.enhance.settings();
     settings.check()?;
     if settings.is_identity() {
@@ -61,7 +54,7 @@ fn run_inner(args: &PreArgs) -> Result<()> {
         args.frame.display(),
         chain.join(",")
     );
-    Ok(())
+    Ok(ExitCode::Success)
 }
 
 /// [min, max] of `img` mapped linearly onto [0, full scale] of `depth`.

@@ -1,11 +1,11 @@
 //! `tecpiv render`, `tecpiv profile` and `tecpiv animate`: figures of written fields.
 
-use super::{fatal, EXIT_OK};
+use super::{parse, ExitCode};
 use crate::derivatives;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image_io::read_image;
-use crate::output::{read_field, read_series};
+use crate::output::{read_fields, read_frame};
 use crate::render::{
     self, parse_flow, AnimationSettings, MapKind, ProfileSettings, RenderSettings,
 };
@@ -24,7 +24,7 @@ pub struct FigureArgs {
     pub size: usize,
     /// Colour limits LO,HI [default: the 1st and 99th percentiles, symmetric about zero
     /// for quantities of both signs].
-    #[arg(long, value_parser = parse_pair, allow_hyphen_values = true, value_name = "LO,HI")]
+    #[arg(long, value_parser = parse::number_pair, allow_hyphen_values = true, value_name = "LO,HI")]
     pub limits: Option<(f64, f64)>,
     /// Colour map: diverging (RdBu, white at zero), sequential (viridis), or auto.
     #[arg(long, value_enum, default_value = "auto")]
@@ -40,7 +40,7 @@ pub struct FigureArgs {
     #[arg(long, value_name = "FIG_PX_PER_PX")]
     pub vector_scale: Option<f64>,
     /// Image values drawn black and white, LO,HI [default: 0.5th and 99.5th percentiles].
-    #[arg(long, value_parser = parse_pair, allow_hyphen_values = true, value_name = "LO,HI")]
+    #[arg(long, value_parser = parse::number_pair, allow_hyphen_values = true, value_name = "LO,HI")]
     pub grey: Option<(f64, f64)>,
     /// Pixels per millimetre: axes in mm [default: the scale stored with the field, if any].
     #[arg(long, value_name = "PX_PER_MM")]
@@ -91,10 +91,10 @@ pub struct ProfileArgs {
     /// Field file written by tecpiv (.nc or .csv).
     pub field: PathBuf,
     /// Start of the segment X,Y in image pixels.
-    #[arg(long, value_parser = parse_pair, allow_hyphen_values = true, value_name = "X,Y")]
+    #[arg(long, value_parser = parse::number_pair, allow_hyphen_values = true, value_name = "X,Y")]
     pub from: (f64, f64),
     /// End of the segment X,Y in image pixels.
-    #[arg(long, value_parser = parse_pair, allow_hyphen_values = true, value_name = "X,Y")]
+    #[arg(long, value_parser = parse::number_pair, allow_hyphen_values = true, value_name = "X,Y")]
     pub to: (f64, f64),
     /// Quantities, comma-separated (one panel each), e.g. `v,exy`.
     #[arg(long, value_delimiter = ',', default_value = "v")]
@@ -147,50 +147,6 @@ pub struct AnimateArgs {
     pub figure: FigureArgs,
 }
 
-fn parse_pair(text: &str) -> std::result::Result<(f64, f64), String> {
-    let (a, b) = text
-        .split_once(',')
-        .ok_or_else(|| format!("'{text}': expected two numbers A,B"))?;
-    let num = |s: &str| {
-        s.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("'{s}' in '{text}' is not a finite number"))
-    };
-    Ok((num(a)?, num(b)?))
-}
-
-/// All fields of a file: a series .nc gives each of its frames.
-fn read_fields(path: &Path) -> Result<Vec<VectorField>> {
-    let is_nc = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("nc"));
-    if is_nc {
-        Ok(read_series(path)?.fields)
-    } else {
-        Ok(vec![read_field(path)?])
-    }
-}
-
-/// One field of a file; `frame` picks it from a series.
-fn read_one(path: &Path, frame: Option<usize>) -> Result<VectorField> {
-    let mut fields = read_fields(path)?;
-    let n = fields.len();
-    match frame {
-        Some(k) if k < n => Ok(fields.swap_remove(k)),
-        Some(k) => Err(Error::Settings(format!(
-            "{}: frame {k} asked for, the file holds {n}",
-            path.display()
-        ))),
-        None if n == 1 => Ok(fields.remove(0)),
-        None => Err(Error::Settings(format!(
-            "{} holds a series of {n} frames: choose one with --frame K (or use tecpiv animate)",
-            path.display()
-        ))),
-    }
-}
-
 /// Computes the derivative fields when a wanted one is missing (from the stored field).
 fn ensure_derivatives(
     field: &mut VectorField,
@@ -206,13 +162,6 @@ fn ensure_derivatives(
         derivatives::compute(field, scale, None)?;
     }
     Ok(())
-}
-
-pub fn run_render(args: &RenderArgs) -> i32 {
-    match render_inner(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
 }
 
 /// A figure's output: writable, none of `inputs`, and named `.png` (or `.apng` where
@@ -234,12 +183,12 @@ fn check_png_target(path: &Path, inputs: &[&Path], animated: bool) -> Result<()>
     crate::output::check_target(path, inputs)
 }
 
-fn render_inner(args: &RenderArgs) -> Result<()> {
+pub fn run_render(args: &RenderArgs) -> Result<ExitCode> {
     let mut inputs = vec![args.field.as_path()];
     inputs.extend(args.image.as_deref());
     check_png_target(&args.output, &inputs, false)?;
     let settings = args.figure.settings(&args.field);
-    let mut field = read_one(&args.field, args.frame)?;
+    let mut field = read_frame(&args.field, args.frame)?;
     ensure_derivatives(
         &mut field,
         std::slice::from_ref(&settings.show),
@@ -266,19 +215,12 @@ fn render_inner(args: &RenderArgs) -> Result<()> {
         fig.map.hi,
         fig.alpha
     );
-    Ok(())
+    Ok(ExitCode::Success)
 }
 
-pub fn run_profile(args: &ProfileArgs) -> i32 {
-    match profile_inner(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn profile_inner(args: &ProfileArgs) -> Result<()> {
+pub fn run_profile(args: &ProfileArgs) -> Result<ExitCode> {
     let exact = args.exact.as_deref().map(parse_flow).transpose()?;
-    let mut field = read_one(&args.field, args.frame)?;
+    let mut field = read_frame(&args.field, args.frame)?;
     ensure_derivatives(&mut field, &args.show, args.px_per_mm)?;
     let csv = args
         .csv
@@ -317,17 +259,10 @@ fn profile_inner(args: &ProfileArgs) -> Result<()> {
         csv.display(),
         args.output.display()
     );
-    Ok(())
+    Ok(ExitCode::Success)
 }
 
-pub fn run_animate(args: &AnimateArgs) -> i32 {
-    match animate_inner(args) {
-        Ok(()) => EXIT_OK,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn animate_inner(args: &AnimateArgs) -> Result<()> {
+pub fn run_animate(args: &AnimateArgs) -> Result<ExitCode> {
     let inputs: Vec<&Path> = args
         .fields
         .iter()
@@ -377,7 +312,7 @@ fn animate_inner(args: &AnimateArgs) -> Result<()> {
         &args.output,
     )?;
     eprintln!("tecpiv animate: {n} frames → {}", args.output.display());
-    Ok(())
+    Ok(ExitCode::Success)
 }
 
 #[cfg(test)]

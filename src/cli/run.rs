@@ -1,7 +1,7 @@
 //! `tecpiv run project.toml [--shard K/N | --pairs A:B]` and `tecpiv cumulate project.toml`.
 
 use super::backend::{runtime, BackendArgs};
-use super::{fatal, EXIT_OK, EXIT_PARTIAL};
+use super::ExitCode;
 use crate::batch::{self, parse_pairs, parse_shard, BatchOptions, Selection};
 use crate::error::Result;
 use crate::project::Project;
@@ -14,10 +14,10 @@ pub struct RunArgs {
     pub project: PathBuf,
     /// Run shard K of N (1 ≤ K ≤ N): the K-th of N contiguous blocks of pairs, e.g. one per
     /// Slurm array task. The series is then made by `tecpiv cumulate`.
-    #[arg(long, value_name = "K/N", value_parser = shard, conflicts_with = "pairs")]
+    #[arg(long, value_name = "K/N", value_parser = parse_shard, conflicts_with = "pairs")]
     pub shard: Option<Selection>,
     /// Run pairs A to B−1 (0-based, half-open; `A:` to the end).
-    #[arg(long, value_name = "A:B", value_parser = pairs)]
+    #[arg(long, value_name = "A:B", value_parser = parse_pairs)]
     pub pairs: Option<Selection>,
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -40,22 +40,7 @@ pub struct CumulateArgs {
     pub project: PathBuf,
 }
 
-fn shard(text: &str) -> std::result::Result<Selection, String> {
-    parse_shard(text).map_err(|e| e.to_string())
-}
-
-fn pairs(text: &str) -> std::result::Result<Selection, String> {
-    parse_pairs(text).map_err(|e| e.to_string())
-}
-
-pub fn run(args: &RunArgs) -> i32 {
-    match run_inner(args) {
-        Ok(code) => code,
-        Err(e) => fatal(&e),
-    }
-}
-
-fn run_inner(args: &RunArgs) -> Result<i32> {
+pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let project = Project::load(&args.project)?;
     let selection = args.shard.or(args.pairs).unwrap_or_default();
     let total = project.pairs().len();
@@ -88,11 +73,7 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
             report.selected, first.pair.a, first.pair.b, first.reason
         )));
     }
-    let mut code = if report.failed.is_empty() {
-        EXIT_OK
-    } else {
-        EXIT_PARTIAL
-    };
+    let mut code = ExitCode::partial_if(!report.failed.is_empty());
     // Only a run over the whole series writes it; after shards, `tecpiv cumulate` does.
     let series = project.output.series && !args.no_series && selection == Selection::All;
     let stale = !project.output.directory.join(batch::SERIES_NAME).is_file();
@@ -105,8 +86,8 @@ fn run_inner(args: &RunArgs) -> Result<i32> {
     Ok(code)
 }
 
-/// Writes the series and prints what it found; [`EXIT_PARTIAL`] when pairs were missing.
-fn cumulate(project: &Project) -> Result<i32> {
+/// Writes the series and prints what it found; [`ExitCode::Partial`] when pairs were missing.
+fn cumulate(project: &Project) -> Result<ExitCode> {
     let r = batch::cumulate(project)?;
     for (p, reason) in &r.missing {
         eprintln!("tecpiv: series: pair {}-{} missing: {reason}", p.a, p.b);
@@ -145,16 +126,9 @@ fn cumulate(project: &Project) -> Result<i32> {
         }
         None => {}
     }
-    Ok(if r.missing.is_empty() {
-        EXIT_OK
-    } else {
-        EXIT_PARTIAL
-    })
+    Ok(ExitCode::partial_if(!r.missing.is_empty()))
 }
 
-pub fn run_cumulate(args: &CumulateArgs) -> i32 {
-    match Project::load(&args.project).and_then(|p| cumulate(&p)) {
-        Ok(code) => code,
-        Err(e) => fatal(&e),
-    }
+pub fn run_cumulate(args: &CumulateArgs) -> Result<ExitCode> {
+    cumulate(&Project::load(&args.project)?)
 }

@@ -6,6 +6,7 @@
 //! `exact_cumulative.csv` (Lagrangian, frame 0 to the last frame), and `synth.toml` with every
 //! setting, so that a run can be repeated exactly.
 
+use super::{parse, ExitCode};
 use crate::error::{Error, Result};
 use crate::grid::{Grid, GridSpec};
 use crate::image_io::atomic::write_atomically;
@@ -54,7 +55,7 @@ pub struct SynthArgs {
     #[arg(long, value_enum, default_value = "rankine")]
     pub flow: FlowKind,
     /// Image size in pixels, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1024x1024", value_parser = parse_size)]
+    #[arg(long, default_value = "1024x1024", value_parser = parse::size)]
     pub size: (usize, usize),
     /// Number of frames: 2 is a pair; more is a series advected frame after frame with no
     /// particles injected.
@@ -89,7 +90,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub noise: f64,
     /// Bit depth of the frames: 8 or 16.
-    #[arg(long, default_value_t = 8, value_parser = parse_bits)]
+    #[arg(long, default_value_t = 8, value_parser = parse::bits)]
     pub bits: u32,
 
     /// Uniform flow: displacement along x (right), pixels per pair.
@@ -100,7 +101,7 @@ pub struct SynthArgs {
     pub v: f64,
     /// Centre X,Y in pixels of the vortex or the rotation; for a shear zone its X (axis x) or
     /// Y (axis y) is the zone's centre [default: the image centre].
-    #[arg(long, value_parser = parse_point, allow_negative_numbers = true)]
+    #[arg(long, value_parser = parse::number_pair, allow_negative_numbers = true)]
     pub centre: Option<(f64, f64)>,
     /// Rankine vortex: core radius in pixels [default: 0.256 × the smaller image side, the
     /// paper's 1024 px at 4000 px].
@@ -137,42 +138,6 @@ pub struct SynthArgs {
     /// Format of the exact field: csv or nc (NetCDF, pivpy/xarray layout).
     #[arg(long, value_enum, default_value = "csv")]
     pub exact_format: ExactFormat,
-}
-
-fn parse_size(text: &str) -> std::result::Result<(usize, usize), String> {
-    let (w, h) = text
-        .split_once(['x', 'X', '×'])
-        .ok_or_else(|| format!("'{text}': expected WIDTHxHEIGHT, e.g. 1024x768"))?;
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<usize>()
-            .ok()
-            .filter(|&n| (1..=200_000).contains(&n))
-            .ok_or_else(|| format!("'{text}': sizes must be whole numbers from 1 to 200000"))
-    };
-    Ok((parse(w)?, parse(h)?))
-}
-
-fn parse_bits(text: &str) -> std::result::Result<u32, String> {
-    match text.trim() {
-        "8" => Ok(8),
-        "16" => Ok(16),
-        _ => Err(format!("'{text}': the bit depth is 8 or 16")),
-    }
-}
-
-fn parse_point(text: &str) -> std::result::Result<(f64, f64), String> {
-    let (x, y) = text
-        .split_once(',')
-        .ok_or_else(|| format!("'{text}': expected X,Y in pixels"))?;
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("'{text}': expected two numbers X,Y"))
-    };
-    Ok((parse(x)?, parse(y)?))
 }
 
 impl SynthArgs {
@@ -246,18 +211,7 @@ struct Record<'a> {
     flow: &'a Flow,
 }
 
-/// Runs `tecpiv synth`; returns the exit code (0 success, 2 usage or fatal error).
-pub fn run(args: &SynthArgs) -> i32 {
-    match synthesise(args) {
-        Ok(()) => 0,
-        Err(e) => {
-            eprintln!("tecpiv synth: {e}");
-            2
-        }
-    }
-}
-
-fn synthesise(args: &SynthArgs) -> Result<()> {
+pub fn run(args: &SynthArgs) -> Result<ExitCode> {
     let (width, height) = args.size;
     let settings = args.particle_settings();
     let flow = args.flow();
@@ -337,7 +291,7 @@ fn synthesise(args: &SynthArgs) -> Result<()> {
         dir.display(),
         started.elapsed().as_secs_f64()
     );
-    Ok(())
+    Ok(ExitCode::Success)
 }
 
 /// `frame_0000.tif`, `frame_0001.tif`, …
@@ -354,6 +308,7 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cli::exit_code;
     use crate::image_io::read_image;
     use crate::output::read_field;
     use clap::Parser;
@@ -433,7 +388,7 @@ mod tests {
             "-o",
             out.to_str().unwrap(),
         ]);
-        assert_eq!(run(&a), 0);
+        assert_eq!(exit_code(run(&a)), 0);
         let expected: Vec<_> = render_series(96, 64, &a.particle_settings(), &a.flow(), 5, 3)
             .unwrap()
             .collect();
@@ -471,7 +426,7 @@ mod tests {
             vec!["--density", "0", "-o", o],
             vec!["--flow", "shear", "--zone-width", "-5", "-o", o],
         ] {
-            assert_eq!(run(&parse(&line)), 2, "{line:?}");
+            assert_eq!(exit_code(run(&parse(&line))), 2, "{line:?}");
             assert!(!out.exists(), "{line:?} left {}", out.display());
         }
     }

@@ -9,7 +9,7 @@ use crate::kernels_cpu::deform::DeformParams;
 use serde::{Deserialize, Serialize};
 
 /// How the integer correlation peak is refined to sub-pixel precision.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SubPixel {
     /// Separable three-point Gaussian in x and y.

@@ -23,13 +23,12 @@ pub struct Pass {
 }
 
 /// Which frames are resampled along the predictor.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Deformation {
     /// No resampling: frame B's windows are shifted by the rounded predictor (window offset).
     None,
     /// Frame B resampled at x + d (as PIVlab).
-    #[value(name = "b")]
     #[serde(rename = "b")]
     SecondFrame,
     /// Frame A at x − d/2 and frame B at x + d/2: the estimate is centred on the window
@@ -38,7 +37,7 @@ pub enum Deformation {
 }
 
 /// The steps of the passes that only predict the next one.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Predictors {
     /// Passes before the last without overlap (step = window) unless given a step, and the
@@ -84,7 +83,7 @@ pub fn schedule(
 }
 
 /// How deformed frames are sampled between pixels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Interpolation {
     Bilinear,

@@ -36,25 +36,21 @@ use std::path::Path;
 use std::str::FromStr;
 
 /// File formats tecpiv writes. Names as given to `--format`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Format {
     /// Comma-separated values, one header line, x varying fastest (+ `<file>.json` sidecar).
     Csv,
     /// NetCDF classic in the pivpy/xarray layout: dims y, x; u, v, chc, status, …
-    #[value(name = "netcdf", alias = "nc")]
     NetCdf,
     /// OpenPIV `tools.save` text: `# x y u v flags mask`, tab separated, %.4e, y up, v negated.
-    #[value(name = "openpiv")]
     OpenPiv,
     /// PIVlab ASCII chart export: three header lines, CRLF, y varying fastest, NaN for invalid.
-    #[value(name = "pivlab")]
     PivLab,
     /// Tecplot ASCII, one ZONE in POINT packing (TSI .vec style header, read by pivpy too).
     Tecplot,
     /// VTK legacy ASCII, STRUCTURED_POINTS, for ParaView.
     Vtk,
     /// Five whitespace-separated columns `x y u v chc` (1 = usable), read by pivpy.
-    #[value(name = "pivpy")]
     PivpyText,
 }
 
@@ -91,6 +87,29 @@ impl Format {
             })
     }
 
+    pub const ALL: [Format; 7] = [
+        Format::Csv,
+        Format::NetCdf,
+        Format::OpenPiv,
+        Format::PivLab,
+        Format::Tecplot,
+        Format::Vtk,
+        Format::PivpyText,
+    ];
+
+    /// The name `--format` and project files use (`nc` is accepted for `netcdf` too).
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::NetCdf => "netcdf",
+            Format::OpenPiv => "openpiv",
+            Format::PivLab => "pivlab",
+            Format::Tecplot => "tecplot",
+            Format::Vtk => "vtk",
+            Format::PivpyText => "pivpy",
+        }
+    }
+
     /// The usual extension for this format, with the dot.
     pub fn extension(self) -> &'static str {
         match self {
@@ -109,11 +128,15 @@ impl FromStr for Format {
     type Err = Error;
 
     fn from_str(s: &str) -> Result<Format> {
-        <Format as clap::ValueEnum>::from_str(s.trim(), true).map_err(|_| {
-            Error::Settings(format!(
-                "format '{s}': expected csv, netcdf, openpiv, pivlab, tecplot, vtk or pivpy"
-            ))
-        })
+        let wanted = s.trim().to_lowercase();
+        let alias = (wanted == "nc").then_some(Format::NetCdf);
+        alias
+            .or_else(|| Format::ALL.into_iter().find(|f| f.name() == wanted))
+            .ok_or_else(|| {
+                Error::Settings(format!(
+                    "format '{s}': expected csv, netcdf, openpiv, pivlab, tecplot, vtk or pivpy"
+                ))
+            })
     }
 }
 
@@ -157,6 +180,37 @@ pub fn read_field(path: &Path) -> Result<VectorField> {
                 "{other:?} files are written for other tools; tecpiv reads back .nc and .csv"
             ),
         }),
+    }
+}
+
+/// All fields of a file: each frame of a series `.nc` (a single field is a series of one),
+/// else the one field of a `.csv`.
+pub fn read_fields(path: &Path) -> Result<Vec<VectorField>> {
+    let is_nc = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("nc"));
+    if is_nc {
+        Ok(read_series(path)?.fields)
+    } else {
+        Ok(vec![read_field(path)?])
+    }
+}
+
+/// One field of a file; `frame` picks it from a series, and a series of more than one needs it.
+pub fn read_frame(path: &Path, frame: Option<usize>) -> Result<VectorField> {
+    let mut fields = read_fields(path)?;
+    let n = fields.len();
+    match frame {
+        Some(k) if k < n => Ok(fields.swap_remove(k)),
+        Some(k) => Err(Error::Settings(format!(
+            "{}: frame {k} asked for, the file holds {n}",
+            path.display()
+        ))),
+        None if n == 1 => Ok(fields.remove(0)),
+        None => Err(Error::Settings(format!(
+            "{} holds a series of {n} frames: choose one with --frame K (or use tecpiv animate)",
+            path.display()
+        ))),
     }
 }
 
@@ -285,15 +339,7 @@ mod tests {
         assert_eq!("pivpy".parse::<Format>().unwrap(), Format::PivpyText);
         assert_eq!("PIVlab".parse::<Format>().unwrap(), Format::PivLab);
         assert!("excel".parse::<Format>().is_err());
-        for f in [
-            Format::Csv,
-            Format::NetCdf,
-            Format::OpenPiv,
-            Format::PivLab,
-            Format::Tecplot,
-            Format::Vtk,
-            Format::PivpyText,
-        ] {
+        for f in Format::ALL {
             assert_eq!(
                 Format::from_path(Path::new(&format!("a{}", f.extension()))).unwrap(),
                 f

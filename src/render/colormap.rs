@@ -5,7 +5,7 @@
 use crate::error::{Error, Result};
 
 /// Which palette a map uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MapKind {
     /// Diverging for values of both signs, sequential otherwise.
     Auto,

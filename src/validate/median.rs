@@ -9,7 +9,7 @@ use crate::field::{Status, VectorField};
 use serde::{Deserialize, Serialize};
 
 /// How the residuals of u and v decide.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MedianCombine {
     /// Reject when either component's residual exceeds the threshold (Westerweel & Scarano).
