@@ -3,29 +3,31 @@
 //! record per pair, so a series streams frame by frame); 1-D coordinates `x`, `y` (`t`);
 //! variables `u`, `v`, `chc`, `status`, `interpolated`, `snr`, `peak_ratio` and every extra
 //! field, each with `units` and `long_name`; float variables have `_FillValue = NaN`. The grid
-//! parameters are global attributes so that [`read`] rebuilds the exact [`Grid`].
+//! parameters are global attributes so that [`read`] rebuilds the exact
+//! [`Grid`](crate::grid::Grid).
 //!
 //! A calibrated field has `x`, `y` in mm (board axes, y up) when its vectors lie on rows and
 //! columns (rectified frames); otherwise `x`, `y` stay the pixel centres in the camera image and
 //! 2-D auxiliary coordinates `x_world`, `y_world` (y, x) give each vector's board position, named
 //! in the `coordinates` attribute of `u` and `v` (CF). `u`, `v` are then in mm, v up.
 
-use super::grid_infer::infer_grid;
 use super::title;
 use crate::error::{Error, Result};
-use crate::field::{ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField};
-use crate::grid::Grid;
+use crate::field::{PhysicalPositions, Space, Status, VectorField};
 use crate::image_io::atomic::write_atomically;
-use netcdf3::{DataSet, DataType, DataVector, FileReader, FileWriter, Version};
+use netcdf3::{DataSet, DataType, FileWriter, Version};
 use std::cell::RefCell;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 use std::rc::Rc;
 
+mod read;
+pub use read::{read, read_series};
+
 /// Schema tag pivpy looks for.
 const PIVPY_SCHEMA_VERSION: &str = "1";
 
-/// Global attributes holding the grid, in [`Grid`] field order.
+/// Global attributes holding the grid, in [`Grid`](crate::grid::Grid) field order.
 const GRID_ATTRS: [&str; 8] = [
     "grid_window_x",
     "grid_window_y",
@@ -497,311 +499,4 @@ where
         let s = shared.0.borrow();
         s.out.get_ref().sync_all().map_err(|e| Error::io(path, e))
     })
-}
-
-/// Reads a single field (dims y, x), or the only frame of a one-frame series.
-pub fn read(path: &Path) -> Result<VectorField> {
-    let mut series = read_series(path)?;
-    if series.fields.len() != 1 {
-        return Err(Error::bad_image(
-            path,
-            format!(
-                "holds a series of {} frames; read it with read_series",
-                series.fields.len()
-            ),
-        ));
-    }
-    Ok(series.fields.remove(0))
-}
-
-/// Reads every frame of a file with dims (t, y, x), or the one field of a (y, x) file (its
-/// time is 0).
-pub fn read_series(path: &Path) -> Result<Series> {
-    let bad = |reason: String| Error::bad_image(path, reason);
-    let file_len = std::fs::metadata(path)
-        .map_err(|e| Error::io(path, e))?
-        .len();
-    super::cdf_check::check_header(path)
-        .map_err(|e| bad(format!("not a usable NetCDF-3 file: {e}")))?;
-    let open = || FileReader::open(path).map_err(|e| bad(format!("not a NetCDF-3 file: {e}")));
-    // The header is kept apart from the reader, whose reads need it mutably.
-    let (set, _) = open()?.close();
-    let mut r = open()?;
-    for var in set.get_vars() {
-        let bytes = var
-            .get_dims()
-            .iter()
-            .try_fold(var.data_type().size_of() as u64, |acc, d| {
-                acc.checked_mul(d.size() as u64)
-            });
-        if bytes.is_none_or(|b| b > file_len) {
-            return Err(bad(format!(
-                "variable '{}' is larger than the file",
-                var.name()
-            )));
-        }
-    }
-    let nx = set
-        .dim_size("x")
-        .ok_or_else(|| bad("no dimension 'x'".into()))?;
-    let ny = set
-        .dim_size("y")
-        .ok_or_else(|| bad("no dimension 'y'".into()))?;
-    if nx == 0 || ny == 0 || (nx as u64).saturating_mul(ny as u64) > file_len {
-        return Err(bad(format!(
-            "dimensions {nx}×{ny} do not fit a file of {file_len} bytes"
-        )));
-    }
-    let dims_of = |name: &str| set.get_var(name).map(|v| v.dim_names());
-    let u_dims = dims_of("u").ok_or_else(|| bad("no variable 'u'".into()))?;
-    let is_series = match u_dims
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>()
-        .as_slice()
-    {
-        ["y", "x"] => false,
-        ["t", "y", "x"] => true,
-        other => {
-            return Err(bad(format!(
-                "'u' has dims {other:?}; tecpiv reads (y, x) or (t, y, x)"
-            )))
-        }
-    };
-    let frames = if is_series {
-        set.num_records().unwrap_or(0)
-    } else {
-        1
-    };
-    // Each frame holds at least u and v as 4-byte floats: a header claiming more is corrupt.
-    if (frames as u64).saturating_mul(8 * (nx * ny) as u64) > file_len {
-        return Err(bad(format!(
-            "header claims {frames} frames of {nx}×{ny}, more than the file holds"
-        )));
-    }
-    let xs = read_f64(path, &mut r, "x", None)?;
-    let ys = read_f64(path, &mut r, "y", None)?;
-    if xs.len() != nx || ys.len() != ny {
-        return Err(bad("coordinates x, y do not match their dimensions".into()));
-    }
-    let x_units = set.get_var_attr_as_string("x", "units");
-    let pixel_axes = x_units
-        .as_deref()
-        .is_none_or(|u| matches!(u.trim(), "pix" | "px" | "pixel" | "pixels" | ""));
-    let grid = match grid_from_attrs(&set) {
-        Some(g) if g.nx == nx && g.ny == ny => g,
-        _ if pixel_axes => infer_grid(path, &xs, &ys)?,
-        _ => {
-            return Err(bad(format!(
-                "x is in {} but the grid attributes (grid_window_x, …) that give the pixel \
-                 grid are missing",
-                x_units.unwrap_or_default()
-            )))
-        }
-    };
-    let world = WORLD_VARS
-        .iter()
-        .all(|n| dims_of(n).is_some_and(|d| d == ["y", "x"]));
-    let space = if world {
-        let unit = set
-            .get_var_attr_as_string(WORLD_VARS[0], "units")
-            .unwrap_or_default();
-        let x = read_f64(path, &mut r, WORLD_VARS[0], None)?;
-        let y = read_f64(path, &mut r, WORLD_VARS[1], None)?;
-        if x.len() != nx * ny || y.len() != nx * ny {
-            return Err(bad("x_world, y_world do not match the grid".into()));
-        }
-        Space::Physical(PhysicalPositions { unit, x, y })
-    } else if pixel_axes {
-        Space::Pixels
-    } else {
-        Space::Physical(PhysicalPositions {
-            unit: x_units.unwrap_or_default(),
-            x: (0..nx * ny).map(|k| xs[k % nx]).collect(),
-            y: (0..nx * ny).map(|k| ys[k / nx]).collect(),
-        })
-    };
-    let times = match (is_series, set.has_var("t")) {
-        (true, true) => read_f64(path, &mut r, "t", None)?,
-        _ => (0..frames).map(|i| i as f64).collect(),
-    };
-    let time_units = set
-        .get_var_attr_as_string("t", "units")
-        .unwrap_or_else(|| "frame".into());
-    let field_dims = u_dims.clone();
-    let extras: Vec<String> = set
-        .get_var_names()
-        .into_iter()
-        .filter(|n| !FIXED_VARS.iter().any(|(f, ..)| f == n))
-        .filter(|n| !(world && WORLD_VARS.contains(&n.as_str())))
-        .filter(|n| dims_of(n).as_ref() == Some(&field_dims))
-        .filter(|n| !matches!(set.var_data_type(n), Some(DataType::U8)))
-        .collect();
-    let delta_t = set
-        .get_global_attr_f64("delta_t")
-        .and_then(|v| v.first().copied());
-    let provenance = provenance_from(&set);
-    let n = nx * ny;
-    let mut fields = Vec::with_capacity(frames);
-    for i in 0..frames {
-        let rec = is_series.then_some(i);
-        let mut field = VectorField::zeros(grid);
-        field.u = read_f32(path, &mut r, &set, "u", rec)?;
-        field.v = read_f32(path, &mut r, &set, "v", rec)?;
-        let optional = |r: &mut FileReader, name: &str| -> Result<Option<Vec<f64>>> {
-            if set.has_var(name) {
-                read_f64(path, r, name, rec).map(Some)
-            } else {
-                Ok(None)
-            }
-        };
-        let chc = optional(&mut r, "chc")?;
-        field.status = match (optional(&mut r, "status")?, chc) {
-            (Some(codes), _) => codes
-                .iter()
-                .map(|&c| {
-                    (c.fract() == 0.0 && (0.0..=6.0).contains(&c))
-                        .then(|| Status::from_code(c as u8))
-                        .flatten()
-                        .ok_or_else(|| bad(format!("status {c} is not a code 0–6")))
-                })
-                .collect::<Result<_>>()?,
-            // No reason is known for an unusable vector: masked is the cautious reading,
-            // because replacement never fills masked vectors.
-            (None, Some(chc)) => chc
-                .iter()
-                .map(|&c| {
-                    if c != 0.0 {
-                        Status::Valid
-                    } else {
-                        Status::Masked
-                    }
-                })
-                .collect(),
-            (None, None) => vec![Status::Valid; n],
-        };
-        if let Some(v) = optional(&mut r, "interpolated")? {
-            field.interpolated = v.iter().map(|&b| b != 0.0).collect();
-        }
-        for (name, target) in [
-            ("snr", &mut field.snr),
-            ("peak_ratio", &mut field.peak_ratio),
-        ] {
-            *target = if set.has_var(name) {
-                read_f32(path, &mut r, &set, name, rec)?
-            } else {
-                vec![f32::NAN; n]
-            };
-        }
-        for name in &extras {
-            field.extra.push(ExtraField {
-                name: name.clone(),
-                units: set
-                    .get_var_attr_as_string(name, "units")
-                    .unwrap_or_default(),
-                long_name: set
-                    .get_var_attr_as_string(name, "long_name")
-                    .unwrap_or_else(|| name.clone()),
-                values: read_f32(path, &mut r, &set, name, rec)?,
-            });
-        }
-        for (name, len) in [("u", field.u.len()), ("status", field.status.len())] {
-            if len != n {
-                return Err(bad(format!("'{name}' has {len} values, expected {n}")));
-            }
-        }
-        field.delta_t = delta_t;
-        field.provenance = provenance.clone();
-        field.space = space.clone();
-        fields.push(field);
-    }
-    Ok(Series {
-        fields,
-        times,
-        time_units,
-    })
-}
-
-fn grid_from_attrs(set: &DataSet) -> Option<Grid> {
-    let mut v = [0usize; 8];
-    for (slot, name) in v.iter_mut().zip(GRID_ATTRS) {
-        let value = *set.get_global_attr_i32(name)?.first()?;
-        *slot = usize::try_from(value).ok()?;
-    }
-    let nx = set.dim_size("x")?;
-    let ny = set.dim_size("y")?;
-    Some(Grid {
-        nx,
-        ny,
-        window_x: v[0],
-        window_y: v[1],
-        step_x: v[2],
-        step_y: v[3],
-        origin_x: v[4],
-        origin_y: v[5],
-        image_width: v[6],
-        image_height: v[7],
-    })
-}
-
-fn provenance_from(set: &DataSet) -> Provenance {
-    let text = |name: &str| set.get_global_attr_as_string(name).unwrap_or_default();
-    Provenance {
-        tool_version: text("tool_version"),
-        engine: text("engine"),
-        adapter: text("adapter"),
-        input_files: serde_json::from_str(&text("input_files")).unwrap_or_default(),
-        settings: text("settings"),
-    }
-}
-
-/// The values of a variable (record `rec` of a record variable), as f64, whatever its type.
-fn read_f64(path: &Path, r: &mut FileReader, name: &str, rec: Option<usize>) -> Result<Vec<f64>> {
-    let data = match rec {
-        Some(i) => r.read_record(name, i),
-        None => r.read_var(name),
-    }
-    .map_err(|e| {
-        let why = match e {
-            netcdf3::error::ReadError::IOErrorKind(std::io::ErrorKind::UnexpectedEof) => {
-                "truncated: the file ends inside its data".to_string()
-            }
-            other => other.to_string(),
-        };
-        Error::bad_image(path, format!("cannot read variable '{name}': {why}"))
-    })?;
-    Ok(match data {
-        DataVector::I8(v) => v.into_iter().map(f64::from).collect(),
-        DataVector::U8(v) => v.into_iter().map(f64::from).collect(),
-        DataVector::I16(v) => v.into_iter().map(f64::from).collect(),
-        DataVector::I32(v) => v.into_iter().map(f64::from).collect(),
-        DataVector::F32(v) => v.into_iter().map(f64::from).collect(),
-        DataVector::F64(v) => v,
-    })
-}
-
-/// A float variable as f32, with its `_FillValue` (when not NaN already) turned into NaN.
-fn read_f32(
-    path: &Path,
-    r: &mut FileReader,
-    set: &DataSet,
-    name: &str,
-    rec: Option<usize>,
-) -> Result<Vec<f32>> {
-    let fill = set
-        .get_var(name)
-        .and_then(|v| v.get_attr("_FillValue"))
-        .and_then(|a| match a.data_type() {
-            DataType::F32 => a.get_f32().and_then(|v| v.first()).map(|&f| f as f64),
-            DataType::F64 => a.get_f64().and_then(|v| v.first()).copied(),
-            _ => None,
-        });
-    let values = read_f64(path, r, name, rec)?;
-    Ok(values
-        .into_iter()
-        .map(|v| match fill {
-            Some(f) if v == f => f32::NAN,
-            _ => v as f32,
-        })
-        .collect())
 }
