@@ -3,6 +3,8 @@
 // P = S₀ + i·S₁ (twin: src/kernels_cpu/cross_spectrum.rs).
 //
 // One invocation per frequency of each pair of windows; planes are ny × nx, row-major.
+//
+// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
 
 struct SpectrumParams {
     nx: u32,
@@ -14,14 +16,6 @@ struct SpectrumParams {
 @group(0) @binding(0) var<uniform> params: SpectrumParams;
 @group(0) @binding(1) var<storage, read> spectra: array<vec2<f32>>;
 @group(0) @binding(2) var<storage, read_write> packed: array<vec2<f32>>;
-
-fn conj(a: vec2<f32>) -> vec2<f32> {
-    return vec2<f32>(a.x, -a.y);
-}
-
-fn cmul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
-    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
-}
 
 // S[k] = conj(FA[k])·FB[k] with FA = (Z[k] + conj Z[−k]) / 2 and FB = (Z[k] − conj Z[−k]) / 2i.
 fn cross_term(zk: vec2<f32>, zneg: vec2<f32>) -> vec2<f32> {

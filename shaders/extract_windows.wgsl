@@ -6,6 +6,8 @@
 //
 // One workgroup per window: the sums are reduced in workgroup memory, first for the means, then
 // for the variances about them (two passes, so f32 keeps its precision).
+//
+// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
 
 struct ExtractParams {
     image_width: u32,
@@ -25,13 +27,6 @@ struct ExtractParams {
     plane_y: u32,
     _pad0: u32,
     _pad1: u32,
-}
-
-struct WindowStats {
-    mean_a: f32,
-    mean_b: f32,
-    var_a: f32,
-    var_b: f32,
 }
 
 @group(0) @binding(0) var<uniform> params: ExtractParams;

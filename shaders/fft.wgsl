@@ -8,6 +8,8 @@
 //
 // Line g of the batch starts at (g / lines_per_window) * window_len + (g % lines_per_window) *
 // line_step and its elements are elem_stride apart: rows have (ny, nx, 1), columns (nx, 1, nx).
+//
+// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
 
 struct Params {
     n: u32,
@@ -27,10 +29,6 @@ struct Params {
 const GROUP_VALUES: u32 = 512u;
 // Two halves of 512 values each: stage s reads one half and writes the other.
 var<workgroup> buf: array<vec2<f32>, 1024>;
-
-fn cmul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
-    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
-}
 
 fn line_base(g: u32) -> u32 {
     return (g / params.lines_per_window) * params.window_len

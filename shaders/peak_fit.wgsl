@@ -9,6 +9,8 @@
 // neighbourhood by the windows' overlap at each shift. A peak the window cannot measure (its
 // neighbourhood crosses the aliasing edge at ±n/2, a higher neighbour outside the search
 // radius, or a sub-pixel correction of a pixel or more) is no correlation.
+//
+// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
 
 struct PeakParams {
     nx: u32,
@@ -20,13 +22,6 @@ struct PeakParams {
     // Window size behind each plane (linear correlation: half the plane); 0: the plane size.
     window_x: u32,
     window_y: u32,
-}
-
-struct WindowStats {
-    mean_a: f32,
-    mean_b: f32,
-    var_a: f32,
-    var_b: f32,
 }
 
 struct PeakResult {
@@ -47,8 +42,6 @@ struct PeakResult {
 
 const THREADS: u32 = 256u;
 const SUBPIXEL_GAUSS2D: u32 = 1u;
-const STATUS_VALID: u32 = 0u;
-const STATUS_NO_CORRELATION: u32 = 6u;
 const MAX_SUBPIXEL: f32 = 1.0;
 const LOWEST: f32 = -3.40282347e38;
 const F32_MIN_POSITIVE: f32 = 1.17549435e-38;

@@ -5,10 +5,13 @@ use super::context::GpuContext;
 use crate::error::{Error, Result};
 
 /// One table of the kernels: variant and file stem (in `shaders/` and, for the twin, in
-/// `src/kernels_cpu/`), in pipeline order. The enum, its list, its names and its sources are
-/// all made from it.
+/// `src/kernels_cpu/`), in pipeline order, and the prelude a kernel opts into (a file of
+/// `shaders/prelude/` compiled before the kernel's own, for what kernels share). The enum, its
+/// list, its names and its sources are all made from it.
 macro_rules! kernels {
-    ($($variant:ident => $stem:literal,)+) => {
+    (@some) => { None };
+    (@some $prelude:literal) => { Some($prelude) };
+    ($($variant:ident => $stem:literal $(after $prelude:literal)?,)+) => {
         /// Every kernel of `shaders/`, in pipeline order.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub enum Kernel {
@@ -25,10 +28,20 @@ macro_rules! kernels {
                 }
             }
 
-            /// WGSL source, compiled into the binary.
+            /// File stem in `shaders/prelude/` of the prelude compiled before the kernel.
+            pub fn prelude(self) -> Option<&'static str> {
+                match self {
+                    $(Kernel::$variant => kernels!(@some $($prelude)?),)+
+                }
+            }
+
+            /// WGSL source (the prelude, then the kernel's file), compiled into the binary.
             pub fn source(self) -> &'static str {
                 match self {
-                    $(Kernel::$variant => include_str!(concat!("../../shaders/", $stem, ".wgsl")),)+
+                    $(Kernel::$variant => concat!(
+                        $(include_str!(concat!("../../shaders/prelude/", $prelude, ".wgsl")),)?
+                        include_str!(concat!("../../shaders/", $stem, ".wgsl"))
+                    ),)+
                 }
             }
         }
@@ -36,10 +49,10 @@ macro_rules! kernels {
 }
 
 kernels! {
-    ExtractWindows => "extract_windows",
-    Fft => "fft",
-    CrossSpectrum => "cross_spectrum",
-    PeakFit => "peak_fit",
+    ExtractWindows => "extract_windows" after "correlation",
+    Fft => "fft" after "correlation",
+    CrossSpectrum => "cross_spectrum" after "correlation",
+    PeakFit => "peak_fit" after "correlation",
     EnhanceMinMax => "enhance_minmax",
     EnhanceAffine => "enhance_affine",
     EnhanceBlur => "enhance_blur",

@@ -40,6 +40,7 @@ mod project;
 mod reader_fuzz;
 mod render;
 mod roi;
+#[cfg(feature = "gpu")]
 mod shaders_validate;
 mod slurm;
 mod status_limits;

@@ -1,10 +1,12 @@
-//! Every shader in `shaders/` parses and validates with naga (no GPU needed), has a compute
-//! entry point `main` within the limits the device is opened with, has a Rust twin of the same
-//! stem in `src/kernels_cpu/`, and binds buffers whose layouts match the twin's structs.
+//! Every shader in `shaders/`, as the kernel table composes it (its prelude first), parses and
+//! validates with naga (no GPU needed), has a compute entry point `main` within the limits the
+//! device is opened with, has a Rust twin of the same stem in `src/kernels_cpu/`, and binds
+//! buffers whose layouts match the twin's structs.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use tecpiv::gpu::kernels::Kernel;
 use tecpiv::kernels_cpu::{
     cross_spectrum, deform, enhance_affine, enhance_blur, enhance_minmax, extract_windows, fft,
     peak_fit,
@@ -87,6 +89,14 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
     ])
 }
 
+/// The kernel of file stem `stem` in the table.
+fn kernel(stem: &str) -> Kernel {
+    *Kernel::ALL
+        .iter()
+        .find(|k| k.name() == stem)
+        .unwrap_or_else(|| panic!("shaders/{stem}.wgsl is not in the kernel table"))
+}
+
 fn shaders() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -105,9 +115,9 @@ fn every_shader_validates_and_matches_its_twin() {
     let expected = expected_layouts();
     for path in &files {
         let stem = path.file_stem().unwrap().to_str().unwrap();
-        let src = std::fs::read_to_string(path).unwrap();
-        let module = naga::front::wgsl::parse_str(&src)
-            .unwrap_or_else(|e| panic!("{}:\n{}", path.display(), e.emit_to_string(&src)));
+        let src = kernel(stem).source();
+        let module = naga::front::wgsl::parse_str(src)
+            .unwrap_or_else(|e| panic!("{}:\n{}", path.display(), e.emit_to_string(src)));
         let info = Validator::new(ValidationFlags::all(), Capabilities::default())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
@@ -165,11 +175,10 @@ fn every_shader_validates_and_matches_its_twin() {
     }
 }
 
-/// The named constants of a shader and their values (scalar literals only, as the kernels use).
+/// The named constants of a shader (with its prelude) and their values (scalar literals only,
+/// as the kernels use).
 fn shader_constants(stem: &str) -> BTreeMap<String, f64> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("shaders/{stem}.wgsl"));
-    let src = std::fs::read_to_string(&path).unwrap();
-    let module = naga::front::wgsl::parse_str(&src).unwrap();
+    let module = naga::front::wgsl::parse_str(kernel(stem).source()).unwrap();
     let mut out = BTreeMap::new();
     for (_, c) in module.constants.iter() {
         let Some(name) = &c.name else { continue };
@@ -211,17 +220,23 @@ fn shader_constants_equal_their_twins() {
             "peak_fit",
             vec![
                 ("SUBPIXEL_GAUSS2D", peak_fit::SUBPIXEL_GAUSS2D as f64),
-                ("STATUS_VALID", peak_fit::STATUS_VALID as f64),
-                (
-                    "STATUS_NO_CORRELATION",
-                    peak_fit::STATUS_NO_CORRELATION as f64,
-                ),
                 ("MAX_SUBPIXEL", peak_fit::MAX_SUBPIXEL as f64),
                 ("LOWEST", f32::MIN as f64),
                 ("F32_MIN_POSITIVE", f32::MIN_POSITIVE as f64),
             ],
         ),
     ]);
+    // The constants of each prelude, in every kernel that opts into it.
+    let prelude: BTreeMap<&str, Vec<(&str, f64)>> = BTreeMap::from([(
+        "correlation",
+        vec![
+            ("STATUS_VALID", peak_fit::STATUS_VALID as f64),
+            (
+                "STATUS_NO_CORRELATION",
+                peak_fit::STATUS_NO_CORRELATION as f64,
+            ),
+        ],
+    )]);
     let own: BTreeMap<&str, Vec<&str>> = BTreeMap::from([
         ("enhance_minmax", vec!["THREADS", "PER_THREAD"]),
         ("extract_windows", vec!["THREADS"]),
@@ -230,7 +245,10 @@ fn shader_constants_equal_their_twins() {
     for path in shaders() {
         let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
         let consts = shader_constants(&stem);
-        let pairs = twin.get(stem.as_str()).cloned().unwrap_or_default();
+        let mut pairs = twin.get(stem.as_str()).cloned().unwrap_or_default();
+        if let Some(p) = kernel(&stem).prelude() {
+            pairs.extend(prelude[p].iter().cloned());
+        }
         for (name, value) in &pairs {
             let Some(&v) = consts.get(*name) else {
                 panic!("shaders/{stem}.wgsl has no constant {name} (its twin has)");
@@ -257,11 +275,10 @@ fn shader_constants_equal_their_twins() {
     );
 }
 
-/// The kernel table names every shader file once, and its embedded sources are the files.
-#[cfg(feature = "gpu")]
+/// The kernel table names every shader file once, and its embedded sources are the files,
+/// each after the prelude it names.
 #[test]
 fn kernel_table_lists_every_shader() {
-    use tecpiv::gpu::kernels::Kernel;
     let mut table: Vec<&str> = Kernel::ALL.iter().map(|k| k.name()).collect();
     table.sort_unstable();
     let files: Vec<String> = shaders()
@@ -269,8 +286,20 @@ fn kernel_table_lists_every_shader() {
         .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     assert_eq!(table, files);
+    let read = |name: String| {
+        std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("shaders")
+                .join(name),
+        )
+        .unwrap()
+    };
     for k in Kernel::ALL {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("shaders/{}.wgsl", k.name()));
-        assert_eq!(k.source(), std::fs::read_to_string(path).unwrap(), "{k:?}");
+        let prelude = k
+            .prelude()
+            .map(|p| read(format!("prelude/{p}.wgsl")))
+            .unwrap_or_default();
+        let file = read(format!("{}.wgsl", k.name()));
+        assert_eq!(k.source(), prelude + &file, "{k:?}");
     }
 }
