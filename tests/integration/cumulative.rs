@@ -41,18 +41,10 @@ fn settings(first_step: usize, max_repeats: usize, tolerance: f64) -> multipass:
     }
 }
 
-/// The passes of both series, converged. A first pass on a coarser grid than the last leaves,
-/// after bilinear interpolation, an error that alternates between the rows on its nodes and
-/// those halfway (the chord of the curved profile), and every repeat removes only about a
-/// quarter of such a two-step oscillation (a 24 px window averages it to a quarter of its
-/// amplitude): with two repeats it stays at a few thousandths of a pixel, the same in every
-/// pair of a steady flow, and sums over the series. The first pass on the last pass's grid and
-/// six repeats without a tolerance bring the Eulerian strain error from 2.9 % to 1.25 %
-/// (F_xy from 2.9 % to 2.4 %); twelve repeats change nothing (1.34 %). A 32 px window at the
-/// 16 px step cannot see that oscillation at all (its average over a whole period is zero):
-/// 2.2 %; an 8 px step with 24 px windows leaves it unconverged: 6.8 %. In the Rankine vortex
-/// the same settings bring the worst tracked point of four particle patterns from 0.37–0.64 px
-/// (first pass on a 32 px grid, two repeats at most) to 0.37–0.47 px.
+/// The passes of both series, converged: the first pass on the last pass's grid and six
+/// repeats without a tolerance, so that no two-step oscillation of a coarser predictor is left
+/// to sum over the series (docs/time-series.md, "Cumulative displacement and finite strain",
+/// has the settings tried and their errors).
 fn converged_settings() -> multipass::MultipassSettings {
     settings(16, 6, 0.0)
 }
@@ -312,11 +304,8 @@ fn shear_zone_series_cumulative_displacement_and_strain() {
 
 /// A harder series than the paper's: −1.5 to +1.5 px per pair (768 × 384), so that the peak
 /// strain lies on rows that barely move and keep their particles for the whole series. The
-/// displacement stays within 1 % (0.3 % Eulerian, 0.5 % Lagrangian), the strain does not: 1.25 %
-/// (Eulerian) and 2.4 % (Lagrangian F_xy) at worst, 0.5–0.65 % RMS; the fourth-order scheme
-/// 2.0 % / 0.6 % (Eulerian). The paper's own slower case, V_l = 0, V_r = 1 px per pair, reaches
-/// 1.8 % for the same reason, V_r = 2 px 0.76–0.83 % over three particle patterns with the
-/// quintic spline (1.21 % cubic).
+/// displacement stays within 1 %, the strain does not (1.25 % Eulerian, 2.4 % Lagrangian F_xy
+/// at worst, 0.5–0.65 % RMS): docs/time-series.md explains why and lists what was tried.
 #[test]
 fn shear_zone_with_a_stationary_centre() {
     let e = shear_series(768, -1.5, 1.5);
@@ -324,19 +313,8 @@ fn shear_zone_with_a_stationary_centre() {
         assert!(*max < 0.01, "PIV cumulative displacement: max error {max}");
     }
     // The strain differentiates the summed PIV error of neighbouring rows, and in this steady
-    // flow a point's error is much the same in every pair, so a few thousandths of a pixel add
-    // up linearly over 299 pairs (see `converged_settings`); 1.37 % and 1.43 % with seed 5 and
-    // six or twelve repeats. Row by row (the mean over the middle third of x, fourth-order
-    // differences), what is left is a systematic error that follows 0.85 %·cos(2π·u(y)): a bias
-    // of about 0.0013 px·sin(2π·u) per pair, the sub-pixel bias of the B-spline resampling of
-    // frame B (bicubic: 0.019 px, 10 %; symmetric deformation doubles it, 1.5 %), +0.8 % at the
-    // centre where the second-order stencil's −0.44 % happens to offset it; and, about it, the
-    // particle-pattern error of the slow rows near the centre (u < 0.25 px: the same particles
-    // for most pairs), 0.5–0.9 % standard deviation along x, which makes the worst vector.
-    // Particle settings do not lower it: 0.07 per px² 1.27 %, 16-bit images 1.25 %, 4 px at
-    // 0.06 1.74 %, 6 px at 0.035 1.71 %, 7 px at 0.03 5.5 %; nor do linear correlation
-    // (1.32 %), the 2-D Gaussian peak (1.50 %), 20 px windows (1.62 %) or the quintic spline
-    // (1.69 %, 0.30 % RMS). docs/time-series.md has more.
+    // flow a point's error is much the same in every pair, so it adds up linearly over 299
+    // pairs: the bounds hold the errors docs/time-series.md reports, not the 1 %.
     let bounds = [(0.015, 0.008), (0.03, 0.008)];
     for ((max, rms), (bound, rms_bound)) in e.measured[2..].iter().zip(bounds) {
         assert!(
@@ -348,9 +326,8 @@ fn shear_zone_with_a_stationary_centre() {
 
 /// Material points in a Rankine vortex over 100 pairs: with exact increments the sampling
 /// ends within 0.05 px of the exact paths; measured by PIV, with the converged passes, within
-/// 0.5 px (the bound) for each of four particle patterns: 0.37, 0.38, 0.37 and 0.47 px
-/// worst, 0.16–0.18 px RMS. Points
-/// start in the core and outside it, at least 40 px from the kink of the profile at the core's
+/// 0.5 px (the bound) for each of four particle patterns (docs/time-series.md has the
+/// errors of each and of other settings). Points start in the core and outside it, at least 40 px from the kink of the profile at the core's
 /// edge (which no window of PIV resolves: the bicubic stencil reaches 1.5 steps and each
 /// window half its 24 px beyond, 36 px), and where particles stay (the corners empty as they
 /// turn).
@@ -426,8 +403,7 @@ fn rankine_material_points_follow_exact_paths() {
             .sqrt();
         println!("  seed {seed}: PIV increments {e_piv:.3} px largest, {rms:.3} px RMS");
         // The PIV error of one pair is nearly the same in the next pairs, which see the same
-        // particles moved a little: it adds up almost linearly (3 px particles and 32 px
-        // windows: 1.15 px).
+        // particles moved a little: it adds up almost linearly.
         assert!(
             e_piv < 0.5 && rms < 0.3,
             "seed {seed}: PIV-tracked points end {e_piv} px (RMS {rms} px) from their exact paths"
