@@ -152,15 +152,11 @@ impl Engine for Shared {
         self.0.info()
     }
 
-    fn correlate_shifted(
+    fn correlate_checked(
         &self,
-        a: &Image,
-        b: &Image,
-        grid: &Grid,
-        settings: &CorrelationSettings,
-        offsets: &[[i32; 2]],
+        job: &tecpiv::correlate::Job<'_>,
     ) -> tecpiv::Result<tecpiv::field::VectorField> {
-        self.0.correlate_shifted(a, b, grid, settings, offsets)
+        self.0.correlate_checked(job)
     }
 }
 

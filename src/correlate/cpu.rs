@@ -4,12 +4,10 @@
 
 use super::fft2d::Fft2dPlan;
 use super::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
-use super::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
+use super::{Engine, EngineInfo, Job};
 use crate::engine::Threads;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
-use crate::grid::Grid;
-use crate::image::Image;
 use crate::kernels_cpu::cross_spectrum::{self, SpectrumParams};
 use crate::kernels_cpu::extract_windows::{self, ExtractParams};
 use crate::kernels_cpu::peak_fit::{self, PeakParams, PeakResult};
@@ -31,7 +29,7 @@ impl CpuEngine {
 
     /// An engine with a pool of its own, started once.
     pub fn with_threads(threads: usize) -> Self {
-        // Kept as the bare reason: `correlate_shifted` returns it as `Error::Settings` again.
+        // Kept as the bare reason: `correlate_checked` returns it as `Error::Settings` again.
         let pool = Threads::new(Some(threads.max(1))).map_err(|e| match e {
             Error::Settings(reason) => reason,
             other => other.to_string(),
@@ -62,22 +60,18 @@ impl Engine for CpuEngine {
         }
     }
 
-    fn correlate_shifted(
-        &self,
-        a: &Image,
-        b: &Image,
-        grid: &Grid,
-        settings: &CorrelationSettings,
-        offsets: &[[i32; 2]],
-    ) -> Result<VectorField> {
-        check_pair(a, b, grid)?;
-        check_offsets(grid, offsets)?;
+    fn correlate_checked(&self, job: &Job<'_>) -> Result<VectorField> {
         let peaks = match &self.pool {
-            None => correlate_all(a, b, grid, settings, offsets),
-            Some(Ok(t)) => t.install(|| correlate_all(a, b, grid, settings, offsets)),
+            None => correlate_all(job),
+            Some(Ok(t)) => t.install(|| correlate_all(job)),
             Some(Err(e)) => return Err(Error::Settings(e.clone())),
         };
-        Ok(field_from_peaks(grid, &peaks, offsets, &self.info()))
+        Ok(field_from_peaks(
+            job.grid,
+            &peaks,
+            job.offsets,
+            &self.info(),
+        ))
     }
 }
 
@@ -104,13 +98,14 @@ impl Scratch {
     }
 }
 
-fn correlate_all(
-    a: &Image,
-    b: &Image,
-    grid: &Grid,
-    settings: &CorrelationSettings,
-    offsets: &[[i32; 2]],
-) -> Vec<PeakResult> {
+fn correlate_all(job: &Job<'_>) -> Vec<PeakResult> {
+    let Job {
+        a,
+        b,
+        grid,
+        settings,
+        offsets,
+    } = *job;
     let n = grid.len();
     let (px, py) = plane_size(grid, settings);
     let plan = Fft2dPlan::new(px, py);

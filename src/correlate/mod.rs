@@ -61,6 +61,18 @@ pub struct EngineInfo {
     pub adapter: String,
 }
 
+/// What one correlation works on: both frames, the windows, the settings, and per window an
+/// integer shift of frame B's window (or none).
+#[derive(Clone, Copy)]
+pub struct Job<'a> {
+    pub a: &'a Image,
+    pub b: &'a Image,
+    pub grid: &'a Grid,
+    pub settings: &'a CorrelationSettings,
+    /// Empty, or one (x, y) shift per window.
+    pub offsets: &'a [[i32; 2]],
+}
+
 /// A correlation backend: all windows of one pair in, one raw displacement field out.
 pub trait Engine: Send + Sync {
     fn info(&self) -> EngineInfo;
@@ -87,7 +99,21 @@ pub trait Engine: Send + Sync {
         grid: &Grid,
         settings: &CorrelationSettings,
         offsets: &[[i32; 2]],
-    ) -> Result<VectorField>;
+    ) -> Result<VectorField> {
+        check_pair(a, b, grid)?;
+        check_offsets(grid, offsets)?;
+        self.correlate_checked(&Job {
+            a,
+            b,
+            grid,
+            settings,
+            offsets,
+        })
+    }
+
+    /// The correlation of a job whose frames, grid and offsets agree (checked by
+    /// [`Engine::correlate_shifted`], the one caller): what each engine implements.
+    fn correlate_checked(&self, job: &Job<'_>) -> Result<VectorField>;
 
     /// `image` (or its B-spline coefficients) resampled along the predictor `grid_u`/`grid_v`
     /// as `p` says: the window deformation of multi-pass correlation, done where the engine

@@ -3,10 +3,9 @@
 //! check them.
 
 use super::params::{field_from_peaks, peak_params};
-use super::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
+use super::{Engine, EngineInfo, Job};
 use crate::error::Result;
 use crate::field::VectorField;
-use crate::grid::Grid;
 use crate::image::Image;
 use crate::kernels_cpu::extract_windows::WindowStats;
 use crate::kernels_cpu::peak_fit;
@@ -75,16 +74,14 @@ impl Engine for ReferenceEngine {
         }
     }
 
-    fn correlate_shifted(
-        &self,
-        a: &Image,
-        b: &Image,
-        grid: &Grid,
-        settings: &CorrelationSettings,
-        offsets: &[[i32; 2]],
-    ) -> Result<VectorField> {
-        check_pair(a, b, grid)?;
-        check_offsets(grid, offsets)?;
+    fn correlate_checked(&self, job: &Job<'_>) -> Result<VectorField> {
+        let Job {
+            a,
+            b,
+            grid,
+            settings,
+            offsets,
+        } = *job;
         let (nx, ny) = (grid.window_x, grid.window_y);
         let pp = peak_params(grid, settings, 1);
         let peaks: Vec<_> = (0..grid.len())

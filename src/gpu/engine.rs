@@ -8,11 +8,10 @@ use super::deform::GpuDeformer;
 use super::fft::{Fft2dPasses, Twiddles};
 use super::kernels::Pipelines;
 use crate::correlate::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
-use crate::correlate::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
+use crate::correlate::{CorrelationSettings, Engine, EngineInfo, Job};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::grid::Grid;
-use crate::image::Image;
 use crate::kernels_cpu::cross_spectrum::SpectrumParams;
 use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::kernels_cpu::extract_windows::ExtractParams;
@@ -151,19 +150,11 @@ impl Engine for GpuEngine {
         }
     }
 
-    fn correlate_shifted(
-        &self,
-        a: &Image,
-        b: &Image,
-        grid: &Grid,
-        settings: &CorrelationSettings,
-        offsets: &[[i32; 2]],
-    ) -> Result<VectorField> {
-        check_pair(a, b, grid)?;
-        check_offsets(grid, offsets)?;
+    fn correlate_checked(&self, job: &Job<'_>) -> Result<VectorField> {
+        let (grid, settings) = (job.grid, job.settings);
         let plan = self
             .plan_for(grid, settings)?
-            .shifted(grid, offsets, &self.limits())?;
+            .shifted(grid, job.offsets, &self.limits())?;
         let (px, py) = plane_size(grid, settings);
         let mut guard = self
             .resources
@@ -184,14 +175,7 @@ impl Engine for GpuEngine {
             .ctx
             .device
             .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let pair = Pair {
-            a,
-            b,
-            grid,
-            settings,
-            offsets,
-        };
-        let run = res.run(&self.ctx, &self.pipelines, &plan, &pair);
+        let run = res.run(&self.ctx, &self.pipelines, &plan, job);
         let oom = pollster::block_on(oom.pop());
         let invalid = pollster::block_on(scope.pop());
         if let Some(e) = oom.or(invalid) {
@@ -202,7 +186,7 @@ impl Engine for GpuEngine {
             )));
         }
         let peaks = run?;
-        Ok(field_from_peaks(grid, &peaks, offsets, &self.info()))
+        Ok(field_from_peaks(grid, &peaks, job.offsets, &self.info()))
     }
 
     /// On the device; a frame larger than the device can bind whole falls back to the twin.
@@ -223,15 +207,6 @@ impl Engine for GpuEngine {
             Ok(out)
         }
     }
-}
-
-/// What one correlation call works on.
-struct Pair<'a> {
-    a: &'a Image,
-    b: &'a Image,
-    grid: &'a Grid,
-    settings: &'a CorrelationSettings,
-    offsets: &'a [[i32; 2]],
 }
 
 /// Device buffers and bind groups of one plan's largest chunk.
@@ -327,15 +302,15 @@ impl Resources {
         ctx: &GpuContext,
         p: &Pipelines,
         plan: &ChunkPlan,
-        pair: &Pair<'_>,
+        job: &Job<'_>,
     ) -> Result<Vec<PeakResult>> {
-        let Pair {
+        let Job {
             a,
             b,
             grid,
             settings,
             offsets,
-        } = *pair;
+        } = *job;
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
         let (nx, ny) = self.plane;
         let width = grid.image_width;
