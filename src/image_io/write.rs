@@ -111,30 +111,18 @@ pub fn write_image_described(
                 .with_compression(Compression::Deflate(DeflateLevel::Fast))
                 .with_predictor(Predictor::Horizontal);
             let result = match depth {
-                BitDepth::U8 => {
-                    let data: Vec<u8> = quantise(img, depth);
-                    let mut im = enc
-                        .new_image::<colortype::Gray8>(w, h)
-                        .map_err(|e| out_err(e.to_string()))?;
-                    if let Some(d) = description {
-                        im.encoder()
-                            .write_tag(Tag::ImageDescription, d)
-                            .map_err(|e| out_err(e.to_string()))?;
-                    }
-                    im.write_data(&data)
-                }
-                BitDepth::U16 => {
-                    let data: Vec<u16> = quantise(img, depth);
-                    let mut im = enc
-                        .new_image::<colortype::Gray16>(w, h)
-                        .map_err(|e| out_err(e.to_string()))?;
-                    if let Some(d) = description {
-                        im.encoder()
-                            .write_tag(Tag::ImageDescription, d)
-                            .map_err(|e| out_err(e.to_string()))?;
-                    }
-                    im.write_data(&data)
-                }
+                BitDepth::U8 => tiff_image::<_, colortype::Gray8>(
+                    &mut enc,
+                    (w, h),
+                    &quantise::<u8>(img, depth),
+                    description,
+                ),
+                BitDepth::U16 => tiff_image::<_, colortype::Gray16>(
+                    &mut enc,
+                    (w, h),
+                    &quantise::<u16>(img, depth),
+                    description,
+                ),
             };
             result.map_err(|e| out_err(e.to_string()))
         }
@@ -154,4 +142,21 @@ pub fn write_image_described(
             result.map_err(|e| out_err(e.to_string()))
         }
     })
+}
+
+/// One grey image of (width, height) with its optional ImageDescription.
+fn tiff_image<W: std::io::Write + std::io::Seek, C: colortype::ColorType>(
+    enc: &mut TiffEncoder<W>,
+    (w, h): (u32, u32),
+    data: &[C::Inner],
+    description: Option<&str>,
+) -> tiff::TiffResult<()>
+where
+    [C::Inner]: tiff::encoder::TiffValue,
+{
+    let mut im = enc.new_image::<C>(w, h)?;
+    if let Some(d) = description {
+        im.encoder().write_tag(Tag::ImageDescription, d)?;
+    }
+    im.write_data(data)
 }

@@ -111,17 +111,7 @@ pub fn draw(canvas: &mut Canvas, x: &AxisMap, y: &AxisMap, style: &AxesStyle) {
     let tick = 0.4 * fs;
     let (left, right) = (x.start, x.start + x.len);
     let (top, bottom) = (y.start, y.start + y.len);
-    canvas.polyline(
-        &[
-            (left, top),
-            (right, top),
-            (right, bottom),
-            (left, bottom),
-            (left, top),
-        ],
-        line,
-        BLACK,
-    );
+    canvas.outline((left, top, right, bottom), line, BLACK);
     let step = nice_step((x.hi - x.lo).abs(), style.x_ticks);
     for v in ticks(x.lo, x.hi, step) {
         let px = x.to_px(v);

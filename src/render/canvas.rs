@@ -99,16 +99,39 @@ impl Canvas {
         );
     }
 
-    fn stroke(&mut self, points: &[(f32, f32)], width: f32, c: Rgb, dash: Option<StrokeDash>) {
+    /// The outline of the rectangle from (left, top) to (right, bottom).
+    pub fn outline(
+        &mut self,
+        (left, top, right, bottom): (f32, f32, f32, f32),
+        width: f32,
+        c: Rgb,
+    ) {
+        let corners = [
+            (left, top),
+            (right, top),
+            (right, bottom),
+            (left, bottom),
+            (left, top),
+        ];
+        self.polyline(&corners, width, c);
+    }
+
+    /// The path through `points`, closed when `close`; `None` for fewer than two points.
+    fn path(points: &[(f32, f32)], close: bool) -> Option<tiny_skia::Path> {
         let mut pb = PathBuilder::new();
-        let Some((&(x0, y0), rest)) = points.split_first() else {
-            return;
-        };
+        let (&(x0, y0), rest) = points.split_first()?;
         pb.move_to(x0, y0);
         for &(x, y) in rest {
             pb.line_to(x, y);
         }
-        if let Some(path) = pb.finish() {
+        if close {
+            pb.close();
+        }
+        pb.finish()
+    }
+
+    fn stroke(&mut self, points: &[(f32, f32)], width: f32, c: Rgb, dash: Option<StrokeDash>) {
+        if let Some(path) = Self::path(points, false) {
             let stroke = Stroke {
                 width,
                 line_cap: LineCap::Butt,
@@ -122,16 +145,7 @@ impl Canvas {
 
     /// A filled polygon.
     pub fn polygon(&mut self, points: &[(f32, f32)], c: Rgb) {
-        let mut pb = PathBuilder::new();
-        let Some((&(x0, y0), rest)) = points.split_first() else {
-            return;
-        };
-        pb.move_to(x0, y0);
-        for &(x, y) in rest {
-            pb.line_to(x, y);
-        }
-        pb.close();
-        if let Some(path) = pb.finish() {
+        if let Some(path) = Self::path(points, true) {
             self.pixmap.fill_path(
                 &path,
                 &Self::paint(c),

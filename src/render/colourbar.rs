@@ -31,17 +31,7 @@ pub fn draw(
     }
     let line = (font / 14.0).max(1.0);
     let (left, right, top, bottom) = (x0 as f32, (x0 + wi) as f32, y0 as f32, (y0 + hi) as f32);
-    canvas.polyline(
-        &[
-            (left, top),
-            (right, top),
-            (right, bottom),
-            (left, bottom),
-            (left, top),
-        ],
-        line,
-        BLACK,
-    );
+    canvas.outline((left, top, right, bottom), line, BLACK);
     let step = nice_step(map.hi - map.lo, 5);
     let tick = 0.35 * font;
     let mut widest: f32 = 0.0;

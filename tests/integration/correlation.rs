@@ -188,6 +188,17 @@ fn no_peak_locking_in_the_fractional_displacements() {
     }
 }
 
+/// Error of one CPU pass (w = 32, s = 16) on a `size`² pair of `flow` against the exact field,
+/// one window from the edges.
+fn single_pass_error(flow: &Flow, size: usize, seed: u64) -> tecpiv::accuracy::ErrorStats {
+    let (a, b) = render_pair(size, size, &ParticleSettings::default(), flow, seed);
+    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+    let field = CpuEngine::new()
+        .correlate(&a, &b, &grid, &CorrelationSettings::default())
+        .unwrap();
+    compare(&field, &exact_field(flow, &grid), one_window_border(&field))
+}
+
 #[test]
 fn rankine_vortex_error_is_bounded() {
     // DESIGN §5 scaled by 1/4: 1024², radius 256, maximum displacement 5 px.
@@ -197,16 +208,7 @@ fn rankine_vortex_error_is_bounded() {
         radius: 256.0,
         max_displacement: 5.0,
     };
-    let (a, b) = render_pair(1024, 1024, &ParticleSettings::default(), &flow, 11);
-    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
-    let field = CpuEngine::new()
-        .correlate(&a, &b, &grid, &CorrelationSettings::default())
-        .unwrap();
-    let e = compare(
-        &field,
-        &exact_field(&flow, &grid),
-        one_window_border(&field),
-    );
+    let e = single_pass_error(&flow, 1024, 11);
     println!("Rankine 1024², w=32 s=16: {e}");
     assert!(e.count > 3000);
     assert!(e.rms < 0.1, "{e}");
@@ -223,16 +225,7 @@ fn shear_zone_error_is_bounded() {
         v_right: 5.0,
         axis: Default::default(),
     };
-    let (a, b) = render_pair(512, 512, &ParticleSettings::default(), &flow, 12);
-    let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
-    let field = CpuEngine::new()
-        .correlate(&a, &b, &grid, &CorrelationSettings::default())
-        .unwrap();
-    let e = compare(
-        &field,
-        &exact_field(&flow, &grid),
-        one_window_border(&field),
-    );
+    let e = single_pass_error(&flow, 512, 12);
     println!("shear zone 512², width 128, w=32 s=16: {e}");
     assert!(e.rms < 0.1, "{e}");
 }

@@ -20,6 +20,20 @@ fn rankine() -> Flow {
     }
 }
 
+/// The CPU multi-pass field of `windows` at `overlap` % with symmetric deformation.
+fn symmetric_multipass(
+    a: &tecpiv::image::Image,
+    b: &tecpiv::image::Image,
+    windows: &[usize],
+    overlap: f64,
+) -> tecpiv::field::VectorField {
+    let mut s = MultipassSettings::from_windows(windows, overlap, Predictors::Coarse).unwrap();
+    s.deformation = Deformation::Symmetric;
+    let (field, _) =
+        multipass::run(&CpuEngine::new(), a, b, &s, &CorrelationSettings::default()).unwrap();
+    field
+}
+
 #[test]
 fn deformation_halves_the_rankine_error_of_a_single_pass() {
     let flow = rankine();
@@ -100,16 +114,7 @@ fn a_256_px_shear_zone_keeps_its_peak_strain_at_a_final_window_of_32() {
         axis: Axis::default(),
     };
     let (a, b) = render_pair(768, 512, &ParticleSettings::default(), &flow, 41);
-    let mut s = MultipassSettings::from_windows(&[128, 64, 32], 75.0, Predictors::Coarse).unwrap();
-    s.deformation = Deformation::Symmetric;
-    let (field, _) = multipass::run(
-        &CpuEngine::new(),
-        &a,
-        &b,
-        &s,
-        &CorrelationSettings::default(),
-    )
-    .unwrap();
+    let field = symmetric_multipass(&a, &b, &[128, 64, 32], 75.0);
     let g = field.grid;
     // dv/dx by central differences, averaged over the interior rows.
     let border = one_window_border(&field);
@@ -219,16 +224,7 @@ fn symmetric_deformation_reports_displacements_of_frame_a_particles() {
         angle_rad: 0.02,
     };
     let (a, b) = render_pair(w, h, &ParticleSettings::default(), &flow, 53);
-    let mut s = MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap();
-    s.deformation = Deformation::Symmetric;
-    let (field, _) = multipass::run(
-        &CpuEngine::new(),
-        &a,
-        &b,
-        &s,
-        &CorrelationSettings::default(),
-    )
-    .unwrap();
+    let field = symmetric_multipass(&a, &b, &[64, 32], 50.0);
     let exact = exact_field(&flow, &field.grid);
     let g = field.grid;
     let (mut radial, mut n) = (0.0f64, 0usize);
