@@ -8,6 +8,7 @@
 //! pair list, so that a job array spreads one batch over nodes writing into one directory;
 //! [`cumulate`] then builds the series file from the per-pair files.
 
+pub mod background;
 pub mod bridge;
 mod cumulate;
 mod masks;
@@ -16,10 +17,12 @@ mod reader;
 mod select;
 mod store;
 
+pub use background::{BackgroundReport, FrameReader};
 pub use cumulate::{cumulate, CumulateReport};
 pub use masks::{Follower, Masker};
 pub use progress::{human, peak_memory_mib, peak_memory_mib_of, Progress};
 pub use reader::FrameSource;
+pub(crate) use select::parse_span;
 pub use select::{parse_pairs, parse_shard, Selection};
 pub use store::{Store, SERIES_NAME};
 
@@ -28,7 +31,6 @@ use crate::engine::{run_in, Threads};
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image::Image;
-use crate::image_io::read_image_as;
 use crate::output::write_field_as;
 use crate::pipeline::{PairSettings, Pipeline};
 use crate::postprocess::PostSettings;
@@ -63,6 +65,9 @@ pub struct BatchReport {
     pub bad_frames: Vec<(PathBuf, String)>,
     /// Temporary files of killed runs removed.
     pub stale_removed: usize,
+    /// The temporal background subtracted from the frames, when the project has one and
+    /// pairs were left to compute.
+    pub background: Option<BackgroundReport>,
     pub seconds: f64,
 }
 
@@ -70,7 +75,12 @@ impl BatchReport {
     /// Human summary, several lines.
     pub fn summary(&self) -> String {
         let rate = self.computed.len() as f64 / self.seconds.max(1e-9);
-        let mut s = format!(
+        let mut s = self
+            .background
+            .as_ref()
+            .map(|b| format!("{}\n", b.line()))
+            .unwrap_or_default();
+        s += &format!(
             "batch: {} pairs selected: {} computed ({rate:.2} pairs/s in {}), {} already \
              finished, {} failed",
             self.selected,
@@ -128,21 +138,51 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
     report.skipped = skipped;
 
     // Made before any frame is read, so that a bad calibration stops the batch at once.
+    let mut pipelines = Pipelines::new(project, pending.first().copied())?;
+    let masker = project.mask.as_ref().map(Masker::new).transpose()?;
+    let background = match pending.first() {
+        Some(first) => background::prepare(project, first.a, options.threads.as_ref())?,
+        None => None,
+    };
+    let with_background;
+    let project = match &background {
+        Some((_, r)) => {
+            if options.progress {
+                eprintln!("{}", r.line());
+            }
+            let mut p = project.clone();
+            p.settings.enhance.temporal_background_used = Some(r.provenance());
+            with_background = p;
+            // Its settings now name the background, for the provenance.
+            pipelines = Pipelines::new(&with_background, pending.first().copied())?;
+            &with_background
+        }
+        None => project,
+    };
+    let reader = FrameReader::new(
+        project.settings.enhance.grey,
+        background.map(|(image, r)| {
+            report.background = Some(r.clone());
+            (image, r.path)
+        }),
+    );
     let mut worker = Worker {
         project,
         store: &store,
         engine,
-        pipelines: Pipelines::new(project, pending.first().copied())?,
-        masker: project.mask.as_ref().map(Masker::new).transpose()?,
+        pipelines,
+        masker,
         threads: options.threads.clone(),
     };
-    let grey = project.settings.enhance.grey;
     let mut frames = FrameSource::start_with(
         &project.frames,
         &pending,
         READ_AHEAD,
         options.threads.clone(),
-        move |path| read_image_as(path, grey),
+        {
+            let reader = reader.clone();
+            move |path| reader.read(path)
+        },
     );
     let mut progress = Progress::new(pending.len(), options.progress);
     let mut bad_reported = std::collections::HashSet::new();
@@ -194,10 +234,8 @@ pub fn run(project: &Project, engine: &dyn Engine, options: BatchOptions) -> Res
         if !store.is_finished(pair) {
             report.stale_removed += store.remove_stale_temporaries(&[pair])?;
             let read = |f: usize| {
-                run_in(options.threads.as_ref(), || {
-                    read_image_as(&project.frames[f], grey)
-                })
-                .map_err(|e| e.to_string())
+                run_in(options.threads.as_ref(), || reader.read(&project.frames[f]))
+                    .map_err(|e| e.to_string())
             };
             let outcome = read(pair.a).and_then(|a| {
                 let b = read(pair.b)?;

@@ -93,6 +93,24 @@ impl FrameSource {
         }
     }
 
+    /// Frames `frames` one after the other (a first pass over the series), decoded ahead as
+    /// for pairs; take them with [`Self::frame`].
+    pub fn start_frames(
+        paths: &[PathBuf],
+        frames: &[usize],
+        ahead: usize,
+        threads: Option<Threads>,
+        read: impl Fn(&Path) -> Result<Image> + Send + Sync + 'static,
+    ) -> FrameSource {
+        let pairs: Vec<Pair> = frames.iter().map(|&f| Pair { a: f, b: f }).collect();
+        Self::start_with(paths, &pairs, ahead, threads, read)
+    }
+
+    /// Frame `f` at position `pos` of the list given to [`Self::start_frames`], released.
+    pub fn frame(&mut self, pos: usize, f: usize) -> Frame {
+        self.pair(pos, Pair { a: f, b: f }).0
+    }
+
     /// Frames A and B of the pair at position `pos` of the list given to [`Self::start`];
     /// frames that no later pair needs are released.
     pub fn pair(&mut self, pos: usize, pair: Pair) -> (Frame, Frame) {

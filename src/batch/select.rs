@@ -59,16 +59,23 @@ pub fn parse_pairs(text: &str) -> Result<Selection> {
             "--pairs '{text}': expected A:B (pairs A to B−1, from 0) or A:"
         ))
     };
-    let (a, b) = text.split_once(':').ok_or_else(err)?;
-    let start: usize = a.trim().parse().map_err(|_| err())?;
+    let (start, end) = parse_span(text).ok_or_else(err)?;
+    Ok(Selection::Pairs { start, end })
+}
+
+/// `A:B` (B > A) or `A:` as (A, B): the span syntax of `--pairs` and of the project's
+/// `temporal_frames`; None when malformed.
+pub(crate) fn parse_span(text: &str) -> Option<(usize, Option<usize>)> {
+    let (a, b) = text.split_once(':')?;
+    let start: usize = a.trim().parse().ok()?;
     let end = match b.trim() {
         "" => None,
-        b => Some(b.parse::<usize>().map_err(|_| err())?),
+        b => Some(b.parse::<usize>().ok()?),
     };
     if end.is_some_and(|e| e <= start) {
-        return Err(err());
+        return None;
     }
-    Ok(Selection::Pairs { start, end })
+    Some((start, end))
 }
 
 impl FromStr for Selection {

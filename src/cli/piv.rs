@@ -273,6 +273,7 @@ impl EnhanceArgs {
             background: self.background,
             normalize: self.normalize,
             steps: self.pre.clone().unwrap_or_default(),
+            ..EnhanceSettings::default()
         }
     }
 }

@@ -11,10 +11,12 @@ mod localnorm;
 mod quantile;
 mod step;
 mod stretch;
+pub mod temporal;
 mod wiener;
 
 pub use blur::{gaussian, gaussian_blur, gaussian_kernel, subtract_background};
 pub use step::{parse_chain, steps_help, Step};
+pub use temporal::{FrameSpan, TemporalMode, TemporalSource};
 
 use crate::error::{Error, Result};
 use crate::image::Image;
@@ -47,6 +49,20 @@ pub struct EnhanceSettings {
     /// The chain after the switches above, in order (`["cap:2", "clahe:64:0.01"]`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub steps: Vec<Step>,
+    /// A background subtracted from every frame of a series as it is read, before the chain
+    /// (`tecpiv run` only): the min, mean or median of the frames, or an image file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temporal_background: Option<TemporalSource>,
+    /// The frames a computed background is made of, `A:B[:STEP]` (all when absent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temporal_frames: Option<FrameSpan>,
+    /// Memory the background's first pass may hold, MiB (4096 when absent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temporal_memory_mib: Option<u64>,
+    /// The background a batch subtracted (file, SHA-256 of its values, frames), written into
+    /// each output's provenance; set by the batch, never read from a project.
+    #[serde(skip_deserializing, skip_serializing_if = "Option::is_none")]
+    pub temporal_background_used: Option<String>,
 }
 
 impl EnhanceSettings {

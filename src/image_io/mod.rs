@@ -21,7 +21,7 @@ mod tiff_read;
 mod write;
 
 pub use luma::Grey;
-pub use write::{write_image, write_image_described, BitDepth};
+pub use write::{write_image, write_image_described, write_tiff_f32, BitDepth};
 
 use crate::error::{Error, Result};
 use crate::image::Image;

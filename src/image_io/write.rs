@@ -83,22 +83,9 @@ pub fn write_image_described(
     description: Option<&str>,
 ) -> Result<()> {
     let kind = container(path)?;
-    let description: Option<String> = description.map(|d| {
-        d.chars()
-            .filter(|&c| c != '\0')
-            .map(|c| if c.is_ascii() { c } else { '?' })
-            .collect()
-    });
+    let description = description.map(ascii);
     let description = description.as_deref();
-    if img.width == 0 || img.height == 0 || img.data.len() != img.width * img.height {
-        return Err(Error::Output {
-            path: path.into(),
-            reason: format!(
-                "image of {}×{} pixels cannot be written",
-                img.width, img.height
-            ),
-        });
-    }
+    check_writable(path, img)?;
     let (w, h) = (img.width as u32, img.height as u32);
     let out_err = |reason: String| Error::Output {
         path: path.into(),
@@ -154,4 +141,50 @@ pub fn write_image_described(
             result.map_err(|e| out_err(e.to_string()))
         }
     })
+}
+
+/// Writes `img` as a 32-bit float grey TIFF (Deflate), atomically: every value kept exactly,
+/// signs included, for planes that are not a camera's grey levels (a temporal background).
+pub fn write_tiff_f32(path: &Path, img: &Image, description: Option<&str>) -> Result<()> {
+    check_writable(path, img)?;
+    let out_err = |e: tiff::TiffError| Error::Output {
+        path: path.into(),
+        reason: e.to_string(),
+    };
+    let (w, h) = (img.width as u32, img.height as u32);
+    write_atomically(path, |file| {
+        let mut enc = TiffEncoder::new(file)
+            .map_err(out_err)?
+            .with_compression(Compression::Deflate(DeflateLevel::Fast));
+        let mut im = enc
+            .new_image::<colortype::Gray32Float>(w, h)
+            .map_err(out_err)?;
+        if let Some(d) = description {
+            im.encoder()
+                .write_tag(Tag::ImageDescription, ascii(d).as_str())
+                .map_err(out_err)?;
+        }
+        im.write_data(&img.data).map_err(out_err)
+    })
+}
+
+/// TIFF text is ASCII: other characters become `?`, NUL is dropped.
+fn ascii(text: &str) -> String {
+    text.chars()
+        .filter(|&c| c != '\0')
+        .map(|c| if c.is_ascii() { c } else { '?' })
+        .collect()
+}
+
+fn check_writable(path: &Path, img: &Image) -> Result<()> {
+    if img.width == 0 || img.height == 0 || img.data.len() != img.width * img.height {
+        return Err(Error::Output {
+            path: path.into(),
+            reason: format!(
+                "image of {}×{} pixels cannot be written",
+                img.width, img.height
+            ),
+        });
+    }
+    Ok(())
 }

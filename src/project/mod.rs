@@ -17,6 +17,7 @@ pub use region::{FollowRegion, StaticMask};
 
 use crate::correlate::multipass::{self, MultipassSettings};
 use crate::correlate::CorrelationSettings;
+use crate::enhance::{EnhanceSettings, TemporalSource};
 use crate::error::{Error, Result};
 use crate::grid::{GridSpec, Roi};
 use crate::output::Format;
@@ -155,6 +156,8 @@ impl Project {
             ));
         }
 
+        let mut enhance = raw.enhance;
+        temporal_settings(&mut enhance, base, frames.len(), &bad)?;
         let (grid, multipass) = piv_settings(&raw.piv, &bad)?;
         if let Some(d) = &raw.derivatives {
             for (key, value) in [
@@ -177,7 +180,7 @@ impl Project {
                 max_shift: 0,
                 ..CorrelationSettings::default()
             },
-            enhance: raw.enhance,
+            enhance,
             post: PostSettings {
                 validation: ValidationSettings {
                     filters: raw.filters.clone(),
@@ -288,6 +291,49 @@ impl Project {
             ..self.settings.clone()
         }
     }
+}
+
+/// The temporal background's file resolved against the project's directory, and its frame
+/// span and memory checked against the series.
+fn temporal_settings(
+    enhance: &mut EnhanceSettings,
+    base: &Path,
+    frames: usize,
+    bad: &dyn Fn(&str, String) -> Error,
+) -> Result<()> {
+    let computed = match &mut enhance.temporal_background {
+        Some(TemporalSource::File(p)) => {
+            *p = images::resolve(base, p);
+            false
+        }
+        Some(TemporalSource::Computed(_)) => true,
+        None => false,
+    };
+    for (key, given) in [
+        ("enhance.temporal_frames", enhance.temporal_frames.is_some()),
+        (
+            "enhance.temporal_memory_mib",
+            enhance.temporal_memory_mib.is_some(),
+        ),
+    ] {
+        if given && !computed {
+            return Err(bad(
+                key,
+                "only used with temporal_background = \"min\", \"mean\" or \"median\"".into(),
+            ));
+        }
+    }
+    if let Some(span) = enhance.temporal_frames {
+        span.frames(frames)
+            .map_err(|e| bad("enhance.temporal_frames", strip(&e)))?;
+    }
+    if enhance.temporal_memory_mib == Some(0) {
+        return Err(bad(
+            "enhance.temporal_memory_mib",
+            "must be a positive number of MiB".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// The grid (and multi-pass settings) of the `[piv]` section.
