@@ -44,4 +44,5 @@ mod shaders_validate;
 mod slurm;
 mod status_limits;
 mod synth;
+mod temporal_background;
 mod threads;
