@@ -353,9 +353,15 @@ fn computed(
     Ok((image, r))
 }
 
-/// How many of the frames go into the accumulator of `mode` within `limit` bytes (all of them
-/// for min and mean), or an error naming the limit.
-fn frames_within(
+/// Bytes the first pass of `mode` holds for frames of `pixels`, `samples` of them kept for a
+/// median: the accumulator and the frames being decoded and added (4 bytes per pixel each).
+pub fn memory_bytes(mode: TemporalMode, pixels: usize, samples: usize) -> u64 {
+    accumulator_bytes(mode, pixels, samples) + FRAMES_IN_FLIGHT * pixels as u64 * 4
+}
+
+/// How many of `chosen` frames of `width × height` go into the accumulator of `mode` within
+/// `limit` bytes (all of them for min and mean), or an error naming the limit.
+pub fn frames_within(
     mode: TemporalMode,
     chosen: usize,
     (width, height): (usize, usize),
@@ -375,7 +381,7 @@ fn frames_within(
         TemporalMode::Median => keep.max(MIN_MEDIAN_FRAMES.min(chosen)),
         _ => keep,
     };
-    let need = accumulator_bytes(mode, pixels, least) + flight;
+    let need = memory_bytes(mode, pixels, least);
     if need <= limit {
         return Ok(keep);
     }
