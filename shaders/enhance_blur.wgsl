@@ -6,6 +6,8 @@
 // axis 1: along columns, then subtraction: dst[y − out_row0] =
 //         max(original[y] − Σ_i w_i · src[clamp(y + i − r)], 0), rows clamped to the frame
 //         (image_height) and indexed within the band that starts at frame row band_row0.
+// axis 2: as 1, signed (high-pass): original[y] − Σ_i w_i · src[clamp(y + i − r)].
+// axis 3: along columns only: Σ_i w_i · src[clamp(y + i − r)] (a plain blur).
 
 struct BlurParams {
     width: u32,
@@ -17,6 +19,10 @@ struct BlurParams {
     radius: u32,
     axis: u32,
 }
+
+const AXIS_ROWS: u32 = 0u;
+const AXIS_COLUMNS_SUBTRACT: u32 = 1u;
+const AXIS_COLUMNS_HIGHPASS: u32 = 2u;
 
 @group(0) @binding(0) var<uniform> params: BlurParams;
 @group(0) @binding(1) var<storage, read> src: array<f32>;
@@ -38,7 +44,7 @@ fn main(
     let x = i % w;
     let r = i32(params.radius);
     let taps = 2u * params.radius + 1u;
-    if (params.axis == 0u) {
+    if (params.axis == AXIS_ROWS) {
         let y = params.out_row0 + i / w;
         var sum = 0.0;
         for (var k = 0u; k < taps; k++) {
@@ -55,6 +61,12 @@ fn main(
             sum += weights[k] * src[(sy - params.band_row0) * w + x];
         }
         let local = (y - params.band_row0) * w + x;
-        dst[i] = max(original[local] - sum, 0.0);
+        if (params.axis == AXIS_COLUMNS_SUBTRACT) {
+            dst[i] = max(original[local] - sum, 0.0);
+        } else if (params.axis == AXIS_COLUMNS_HIGHPASS) {
+            dst[i] = original[local] - sum;
+        } else {
+            dst[i] = sum;
+        }
     }
 }

@@ -5,7 +5,7 @@
 use crate::calibration::{self, physical, Calibration, PixelSpace};
 use crate::correlate::multipass::{self, MultipassSettings};
 use crate::correlate::{self, CorrelationSettings, Engine};
-use crate::enhance::{self, EnhanceSettings};
+use crate::enhance::EnhanceSettings;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::grid::{Grid, GridSpec};
@@ -242,7 +242,7 @@ fn rectified(cal: &Calibration, image: &Image, using: &CalibrationUse) -> Result
         })
 }
 
-/// The pixel pipeline: enhancement, correlation, post-processing, Δt and provenance.
+/// The pixel pipeline: enhancement (where the engine correlates), correlation, post-processing, Δt and provenance.
 fn process_pixels(
     engine: &dyn Engine,
     (a, b): (&Image, &Image),
@@ -252,8 +252,8 @@ fn process_pixels(
     let (a, b) = if settings.enhance.is_identity() {
         (a, b)
     } else {
-        ea = enhance::apply(a, &settings.enhance)?;
-        eb = enhance::apply(b, &settings.enhance)?;
+        ea = engine.enhance(a, &settings.enhance)?;
+        eb = engine.enhance(b, &settings.enhance)?;
         (&ea, &eb)
     };
     let mut field = match &settings.multipass {

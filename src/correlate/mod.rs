@@ -1,6 +1,7 @@
 //! Cross-correlation of image pairs: settings, the `Engine` trait every backend implements,
 //! and the CPU engines (the naive reference and the rayon + rustfft engine).
 
+use crate::enhance::EnhanceSettings;
 use crate::error::Result;
 use crate::field::VectorField;
 use crate::grid::Grid;
@@ -88,6 +89,12 @@ pub trait Engine: Send + Sync {
         settings: &CorrelationSettings,
         offsets: &[[i32; 2]],
     ) -> Result<VectorField>;
+
+    /// `image` pre-processed by `settings` where the engine correlates. The default runs the
+    /// CPU chain ([`crate::enhance::apply`]).
+    fn enhance(&self, image: &Image, settings: &EnhanceSettings) -> Result<Image> {
+        crate::enhance::apply(image, settings)
+    }
 
     /// `image` (or its B-spline coefficients) resampled along the predictor `grid_u`/`grid_v`
     /// as `p` says: the window deformation of multi-pass correlation, done where the engine

@@ -16,11 +16,15 @@ pub fn subtract_background(img: &mut Image, bg: &Background) {
 
 /// Gaussian blur of σ px with a kernel reaching 3σ each side.
 pub fn gaussian(img: &Image, sigma: f64) -> Image {
-    let bg = Background {
+    gaussian_blur(img, &gaussian_of(sigma))
+}
+
+/// The blur of [`gaussian`]: σ px, the kernel reaching 3σ each side.
+pub fn gaussian_of(sigma: f64) -> Background {
+    Background {
         window: 2 * (3.0 * sigma).ceil() as usize,
         sigma,
-    };
-    gaussian_blur(img, &bg)
+    }
 }
 
 /// Normalised Gaussian weights for offsets −r … r, r = window / 2.

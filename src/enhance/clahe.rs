@@ -67,8 +67,12 @@ struct Levels {
 
 impl Levels {
     fn of(img: &Image, lo: f32, hi: f32) -> Levels {
+        Levels::new(lo, hi, img.data.par_iter().all(|v| v.fract() == 0.0))
+    }
+
+    fn new(lo: f32, hi: f32, integer: bool) -> Levels {
         let range = (hi - lo) as f64;
-        if img.data.par_iter().all(|v| v.fract() == 0.0) {
+        if integer {
             let levels = range + 1.0;
             let width = (levels / BINS as f64).ceil();
             Levels {
@@ -171,5 +175,66 @@ impl Tiles {
             .unwrap_or(last - 1);
         let (c0, c1) = (self.centre(k), self.centre(k + 1));
         (k, k + 1, (p - c0) / (c1 - c0))
+    }
+}
+
+/// What the `enhance_clahe` kernel needs from the frame's range and shape, made by the same
+/// code as the CPU step: the bins, and for each column then each row its tile and the two
+/// tiles it blends with their weight.
+pub(crate) struct KernelLayout {
+    pub bins: usize,
+    pub bin_width: f64,
+    pub quantum: f64,
+    pub tiles_x: usize,
+    pub tiles_y: usize,
+    /// (tile, first tile, second tile, weight of the second), `width` columns then `height` rows.
+    pub axes: Vec<[f32; 4]>,
+    /// The smallest f32 of each bin after the first: a value's bin is the number of
+    /// thresholds it reaches, exactly the bin the CPU step computes in f64.
+    pub thresholds: Vec<f32>,
+}
+
+/// The kernel's layout of a `width` × `height` frame spanning [lo, hi] (integer: every value
+/// a whole number).
+pub(crate) fn kernel_layout(
+    width: usize,
+    height: usize,
+    tile: usize,
+    lo: f32,
+    hi: f32,
+    integer: bool,
+) -> KernelLayout {
+    let levels = Levels::new(lo, hi, integer);
+    let tx = Tiles::new(width, tile);
+    let ty = Tiles::new(height, tile);
+    fn axis(tiles: &Tiles, len: usize) -> impl Iterator<Item = [f32; 4]> + '_ {
+        (0..len).map(move |p| {
+            let tile = (0..tiles.count)
+                .find(|&k| p < tiles.span(k).1)
+                .unwrap_or(tiles.count - 1);
+            let (a, b, f) = tiles.blend(p);
+            [tile as f32, a as f32, b as f32, f as f32]
+        })
+    }
+    let thresholds = (1..levels.bins)
+        .map(|k| {
+            let mut c = (levels.lo + k as f64 * levels.width) as f32;
+            while levels.bin(c) >= k {
+                c = c.next_down();
+            }
+            while levels.bin(c) < k {
+                c = c.next_up();
+            }
+            c
+        })
+        .collect();
+    KernelLayout {
+        bins: levels.bins,
+        bin_width: levels.width,
+        quantum: levels.quantum,
+        tiles_x: tx.count,
+        tiles_y: ty.count,
+        axes: axis(&tx, width).chain(axis(&ty, height)).collect(),
+        thresholds,
     }
 }

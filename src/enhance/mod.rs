@@ -5,15 +5,15 @@
 
 mod blur;
 mod cap;
-mod clahe;
+pub(crate) mod clahe;
 mod highpass;
-mod localnorm;
+pub(crate) mod localnorm;
 mod quantile;
 mod step;
 mod stretch;
 mod wiener;
 
-pub use blur::{gaussian, gaussian_blur, gaussian_kernel, subtract_background};
+pub use blur::{gaussian, gaussian_blur, gaussian_kernel, gaussian_of, subtract_background};
 pub use step::{parse_chain, steps_help, Step};
 
 use crate::error::{Error, Result};

@@ -5,10 +5,12 @@
 use super::buffers;
 use super::context::{AdapterRequest, AdapterSummary, GpuContext};
 use super::deform::GpuDeformer;
+use super::enhance::GpuEnhancer;
 use super::fft::{Fft2dPasses, Twiddles};
 use super::kernels::Pipelines;
 use crate::correlate::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
 use crate::correlate::{check_offsets, check_pair, CorrelationSettings, Engine, EngineInfo};
+use crate::enhance::EnhanceSettings;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::grid::Grid;
@@ -31,6 +33,9 @@ pub struct GpuEngine {
     /// Frames deformed on the device / by the CPU twin (frames beyond the binding limit).
     deformed_on_device: AtomicUsize,
     deformed_on_host: AtomicUsize,
+    /// The pre-processing chain on the same device, compiled at the first frame that needs it.
+    enhancer: Mutex<Option<Arc<GpuEnhancer>>>,
+    enhanced_on_device: AtomicUsize,
     /// Caps the storage binding size the plan may use (to force chunking in tests).
     binding_limit: Option<u64>,
     /// Caps the window buffer (`None`: the plan's default budget).
@@ -55,6 +60,8 @@ impl GpuEngine {
             deformer,
             deformed_on_device: AtomicUsize::new(0),
             deformed_on_host: AtomicUsize::new(0),
+            enhancer: Mutex::new(None),
+            enhanced_on_device: AtomicUsize::new(0),
             binding_limit: None,
             window_budget: None,
             resources: Mutex::new(None),
@@ -87,6 +94,25 @@ impl GpuEngine {
             self.deformed_on_device.load(Ordering::Relaxed),
             self.deformed_on_host.load(Ordering::Relaxed),
         )
+    }
+
+    /// Frames pre-processed so far on the device.
+    pub fn enhancements(&self) -> usize {
+        self.enhanced_on_device.load(Ordering::Relaxed)
+    }
+
+    fn enhancer(&self) -> Result<Arc<GpuEnhancer>> {
+        let mut slot = self.enhancer.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = slot.as_ref() {
+            return Ok(e.clone());
+        }
+        let mut e = GpuEnhancer::new(self.ctx.clone())?;
+        if let Some(cap) = self.binding_limit {
+            e = e.with_binding_limit(cap);
+        }
+        let e = Arc::new(e);
+        *slot = Some(e.clone());
+        Ok(e)
     }
 
     /// The limits the plan works with: the device's, lowered by a forced binding limit.
@@ -203,6 +229,17 @@ impl Engine for GpuEngine {
         }
         let peaks = run?;
         Ok(field_from_peaks(grid, &peaks, offsets, &self.info()))
+    }
+
+    /// The whole chain on the device, band by band. The enhanced frame comes back to the host
+    /// and goes up again for correlation (the engine's frames are host images).
+    fn enhance(&self, image: &Image, settings: &EnhanceSettings) -> Result<Image> {
+        if settings.is_identity() {
+            return Ok(image.clone());
+        }
+        let out = self.enhancer()?.apply(image, settings)?;
+        self.enhanced_on_device.fetch_add(1, Ordering::Relaxed);
+        Ok(out)
     }
 
     /// On the device; a frame larger than the device can bind whole falls back to the twin.

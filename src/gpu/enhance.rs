@@ -1,44 +1,294 @@
-//! Image enhancement on the GPU: inversion, Gaussian background subtraction and normalisation
-//! (the order of [`crate::enhance::apply`]), band by band so that a 50-Mpixel frame fits any
-//! storage-binding limit. Within a band every step runs on the device; the frame's range for
-//! inversion and normalisation is accumulated on the device across bands.
+//! The pre-processing chain on the GPU ([`crate::enhance::apply`], any order of steps), band by
+//! band so that a 50-Mpixel frame fits any storage-binding limit.
+//!
+//! Each step is one or more sweeps over the frame's bands: a band is the step's output rows
+//! plus a halo as wide as the step's support, so that banded and whole frames give the same
+//! result. Steps that depend on the whole frame (range, quantiles, mean local variance, CLAHE's
+//! tile histograms) first sweep to accumulate their statistics (on the device where they
+//! combine with atomics, otherwise as small per-workgroup partial sums added on the host in
+//! f64), then sweep to apply them. A frame that fits one band goes up once and stays on the
+//! device for the whole chain; a larger one returns to the host between steps.
 
 use super::buffers;
 use super::context::GpuContext;
 use super::kernels::{Kernel, Pipeline};
-use crate::enhance::{gaussian_kernel, EnhanceSettings};
+use crate::enhance::EnhanceSettings;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::kernels_cpu::enhance_affine::{AffineParams, MODE_INVERT, MODE_NORMALIZE};
-use crate::kernels_cpu::enhance_blur::{BlurParams, AXIS_COLUMNS_SUBTRACT, AXIS_ROWS};
-use crate::kernels_cpu::enhance_minmax::{self, MinMaxParams, EMPTY};
+use bytemuck::Pod;
 use std::sync::Arc;
 
 /// The enhancement kernels on one device.
 pub struct GpuEnhancer {
     ctx: Arc<GpuContext>,
-    minmax: Pipeline,
-    affine: Pipeline,
-    blur: Pipeline,
+    pub(super) k: Kernels,
     binding_limit: Option<u64>,
 }
 
-/// Rows `y0 .. y1` of the output, computed from frame rows `in0 .. in1` (with the blur's halo).
+pub(super) struct Kernels {
+    pub minmax: Pipeline,
+    pub affine: Pipeline,
+    pub blur: Pipeline,
+    pub pointwise: Pipeline,
+    pub moments: Pipeline,
+    pub histogram: Pipeline,
+    pub wiener: Pipeline,
+    pub clahe: Pipeline,
+}
+
+/// Output rows `y0 .. y1` of the frame, computed from frame rows `in0 .. in1` (with the halo).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Band {
-    y0: usize,
-    y1: usize,
-    in0: usize,
-    in1: usize,
+pub(super) struct Band {
+    pub y0: usize,
+    pub y1: usize,
+    pub in0: usize,
+    pub in1: usize,
+}
+
+impl Band {
+    pub fn in_rows(&self) -> usize {
+        self.in1 - self.in0
+    }
+
+    pub fn out_rows(&self) -> usize {
+        self.y1 - self.y0
+    }
+}
+
+/// The band buffers: `src` holds the band's input, `dst` a step's output rows, `t1`–`t3` the
+/// intermediate results of the steps with several kernels.
+pub(super) struct BandBuffers {
+    pub src: wgpu::Buffer,
+    pub t1: wgpu::Buffer,
+    pub t2: wgpu::Buffer,
+    pub t3: wgpu::Buffer,
+    pub dst: wgpu::Buffer,
+}
+
+/// The frame being enhanced, with its band buffers.
+pub(super) struct Frame<'a> {
+    pub ctx: &'a GpuContext,
+    pub k: &'a Kernels,
+    pub width: usize,
+    pub height: usize,
+    /// The frame between steps; stale while `resident`.
+    img: Image,
+    /// Frame rows one band may hold.
+    limit_rows: usize,
+    limit: u64,
+    /// The whole frame is one band: it stays in `bufs.src` between steps.
+    single: bool,
+    resident: bool,
+    pub bufs: BandBuffers,
+}
+
+/// Commands of one band, submitted together; the uniforms and bind groups they use live until
+/// the submission.
+pub(super) struct Batch<'a> {
+    ctx: &'a GpuContext,
+    enc: wgpu::CommandEncoder,
+    keep: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
+}
+
+impl<'a> Batch<'a> {
+    pub fn new(ctx: &'a GpuContext) -> Self {
+        let enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("enhance"),
+            });
+        Batch {
+            ctx,
+            enc,
+            keep: Vec::new(),
+        }
+    }
+
+    /// One dispatch of `kernel` with `params` at binding 0 and `bufs` at bindings 1, 2, ….
+    pub fn run<T: Pod>(
+        &mut self,
+        kernel: &Pipeline,
+        params: &T,
+        bufs: &[&wgpu::Buffer],
+        groups: usize,
+    ) {
+        let uniform = buffers::uniform(self.ctx, kernel.kernel.name(), params);
+        let mut all = vec![&uniform];
+        all.extend_from_slice(bufs);
+        let bind = kernel.bind(self.ctx, &all);
+        {
+            let mut pass = self.enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(kernel.kernel.name()),
+                timestamp_writes: None,
+            });
+            kernel.dispatch(
+                &mut pass,
+                &bind,
+                groups,
+                self.ctx.limits.max_compute_workgroups_per_dimension,
+            );
+        }
+        self.keep.push((uniform, bind));
+    }
+
+    /// Copies `values` f32 from `src` (from value `from`) to the start of `dst`.
+    pub fn copy(&mut self, src: &wgpu::Buffer, from: usize, dst: &wgpu::Buffer, values: usize) {
+        if values > 0 {
+            self.enc
+                .copy_buffer_to_buffer(src, (from * 4) as u64, dst, 0, (values * 4) as u64);
+        }
+    }
+
+    pub fn clear(&mut self, buffer: &wgpu::Buffer) {
+        self.enc.clear_buffer(buffer, 0, None);
+    }
+
+    pub fn submit(self) {
+        self.ctx.queue.submit([self.enc.finish()]);
+    }
+}
+
+/// Workgroups of 256 invocations covering `len` values.
+pub(super) fn groups(len: usize) -> usize {
+    len.div_ceil(256)
+}
+
+impl<'a> Frame<'a> {
+    fn new(ctx: &'a GpuContext, k: &'a Kernels, img: &Image, limit: u64) -> Result<Self> {
+        let width = img.width;
+        let limit_rows = (limit / (width as u64 * 4)) as usize;
+        if limit_rows == 0 {
+            return Err(Error::Gpu(format!(
+                "one row of {width} px exceeds the device's binding limit of {limit} bytes"
+            )));
+        }
+        let rows = limit_rows.min(img.height);
+        let bytes = (rows * width * 4) as u64;
+        let buffer = |label| buffers::storage(ctx, label, bytes);
+        Ok(Frame {
+            ctx,
+            k,
+            width,
+            height: img.height,
+            img: img.clone(),
+            limit_rows,
+            limit,
+            single: img.height <= limit_rows,
+            resident: false,
+            bufs: BandBuffers {
+                src: buffer("enhance band"),
+                t1: buffer("enhance t1"),
+                t2: buffer("enhance t2"),
+                t3: buffer("enhance t3"),
+                dst: buffer("enhance out"),
+            },
+        })
+    }
+
+    pub fn limit_rows(&self) -> usize {
+        self.limit_rows
+    }
+
+    pub fn pixels(&self) -> usize {
+        self.width * self.height
+    }
+
+    /// The bands of a step whose output row depends on `halo` rows either side.
+    pub fn bands(&self, halo: usize) -> Result<Vec<Band>> {
+        if self.single {
+            return Ok(vec![Band {
+                y0: 0,
+                y1: self.height,
+                in0: 0,
+                in1: self.height,
+            }]);
+        }
+        if self.limit_rows < 2 * halo + 1 {
+            return Err(Error::Gpu(format!(
+                "a band of {} rows of {} px (halo {halo}) exceeds the device's binding limit of \
+                 {} bytes",
+                2 * halo + 1,
+                self.width,
+                self.limit
+            )));
+        }
+        let out_rows = self.limit_rows - 2 * halo;
+        Ok((0..self.height)
+            .step_by(out_rows)
+            .map(|y0| {
+                let y1 = (y0 + out_rows).min(self.height);
+                Band {
+                    y0,
+                    y1,
+                    in0: y0.saturating_sub(halo),
+                    in1: (y1 + halo).min(self.height),
+                }
+            })
+            .collect())
+    }
+
+    /// Runs `record` on each band of `halo` with the band's input in `bufs.src`. When `writes`,
+    /// `record` leaves the band's output rows in `bufs.dst` and they become the frame.
+    pub fn sweep(
+        &mut self,
+        halo: usize,
+        writes: bool,
+        mut record: impl FnMut(&BandBuffers, &Band) -> Result<()>,
+    ) -> Result<()> {
+        let w = self.width;
+        let mut next = if writes && !self.single {
+            vec![0.0f32; self.pixels()]
+        } else {
+            Vec::new()
+        };
+        for band in self.bands(halo)? {
+            if !self.resident {
+                let rows = &self.img.data[band.in0 * w..band.in1 * w];
+                buffers::write(self.ctx, &self.bufs.src, rows);
+                self.resident = self.single;
+            }
+            record(&self.bufs, &band)?;
+            if writes {
+                let len = band.out_rows() * w;
+                if self.single {
+                    let mut batch = Batch::new(self.ctx);
+                    batch.copy(&self.bufs.dst, 0, &self.bufs.src, len);
+                    batch.submit();
+                } else {
+                    let rows: Vec<f32> = buffers::download(self.ctx, &self.bufs.dst, len)?;
+                    next[band.y0 * w..band.y1 * w].copy_from_slice(&rows);
+                }
+            }
+        }
+        if writes && !self.single {
+            self.img.data = next;
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<Image> {
+        if self.resident {
+            self.img.data = buffers::download(self.ctx, &self.bufs.src, self.pixels())?;
+        }
+        Ok(self.img)
+    }
 }
 
 impl GpuEnhancer {
     pub fn new(ctx: Arc<GpuContext>) -> Result<Self> {
-        Ok(GpuEnhancer {
+        let k = Kernels {
             minmax: Pipeline::new(&ctx, Kernel::EnhanceMinMax)?,
             affine: Pipeline::new(&ctx, Kernel::EnhanceAffine)?,
             blur: Pipeline::new(&ctx, Kernel::EnhanceBlur)?,
+            pointwise: Pipeline::new(&ctx, Kernel::EnhancePointwise)?,
+            moments: Pipeline::new(&ctx, Kernel::EnhanceMoments)?,
+            histogram: Pipeline::new(&ctx, Kernel::EnhanceHistogram)?,
+            wiener: Pipeline::new(&ctx, Kernel::EnhanceWiener)?,
+            clahe: Pipeline::new(&ctx, Kernel::EnhanceClahe)?,
+        };
+        Ok(GpuEnhancer {
             ctx,
+            k,
             binding_limit: None,
         })
     }
@@ -49,236 +299,33 @@ impl GpuEnhancer {
         self
     }
 
-    fn bands(&self, img: &Image, halo: usize) -> Result<Vec<Band>> {
-        let mut limit = self
-            .ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(self.ctx.limits.max_buffer_size);
-        if let Some(cap) = self.binding_limit {
-            limit = limit.min(cap);
-        }
-        let rows = (limit / (img.width as u64 * 4)) as usize;
-        if rows < 2 * halo + 1 {
-            return Err(Error::Gpu(format!(
-                "a band of {} rows of {} px (blur radius {halo}) exceeds the device's binding \
-                 limit of {limit} bytes",
-                2 * halo + 1,
-                img.width
-            )));
-        }
-        let out_rows = rows - 2 * halo;
-        Ok((0..img.height)
-            .step_by(out_rows)
-            .map(|y0| {
-                let y1 = (y0 + out_rows).min(img.height);
-                Band {
-                    y0,
-                    y1,
-                    in0: y0.saturating_sub(halo),
-                    in1: (y1 + halo).min(img.height),
-                }
-            })
-            .collect())
+    pub fn context(&self) -> &Arc<GpuContext> {
+        &self.ctx
     }
 
     /// The enhanced copy of `img`; equals [`crate::enhance::apply`] up to f32 rounding.
     pub fn apply(&self, img: &Image, settings: &EnhanceSettings) -> Result<Image> {
         settings.check()?;
-        if let Some(step) = settings.steps.first() {
-            return Err(crate::error::Error::Gpu(format!(
-                "the pre-processing step '{step}' has no GPU kernel yet: it runs on the CPU"
-            )));
-        }
         if settings.is_identity() || img.data.is_empty() {
             return Ok(img.clone());
         }
         let ctx = &*self.ctx;
-        let w = img.width;
-        let weights = settings.background.map(|bg| gaussian_kernel(&bg));
-        let halo = weights.as_ref().map_or(0, |k| k.len() / 2);
-        let bands = self.bands(img, halo)?;
-        let band_rows = bands.iter().map(|b| b.in1 - b.in0).max().unwrap_or(0);
-        let band_bytes = (band_rows * w * 4) as u64;
+        let mut limit = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        if let Some(cap) = self.binding_limit {
+            limit = limit.min(cap);
+        }
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-
-        let src = buffers::storage(ctx, "enhance band", band_bytes);
-        let tmp = buffers::storage(ctx, "enhance rows", band_bytes);
-        let dst = buffers::storage(ctx, "enhance out", band_bytes);
-        let w_buf =
-            buffers::storage_init(ctx, "blur weights", weights.as_deref().unwrap_or(&[0.0]));
-        let range_in = buffers::storage_init(ctx, "range in", &EMPTY);
-        let range_out = buffers::storage_init(ctx, "range out", &EMPTY);
-        let minmax_p = buffers::uniform(ctx, "minmax params", &MinMaxParams::default());
-        let invert_p = buffers::uniform(ctx, "invert params", &AffineParams::default());
-        let norm_p = buffers::uniform(ctx, "normalise params", &AffineParams::default());
-        let rows_p = buffers::uniform(ctx, "blur rows params", &BlurParams::default());
-        let cols_p = buffers::uniform(ctx, "blur columns params", &BlurParams::default());
-        let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
-        let upload = |rows: std::ops::Range<usize>| {
-            buffers::write(ctx, &src, &img.data[rows.start * w..rows.end * w])
-        };
-        let minmax_groups = |len: usize| len.div_ceil(enhance_minmax::GROUP_VALUES);
-
-        // The input range, for inversion: one pass over the frame.
-        if settings.invert {
-            let bind = self.minmax.bind(ctx, &[&minmax_p, &src, &range_in]);
-            for b in &bands {
-                upload(b.y0..b.y1);
-                let len = (b.y1 - b.y0) * w;
-                buffers::write(
-                    ctx,
-                    &minmax_p,
-                    &[MinMaxParams {
-                        len: len as u32,
-                        _pad: [0; 3],
-                    }],
-                );
-                self.submit(|pass| {
-                    self.minmax
-                        .dispatch(pass, &bind, minmax_groups(len), max_dim)
-                });
-            }
+        let mut frame = Frame::new(ctx, &self.k, img, limit)?;
+        for step in settings.chain() {
+            frame.step(&step)?;
         }
-
-        let invert_bind = self.affine.bind(ctx, &[&invert_p, &src, &range_in]);
-        let rows_bind = self.blur.bind(ctx, &[&rows_p, &src, &w_buf, &src, &tmp]);
-        let cols_bind = self.blur.bind(ctx, &[&cols_p, &tmp, &w_buf, &src, &dst]);
-        let minmax_out_bind = self.minmax.bind(ctx, &[&minmax_p, &dst, &range_out]);
-        let norm_dst_bind = self.affine.bind(ctx, &[&norm_p, &dst, &range_out]);
-        let single = bands.len() == 1;
-        let mut out = Image::zeros(w, img.height);
-        for b in &bands {
-            upload(b.in0..b.in1);
-            let in_len = (b.in1 - b.in0) * w;
-            let out_len = (b.y1 - b.y0) * w;
-            buffers::write(
-                ctx,
-                &invert_p,
-                &[AffineParams {
-                    len: in_len as u32,
-                    mode: MODE_INVERT,
-                    _pad: [0; 2],
-                }],
-            );
-            let blur = |axis, out_row0, out_rows| BlurParams {
-                width: w as u32,
-                image_height: img.height as u32,
-                band_row0: b.in0 as u32,
-                band_rows: (b.in1 - b.in0) as u32,
-                out_row0: out_row0 as u32,
-                out_rows: out_rows as u32,
-                radius: halo as u32,
-                axis,
-            };
-            buffers::write(ctx, &rows_p, &[blur(AXIS_ROWS, 0, b.in1 - b.in0)]);
-            buffers::write(
-                ctx,
-                &cols_p,
-                &[blur(AXIS_COLUMNS_SUBTRACT, b.y0 - b.in0, b.y1 - b.y0)],
-            );
-            buffers::write(
-                ctx,
-                &minmax_p,
-                &[MinMaxParams {
-                    len: out_len as u32,
-                    _pad: [0; 3],
-                }],
-            );
-            buffers::write(
-                ctx,
-                &norm_p,
-                &[AffineParams {
-                    len: out_len as u32,
-                    mode: MODE_NORMALIZE,
-                    _pad: [0; 2],
-                }],
-            );
-            let mut enc = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("enhance band"),
-                });
-            {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("enhance band"),
-                    timestamp_writes: None,
-                });
-                if settings.invert {
-                    self.affine
-                        .dispatch(&mut pass, &invert_bind, in_len.div_ceil(256), max_dim);
-                }
-                if settings.background.is_some() {
-                    self.blur
-                        .dispatch(&mut pass, &rows_bind, in_len.div_ceil(256), max_dim);
-                    self.blur
-                        .dispatch(&mut pass, &cols_bind, out_len.div_ceil(256), max_dim);
-                }
-            }
-            if settings.background.is_none() {
-                let offset = ((b.y0 - b.in0) * w * 4) as u64;
-                enc.copy_buffer_to_buffer(&src, offset, &dst, 0, (out_len * 4) as u64);
-            }
-            if settings.normalize {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("enhance range"),
-                    timestamp_writes: None,
-                });
-                self.minmax
-                    .dispatch(&mut pass, &minmax_out_bind, minmax_groups(out_len), max_dim);
-                if single {
-                    self.affine
-                        .dispatch(&mut pass, &norm_dst_bind, out_len.div_ceil(256), max_dim);
-                }
-            }
-            ctx.queue.submit([enc.finish()]);
-            let rows: Vec<f32> = buffers::download(ctx, &dst, out_len)?;
-            out.data[b.y0 * w..b.y1 * w].copy_from_slice(&rows);
-        }
-
-        // Normalisation needs the range of the whole result: a second pass over the bands.
-        if settings.normalize && !single {
-            let norm_bind = self.affine.bind(ctx, &[&norm_p, &src, &range_out]);
-            for b in &bands {
-                let len = (b.y1 - b.y0) * w;
-                buffers::write(ctx, &src, &out.data[b.y0 * w..b.y1 * w]);
-                buffers::write(
-                    ctx,
-                    &norm_p,
-                    &[AffineParams {
-                        len: len as u32,
-                        mode: MODE_NORMALIZE,
-                        _pad: [0; 2],
-                    }],
-                );
-                self.submit(|pass| {
-                    self.affine
-                        .dispatch(pass, &norm_bind, len.div_ceil(256), max_dim)
-                });
-                let rows: Vec<f32> = buffers::download(ctx, &src, len)?;
-                out.data[b.y0 * w..b.y1 * w].copy_from_slice(&rows);
-            }
-        }
+        let out = frame.finish()?;
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("enhancement on {}: {e}", ctx.adapter)));
         }
         Ok(out)
-    }
-
-    fn submit(&self, record: impl FnOnce(&mut wgpu::ComputePass<'_>)) {
-        let mut enc = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("enhance"),
-            });
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("enhance"),
-                timestamp_writes: None,
-            });
-            record(&mut pass);
-        }
-        self.ctx.queue.submit([enc.finish()]);
     }
 }

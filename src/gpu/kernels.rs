@@ -43,6 +43,11 @@ kernels! {
     EnhanceMinMax => "enhance_minmax",
     EnhanceAffine => "enhance_affine",
     EnhanceBlur => "enhance_blur",
+    EnhancePointwise => "enhance_pointwise",
+    EnhanceMoments => "enhance_moments",
+    EnhanceHistogram => "enhance_histogram",
+    EnhanceWiener => "enhance_wiener",
+    EnhanceClahe => "enhance_clahe",
     Deform => "deform",
 }
 

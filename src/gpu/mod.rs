@@ -9,8 +9,8 @@
 //!   per chunk of windows and reads back only the per-window results.
 //! - [`deform`]: [`GpuDeformer`], frames resampled along a displacement predictor (window
 //!   deformation of multi-pass correlation).
-//! - [`enhance`]: [`GpuEnhancer`], inversion, background subtraction and normalisation of
-//!   frames band by band, equal to [`crate::enhance::apply`].
+//! - [`enhance`]: [`GpuEnhancer`], the whole pre-processing chain band by band, equal to
+//!   [`crate::enhance::apply`]; `enhance_steps` holds each step's sweeps of kernels.
 //!
 //! Every kernel has a Rust twin of the same file stem in [`crate::kernels_cpu`].
 
@@ -19,6 +19,7 @@ pub mod context;
 pub mod deform;
 pub mod engine;
 pub mod enhance;
+mod enhance_steps;
 pub mod fft;
 pub mod kernels;
 

@@ -1,7 +1,9 @@
 //! Twin of `shaders/enhance_blur.wgsl`: one pass of the separable Gaussian background estimate
 //! on a band of frame rows, edge pixels replicated. Pass [`AXIS_ROWS`] blurs along rows; pass
 //! [`AXIS_COLUMNS_SUBTRACT`] blurs along columns and subtracts the result from the original,
-//! clipped at zero (particles are brighter than the background).
+//! clipped at zero (particles are brighter than the background); [`AXIS_COLUMNS_HIGHPASS`]
+//! subtracts signed (high-pass, local normalisation) and [`AXIS_COLUMNS`] only blurs (the
+//! local variance of local normalisation).
 //!
 //! Bindings: 0 `params` (uniform [`BlurParams`]), 1 `src` (storage f32, the band), 2 `weights`
 //! (storage f32, 2·radius + 1 normalised taps), 3 `original` (storage f32, the band before any
@@ -11,6 +13,8 @@ use bytemuck::{Pod, Zeroable};
 
 pub const AXIS_ROWS: u32 = 0;
 pub const AXIS_COLUMNS_SUBTRACT: u32 = 1;
+pub const AXIS_COLUMNS_HIGHPASS: u32 = 2;
+pub const AXIS_COLUMNS: u32 = 3;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
@@ -49,7 +53,12 @@ pub fn pixel(p: &BlurParams, src: &[f32], weights: &[f32], original: &[f32], i: 
             let sy = (y as i64 + k as i64 - r).clamp(0, p.image_height as i64 - 1) as usize;
             sum += wk * src[(sy - p.band_row0 as usize) * w + x];
         }
-        (original[(y - p.band_row0 as usize) * w + x] - sum).max(0.0)
+        let original = original[(y - p.band_row0 as usize) * w + x];
+        match p.axis {
+            AXIS_COLUMNS_SUBTRACT => (original - sum).max(0.0),
+            AXIS_COLUMNS_HIGHPASS => original - sum,
+            _ => sum,
+        }
     }
 }
 

@@ -15,6 +15,8 @@ mod cumulative_calibrated;
 mod dng_import;
 mod engine_conformance;
 #[cfg(feature = "gpu")]
+mod gpu_chain;
+#[cfg(feature = "gpu")]
 mod gpu_deform;
 #[cfg(feature = "gpu")]
 mod gpu_engine;

@@ -6,7 +6,8 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tecpiv::kernels_cpu::{
-    cross_spectrum, deform, enhance_affine, enhance_blur, enhance_minmax, extract_windows, fft,
+    cross_spectrum, deform, enhance_affine, enhance_blur, enhance_clahe, enhance_histogram,
+    enhance_minmax, enhance_moments, enhance_pointwise, enhance_wiener, extract_windows, fft,
     peak_fit,
 };
 
@@ -82,6 +83,51 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (2, 4),
                 (3, 4),
                 (4, 4),
+            ],
+        ),
+        (
+            "enhance_pointwise",
+            vec![
+                (0, size_of::<enhance_pointwise::PointwiseParams>()),
+                (1, 4),
+                (2, 4),
+                (3, 4),
+            ],
+        ),
+        (
+            "enhance_moments",
+            vec![
+                (0, size_of::<enhance_moments::MomentsParams>()),
+                (1, 4),
+                (2, size_of::<[f32; 4]>()),
+            ],
+        ),
+        (
+            "enhance_histogram",
+            vec![
+                (0, size_of::<enhance_histogram::HistogramParams>()),
+                (1, 4),
+                (2, 4),
+            ],
+        ),
+        (
+            "enhance_wiener",
+            vec![
+                (0, size_of::<enhance_wiener::WienerParams>()),
+                (1, 4),
+                (2, 4),
+            ],
+        ),
+        (
+            "enhance_clahe",
+            vec![
+                (0, size_of::<enhance_clahe::ClaheParams>()),
+                (1, 4),
+                (2, size_of::<[f32; 4]>()),
+                (3, 4),
+                (4, 4),
+                (5, 4),
+                (6, 4),
             ],
         ),
     ])
@@ -206,6 +252,47 @@ fn shader_constants_equal_their_twins() {
             "enhance_affine",
             vec![("MODE_INVERT", enhance_affine::MODE_INVERT as f64)],
         ),
+        (
+            "enhance_blur",
+            vec![
+                ("AXIS_ROWS", enhance_blur::AXIS_ROWS as f64),
+                (
+                    "AXIS_COLUMNS_SUBTRACT",
+                    enhance_blur::AXIS_COLUMNS_SUBTRACT as f64,
+                ),
+                (
+                    "AXIS_COLUMNS_HIGHPASS",
+                    enhance_blur::AXIS_COLUMNS_HIGHPASS as f64,
+                ),
+            ],
+        ),
+        (
+            "enhance_pointwise",
+            vec![
+                ("MODE_SQUARE", enhance_pointwise::MODE_SQUARE as f64),
+                ("MODE_DIVIDE_STD", enhance_pointwise::MODE_DIVIDE_STD as f64),
+                ("MODE_CAP", enhance_pointwise::MODE_CAP as f64),
+            ],
+        ),
+        (
+            "enhance_histogram",
+            vec![
+                ("MODE_COARSE", enhance_histogram::MODE_COARSE as f64),
+                ("HALF_BINS", enhance_histogram::HALF_BINS as f64),
+            ],
+        ),
+        (
+            "enhance_wiener",
+            vec![("MODE_VARIANCE", enhance_wiener::MODE_VARIANCE as f64)],
+        ),
+        (
+            "enhance_clahe",
+            vec![
+                ("BINS", enhance_clahe::BINS as f64),
+                ("MODE_HISTOGRAM", enhance_clahe::MODE_HISTOGRAM as f64),
+                ("MODE_CDF", enhance_clahe::MODE_CDF as f64),
+            ],
+        ),
         ("fft", vec![("GROUP_VALUES", fft::GROUP_VALUES as f64)]),
         (
             "peak_fit",
@@ -224,6 +311,7 @@ fn shader_constants_equal_their_twins() {
     ]);
     let own: BTreeMap<&str, Vec<&str>> = BTreeMap::from([
         ("enhance_minmax", vec!["THREADS", "PER_THREAD"]),
+        ("enhance_moments", vec!["THREADS", "PER_THREAD"]),
         ("extract_windows", vec!["THREADS"]),
         ("peak_fit", vec!["THREADS"]),
     ]);
@@ -254,6 +342,11 @@ fn shader_constants_equal_their_twins() {
     assert_eq!(
         (mm["THREADS"] * mm["PER_THREAD"]) as usize,
         enhance_minmax::GROUP_VALUES
+    );
+    let mo = shader_constants("enhance_moments");
+    assert_eq!(
+        (mo["THREADS"] * mo["PER_THREAD"]) as usize,
+        enhance_moments::GROUP_VALUES
     );
 }
 
