@@ -49,14 +49,8 @@ impl Frame<'_> {
         let (ctx, k, w) = (self.ctx, self.k, self.width);
         let range = buffers::storage_init(ctx, "range", &EMPTY);
         self.sweep(0, false, |bufs, b| {
-            let len = b.out_rows() * w;
             let mut batch = Batch::new(ctx);
-            let p = MinMaxParams {
-                len: len as u32,
-                _pad: [0; 3],
-            };
-            let g = len.div_ceil(enhance_minmax::GROUP_VALUES);
-            batch.run(&k.minmax, &p, &[&bufs.src, &range], g);
+            range_of(&mut batch, k, &bufs.src, b.out_rows() * w, &range);
             batch.submit();
             Ok(())
         })?;
@@ -394,12 +388,7 @@ impl Frame<'_> {
         self.sweep(0, false, |bufs, b| {
             let len = b.out_rows() * w;
             let mut batch = Batch::new(ctx);
-            let p = MinMaxParams {
-                len: len as u32,
-                _pad: [0; 3],
-            };
-            let g = len.div_ceil(enhance_minmax::GROUP_VALUES);
-            batch.run(&k.minmax, &p, &[&bufs.src, &range], g);
+            range_of(&mut batch, k, &bufs.src, len, &range);
             moments_of(ctx, k, batch, &bufs.src, len, 0.0, &partials, &mut total)
         })?;
         let keys: Vec<u32> = buffers::download(ctx, &range, 2)?;
@@ -416,59 +405,45 @@ impl Frame<'_> {
         let bins = enhance_clahe::BINS;
         let hist = buffers::storage(ctx, "clahe histograms", (tiles * bins * 4) as u64);
         let cdf = buffers::storage(ctx, "clahe cdf", (tiles * (bins + 1) * 4) as u64);
-        let params = |b: &Band, mode, len: usize| ClaheParams {
-            width: w as u32,
-            band_row0: b.in0 as u32,
-            len: len as u32,
-            mode,
-            tiles_x: layout.tiles_x as u32,
-            tiles_y: layout.tiles_y as u32,
-            bins: layout.bins as u32,
-            thresholds: layout.thresholds.len() as u32,
-            lo,
-            range: hi - lo,
-            quantum: layout.quantum as f32,
-            bin_width: layout.bin_width as f32,
-            clip: clip as f32,
-            _pad: [0; 3],
+        let base = ClaheParams::for_layout(w, &layout, lo, hi, clip);
+        // One pass of `mode` over `len` items, the band starting at frame row `row0`.
+        let pass = |bufs: &BandBuffers, mode, row0: usize, len: usize| {
+            let p = ClaheParams {
+                band_row0: row0 as u32,
+                len: len as u32,
+                mode,
+                ..base
+            };
+            let mut batch = Batch::new(ctx);
+            let all = [&bufs.src, &axes, &thresholds_buf, &hist, &cdf, &bufs.dst];
+            batch.run(&k.clahe, &p, &all, groups(len));
+            batch.submit();
+            Ok(())
         };
         self.sweep(0, false, |bufs, b| {
-            let len = b.out_rows() * w;
-            let mut batch = Batch::new(ctx);
-            let p = params(b, enhance_clahe::MODE_HISTOGRAM, len);
-            let all = [&bufs.src, &axes, &thresholds_buf, &hist, &cdf, &bufs.dst];
-            batch.run(&k.clahe, &p, &all, groups(len));
-            batch.submit();
-            Ok(())
+            pass(bufs, enhance_clahe::MODE_HISTOGRAM, b.in0, b.out_rows() * w)
         })?;
-        let whole = Band {
-            y0: 0,
-            y1: 0,
-            in0: 0,
-            in1: 0,
-        };
-        let mut batch = Batch::new(ctx);
-        let p = params(&whole, enhance_clahe::MODE_CDF, tiles);
-        let all = [
-            &self.bufs.src,
-            &axes,
-            &thresholds_buf,
-            &hist,
-            &cdf,
-            &self.bufs.dst,
-        ];
-        batch.run(&k.clahe, &p, &all, groups(tiles));
-        batch.submit();
+        pass(&self.bufs, enhance_clahe::MODE_CDF, 0, tiles)?;
         self.sweep(0, true, |bufs, b| {
-            let len = b.out_rows() * w;
-            let mut batch = Batch::new(ctx);
-            let p = params(b, enhance_clahe::MODE_MAP, len);
-            let all = [&bufs.src, &axes, &thresholds_buf, &hist, &cdf, &bufs.dst];
-            batch.run(&k.clahe, &p, &all, groups(len));
-            batch.submit();
-            Ok(())
+            pass(bufs, enhance_clahe::MODE_MAP, b.in0, b.out_rows() * w)
         })
     }
+}
+
+/// Records the range of `data[..len]` into `range` (`enhance_minmax`).
+fn range_of(
+    batch: &mut Batch,
+    k: &super::enhance::Kernels,
+    data: &wgpu::Buffer,
+    len: usize,
+    range: &wgpu::Buffer,
+) {
+    let p = MinMaxParams {
+        len: len as u32,
+        _pad: [0; 3],
+    };
+    let g = len.div_ceil(enhance_minmax::GROUP_VALUES);
+    batch.run(&k.minmax, &p, &[data, range], g);
 }
 
 /// Workgroups of a blur pass.

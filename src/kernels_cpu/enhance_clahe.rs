@@ -9,6 +9,7 @@
 //! (storage u32, [`BINS`] per tile), 5 `cdf` (storage f32, [`BINS`] + 1 per tile), 6 `dst`
 //! (storage f32, the band).
 
+use crate::enhance::clahe::KernelLayout;
 use bytemuck::{Pod, Zeroable};
 
 /// Bins of a tile's histogram (at most; an integer frame of few levels uses fewer).
@@ -36,6 +37,32 @@ pub struct ClaheParams {
     pub bin_width: f32,
     pub clip: f32,
     pub _pad: [u32; 3],
+}
+
+impl ClaheParams {
+    /// The parameters of a frame of `width` columns spanning [lo, hi] laid out as `layout`
+    /// (band, length and mode left to each pass).
+    pub(crate) fn for_layout(
+        width: usize,
+        layout: &KernelLayout,
+        lo: f32,
+        hi: f32,
+        clip: f64,
+    ) -> ClaheParams {
+        ClaheParams {
+            width: width as u32,
+            tiles_x: layout.tiles_x as u32,
+            tiles_y: layout.tiles_y as u32,
+            bins: layout.bins as u32,
+            thresholds: layout.thresholds.len() as u32,
+            lo,
+            range: hi - lo,
+            quantum: layout.quantum as f32,
+            bin_width: layout.bin_width as f32,
+            clip: clip as f32,
+            ..Default::default()
+        }
+    }
 }
 
 fn bin_of(thresholds: &[f32], v: f32) -> usize {
@@ -129,55 +156,23 @@ mod tests {
             let (lo, hi) = img.min_max();
             let l = kernel_layout(w, h, 16, lo, hi, is_int);
             let tiles = l.tiles_x * l.tiles_y;
-            let mut p = ClaheParams {
-                width: w as u32,
-                len: (w * h) as u32,
-                mode: MODE_HISTOGRAM,
-                tiles_x: l.tiles_x as u32,
-                tiles_y: l.tiles_y as u32,
-                bins: l.bins as u32,
-                thresholds: l.thresholds.len() as u32,
-                lo,
-                range: hi - lo,
-                quantum: l.quantum as f32,
-                bin_width: l.bin_width as f32,
-                clip: 0.02,
-                ..Default::default()
-            };
+            let base = ClaheParams::for_layout(w, &l, lo, hi, 0.02);
             let mut hist = vec![0u32; tiles * BINS];
             let mut cdf = vec![0.0f32; tiles * (BINS + 1)];
             let mut out = vec![0.0f32; w * h];
-            run(
-                &p,
-                &data,
-                &l.axes,
-                &l.thresholds,
-                &mut hist,
-                &mut cdf,
-                &mut out,
-            );
-            p.mode = MODE_CDF;
-            p.len = tiles as u32;
-            run(
-                &p,
-                &data,
-                &l.axes,
-                &l.thresholds,
-                &mut hist,
-                &mut cdf,
-                &mut out,
-            );
-            p.mode = MODE_MAP;
-            p.len = (w * h) as u32;
-            run(
-                &p,
-                &data,
-                &l.axes,
-                &l.thresholds,
-                &mut hist,
-                &mut cdf,
-                &mut out,
-            );
+            for (mode, len) in [
+                (MODE_HISTOGRAM, w * h),
+                (MODE_CDF, tiles),
+                (MODE_MAP, w * h),
+            ] {
+                let p = ClaheParams {
+                    mode,
+                    len: len as u32,
+                    ..base
+                };
+                let (axes, thresholds) = (&l.axes, &l.thresholds);
+                run(&p, &data, axes, thresholds, &mut hist, &mut cdf, &mut out);
+            }
             for (a, b) in out.iter().zip(&expected.data) {
                 assert!((a - b).abs() <= 1e-4 * b.abs(), "{a} vs {b}");
             }
