@@ -79,3 +79,53 @@ fn a_clahe_and_cap_pair_on_the_gpu_equals_the_cpu() {
         "cap:2,clahe:64:0.01",
     );
 }
+
+/// `tecpiv piv --backend gpu --pre localnorm --passes 64,32` against `--backend cpu` on the same
+/// PNG pair: the command line reaches the device chain (the engine it reports is the GPU) and
+/// the fields agree as through the library.
+#[test]
+fn tecpiv_piv_with_pre_on_the_gpu_equals_the_cpu() {
+    let Some(_ctx) = gpu_common::context("tecpiv_piv_with_pre_on_the_gpu_equals_the_cpu") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = pairs(&UNEVEN).uneven;
+    for (name, img) in [("a.png", &a), ("b.png", &b)] {
+        let img = crop(img, 320, 120, 192, 160);
+        image::GrayImage::from_fn(192, 160, |x, y| {
+            image::Luma([img.get(x as usize, y as usize) as u8])
+        })
+        .save(dir.path().join(name))
+        .unwrap();
+    }
+    let run = |backend: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+            .current_dir(dir.path())
+            .args(["piv", "a.png", "b.png", "-o", &format!("{backend}.csv")])
+            .args([
+                "--backend",
+                backend,
+                "--pre",
+                "localnorm",
+                "--passes",
+                "64,32",
+            ])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{backend}: {stderr}");
+        assert!(stderr.contains(&format!("engine: {backend}")), "{stderr}");
+        tecpiv::output::read_field(&dir.path().join(format!("{backend}.csv"))).unwrap()
+    };
+    let (fg, fc) = (run("gpu"), run("cpu"));
+    assert_eq!(fg.len(), fc.len());
+    assert_eq!(fg.status, fc.status);
+    let worst = (0..fg.len())
+        .map(|k| (fg.u[k] - fc.u[k]).abs().max((fg.v[k] - fc.v[k]).abs()))
+        .fold(0.0f32, f32::max);
+    println!(
+        "tecpiv piv --pre localnorm: {} vectors, max |gpu − cpu| {worst:.2e} px",
+        fg.len()
+    );
+    assert!(worst <= 1e-3, "max difference {worst} px");
+}
