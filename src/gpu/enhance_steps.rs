@@ -6,7 +6,7 @@ use super::enhance::{groups, Band, BandBuffers, Batch, Frame};
 use crate::enhance::clahe::kernel_layout;
 use crate::enhance::localnorm::VARIANCE_FLOOR;
 use crate::enhance::{gaussian_kernel, gaussian_of, Background, Step};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::kernels_cpu::enhance_affine::{AffineParams, MODE_INVERT, MODE_NORMALIZE};
 use crate::kernels_cpu::enhance_blur::{
     BlurParams, AXIS_COLUMNS, AXIS_COLUMNS_HIGHPASS, AXIS_COLUMNS_SUBTRACT, AXIS_ROWS,
@@ -403,8 +403,16 @@ impl Frame<'_> {
         thresholds.push(0.0);
         let thresholds_buf = buffers::storage_init(ctx, "clahe thresholds", &thresholds);
         let bins = enhance_clahe::BINS;
+        let cdf_bytes = (tiles * (bins + 1) * 4) as u64;
+        let device = ctx.limits.max_storage_buffer_binding_size;
+        if cdf_bytes > device {
+            return Err(Error::Gpu(format!(
+                "clahe:{tile} on a {w}×{} frame makes {tiles} tiles, whose histograms ({cdf_bytes}                  bytes) exceed the device's binding limit of {device} bytes: use larger tiles or                  --backend cpu",
+                self.height
+            )));
+        }
         let hist = buffers::storage(ctx, "clahe histograms", (tiles * bins * 4) as u64);
-        let cdf = buffers::storage(ctx, "clahe cdf", (tiles * (bins + 1) * 4) as u64);
+        let cdf = buffers::storage(ctx, "clahe cdf", cdf_bytes);
         let base = ClaheParams::for_layout(w, &layout, lo, hi, clip);
         // One pass of `mode` over `len` items, the band starting at frame row `row0`.
         let pass = |bufs: &BandBuffers, mode, row0: usize, len: usize| {
