@@ -5,16 +5,16 @@
 
 mod blur;
 mod cap;
-mod clahe;
+pub(crate) mod clahe;
 mod highpass;
-mod localnorm;
+pub(crate) mod localnorm;
 mod quantile;
 mod step;
 mod stretch;
 pub mod temporal;
 mod wiener;
 
-pub use blur::{gaussian, gaussian_blur, gaussian_kernel, subtract_background};
+pub use blur::{gaussian, gaussian_blur, gaussian_kernel, gaussian_of, subtract_background};
 pub use step::{parse_chain, steps_help, Step};
 pub use temporal::{FrameSpan, TemporalMode, TemporalSource};
 
