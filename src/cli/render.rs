@@ -104,6 +104,7 @@ pub struct ProfileArgs {
     pub samples: usize,
     /// Exact field of a synthetic case: a synth.toml from `tecpiv synth`, or e.g.
     /// `shear:centre=2000,width=2000,v_left=0,v_right=5[,axis=x]`,
+    /// `fault:cx=2000,cy=2000,angle=0,width=0,v_left=0,v_right=3`,
     /// `rankine:cx=2000,cy=2000,radius=1024,max=5`, `uniform:u=1,v=0`,
     /// `rotation:cx=0,cy=0,angle=0.1` (degrees).
     #[arg(long, value_name = "SPEC")]

@@ -29,6 +29,10 @@ pub enum FlowKind {
     Shear,
     /// Solid-body rotation (--centre, --angle).
     Rotation,
+    /// Fault: slip along its trace, --v-left on one side and --v-right on the other, changing
+    /// linearly over --zone-width (default 0: a step); the trace through --centre, --angle
+    /// degrees counter-clockwise from vertical.
+    Fault,
 }
 
 /// Coordinate a shear zone varies across.
@@ -111,20 +115,24 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub max_displacement: f64,
     /// Shear zone: width in pixels over which 95 % of the change happens [default: half the
-    /// image side across the zone, the paper's 2000 px at 4000 px].
+    /// image side across the zone, the paper's 2000 px at 4000 px]; fault: width of its
+    /// linear ramp [default: 0, a step].
     #[arg(long, allow_negative_numbers = true)]
     pub zone_width: Option<f64>,
-    /// Shear zone: displacement on the side of smaller x (or y), pixels per pair.
+    /// Shear zone: displacement on the side of smaller x (or y), pixels per pair; fault: slip
+    /// on the side of smaller x at angle 0.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub v_left: f64,
-    /// Shear zone: displacement on the side of larger x (or y), pixels per pair.
+    /// Shear zone: displacement on the side of larger x (or y), pixels per pair; fault: slip
+    /// on the other side.
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub v_right: f64,
     /// Shear zone: the coordinate the displacement varies across.
     #[arg(long, value_enum, default_value = "x")]
     pub axis: AxisArg,
     /// Rotation: angle per pair in degrees, counter-clockwise on screen [default: 5 px of
-    /// displacement at half the smaller image side].
+    /// displacement at half the smaller image side]; fault: angle of its trace from vertical,
+    /// counter-clockwise on screen [default: 0].
     #[arg(long, allow_negative_numbers = true)]
     pub angle: Option<f64>,
 
@@ -227,6 +235,14 @@ impl SynthArgs {
                     .angle
                     .map(f64::to_radians)
                     .unwrap_or(5.0 / (short / 2.0).max(1.0)),
+            },
+            FlowKind::Fault => Flow::Fault {
+                cx,
+                cy,
+                angle_rad: self.angle.unwrap_or(0.0).to_radians(),
+                width: self.zone_width.unwrap_or(0.0),
+                slip_left: self.v_left,
+                slip_right: self.v_right,
             },
         }
     }
@@ -405,6 +421,18 @@ mod tests {
             }
         );
         assert_eq!(a.particle_settings(), ParticleSettings::default());
+        let a = parse(&["--size", "256x128", "--flow", "fault", "--v-right", "3"]);
+        assert_eq!(
+            a.flow(),
+            Flow::Fault {
+                cx: 127.5,
+                cy: 63.5,
+                angle_rad: 0.0,
+                width: 0.0,
+                slip_left: 0.0,
+                slip_right: 3.0
+            }
+        );
         assert!(Wrap::try_parse_from(["synth", "--bits", "12"]).is_err());
         assert!(Wrap::try_parse_from(["synth", "--size", "0x10"]).is_err());
     }
@@ -470,6 +498,7 @@ mod tests {
             vec!["--size", "20x20", "-o", o],
             vec!["--density", "0", "-o", o],
             vec!["--flow", "shear", "--zone-width", "-5", "-o", o],
+            vec!["--flow", "fault", "--zone-width", "-1", "-o", o],
         ] {
             assert_eq!(run(&parse(&line)), 2, "{line:?}");
             assert!(!out.exists(), "{line:?} left {}", out.display());

@@ -71,10 +71,11 @@ pub fn field_dt(field: &VectorField) -> Option<f64> {
         .filter(|t| t.is_finite() && *t > 0.0)
 }
 
-/// A flow from `kind:key=value,…` (shear, rankine, uniform, rotation) or from a
+/// A flow from `kind:key=value,…` (shear, fault, rankine, uniform, rotation) or from a
 /// `synth.toml` written by `tecpiv synth` (its `[flow]` table).
 ///
 /// - `shear:centre=C,width=W,v_left=A,v_right=B[,axis=x|y]`
+/// - `fault:cx=X,cy=Y,angle=DEGREES,width=W,v_left=A,v_right=B` (width 0: a step)
 /// - `rankine:cx=X,cy=Y,radius=R,max=M`
 /// - `uniform:u=U,v=V`
 /// - `rotation:cx=X,cy=Y,angle=DEGREES`
@@ -148,9 +149,17 @@ pub fn parse_flow(spec: &str) -> Result<Flow> {
             cy: take("cy")?,
             angle_rad: take("angle")?.to_radians(),
         },
+        "fault" => Flow::Fault {
+            cx: take("cx")?,
+            cy: take("cy")?,
+            angle_rad: take("angle")?.to_radians(),
+            width: take("width")?,
+            slip_left: take("v_left")?,
+            slip_right: take("v_right")?,
+        },
         other => {
             return Err(bad(format!(
-                "unknown kind '{other}': expected shear, rankine, uniform or rotation"
+                "unknown kind '{other}': expected shear, fault, rankine, uniform or rotation"
             )))
         }
     };

@@ -57,6 +57,20 @@ pub enum Flow {
     /// positive angle. The displacement is the exact chord of the rotation, so repeated
     /// steps keep particles on their circles.
     SolidRotation { cx: f64, cy: f64, angle_rad: f64 },
+    /// Fault (or a shear zone of uniform strain): displacement along the trace through
+    /// (cx, cy), `slip_left` on one side and `slip_right` on the other, changing linearly over
+    /// `width` px centred on the trace (a true step for `width = 0`). At `angle_rad = 0` the
+    /// trace is vertical: u = 0, v = slip_left for x < cx, as a [`Flow::ShearZone`] across x;
+    /// a positive angle turns the trace counter-clockwise on screen, the displacement along
+    /// (sin θ, cos θ) and the signed distance across along the normal (cos θ, −sin θ).
+    Fault {
+        cx: f64,
+        cy: f64,
+        angle_rad: f64,
+        width: f64,
+        slip_left: f64,
+        slip_right: f64,
+    },
 }
 
 /// The displacement gradient tensor at a point (pixels per pixel, i.e. dimensionless).
@@ -142,7 +156,58 @@ impl Flow {
                 finite("cy", cy)?;
                 finite("angle_rad", angle_rad)
             }
+            Flow::Fault {
+                cx,
+                cy,
+                angle_rad,
+                width,
+                slip_left,
+                slip_right,
+            } => {
+                finite("cx", cx)?;
+                finite("cy", cy)?;
+                finite("angle_rad", angle_rad)?;
+                finite("slip_left", slip_left)?;
+                finite("slip_right", slip_right)?;
+                if width.is_finite() && width >= 0.0 {
+                    Ok(())
+                } else {
+                    Err(Error::Settings(format!(
+                        "fault width {width} must be zero (a step) or a positive number of pixels"
+                    )))
+                }
+            }
         }
+    }
+
+    /// For a fault: the signed distance of (x, y) from its trace, the slip there, its slope
+    /// d slip / d distance (zero off the ramp; zero for a step, whose slope is not finite)
+    /// and the trace's direction.
+    fn fault_slip(&self, x: f64, y: f64) -> Option<(f64, f64, (f64, f64))> {
+        let Flow::Fault {
+            cx,
+            cy,
+            angle_rad,
+            width,
+            slip_left,
+            slip_right,
+        } = *self
+        else {
+            return None;
+        };
+        let (s, c) = angle_rad.sin_cos();
+        let across = (x - cx) * c - (y - cy) * s;
+        let jump = slip_right - slip_left;
+        let (fraction, slope) = if width > 0.0 && across.abs() < width / 2.0 {
+            (across / width + 0.5, jump / width)
+        } else if across > 0.0 {
+            (1.0, 0.0)
+        } else if across < 0.0 {
+            (0.0, 0.0)
+        } else {
+            (0.5, 0.0)
+        };
+        Some((slip_left + jump * fraction, slope, (s, c)))
     }
 
     /// Displacement (u, v) of a particle at (x, y) in the first frame of a pair.
@@ -188,6 +253,10 @@ impl Flow {
                 let (dx, dy) = (x - cx, y - cy);
                 let (s, c) = angle_rad.sin_cos();
                 (dx * (c - 1.0) + dy * s, -dx * s + dy * (c - 1.0))
+            }
+            Flow::Fault { .. } => {
+                let (slip, _, (s, c)) = self.fault_slip(x, y).expect("a fault");
+                (slip * s, slip * c)
             }
         }
     }
@@ -257,6 +326,16 @@ impl Flow {
                     dv_dy: c - 1.0,
                 }
             }
+            Flow::Fault { .. } => {
+                // d = slip(n) · (sin θ, cos θ) with n = (x − cx) cos θ − (y − cy) sin θ.
+                let (_, k, (s, c)) = self.fault_slip(x, y).expect("a fault");
+                Gradient {
+                    du_dx: k * c * s,
+                    du_dy: -k * s * s,
+                    dv_dx: k * c * c,
+                    dv_dy: -k * s * c,
+                }
+            }
         }
     }
 
@@ -286,6 +365,11 @@ impl Flow {
             Flow::ShearZone {
                 v_left, v_right, ..
             } => v_left.abs().max(v_right.abs()),
+            Flow::Fault {
+                slip_left,
+                slip_right,
+                ..
+            } => slip_left.abs().max(slip_right.abs()),
             Flow::SolidRotation { cx, cy, angle_rad } => {
                 let far_x = (x0 - cx).abs().max((x1 - cx).abs());
                 let far_y = (y0 - cy).abs().max((y1 - cy).abs());
@@ -330,6 +414,63 @@ mod tests {
     }
 
     #[test]
+    fn a_fault_steps_across_its_trace_at_any_angle() {
+        let step = Flow::Fault {
+            cx: 50.0,
+            cy: 20.0,
+            angle_rad: 0.0,
+            width: 0.0,
+            slip_left: -1.0,
+            slip_right: 2.0,
+        };
+        assert_eq!(step.displacement(49.9, 0.0), (0.0, -1.0));
+        assert_eq!(step.displacement(50.1, 300.0), (0.0, 2.0));
+        assert_eq!(step.gradient(49.0, 0.0), Gradient::default());
+        // Trace at 30° counter-clockwise from vertical, a 10-px ramp: the point 2.5 px across
+        // the trace on the normal (cos θ, −sin θ) has three quarters of the slip.
+        let t = 30f64.to_radians();
+        let ramp = Flow::Fault {
+            cx: 0.0,
+            cy: 0.0,
+            angle_rad: t,
+            width: 10.0,
+            slip_left: 0.0,
+            slip_right: 4.0,
+        };
+        let (x, y) = (
+            2.5 * t.cos() + 7.0 * t.sin(),
+            -2.5 * t.sin() + 7.0 * t.cos(),
+        );
+        let (u, v) = ramp.displacement(x, y);
+        assert!((u - 3.0 * t.sin()).abs() < 1e-12 && (v - 3.0 * t.cos()).abs() < 1e-12);
+        // The gradient is the ramp's slope, and matches a central difference.
+        let g = ramp.gradient(x, y);
+        let h = 1e-4;
+        let dv_dx = (ramp.displacement(x + h, y).1 - ramp.displacement(x - h, y).1) / (2.0 * h);
+        let du_dy = (ramp.displacement(x, y + h).0 - ramp.displacement(x, y - h).0) / (2.0 * h);
+        assert!((g.dv_dx - dv_dx).abs() < 1e-9 && (g.du_dy - du_dy).abs() < 1e-9);
+        assert!((g.dv_dx - 0.4 * t.cos() * t.cos()).abs() < 1e-12);
+        assert_eq!(
+            ramp.displacement(-20.0 * t.cos(), 20.0 * t.sin()),
+            (0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn an_8_px_shear_zone_holds_95_percent_of_its_change_within_its_width() {
+        let zone = Flow::ShearZone {
+            centre: 40.0,
+            width: 8.0,
+            v_left: 0.0,
+            v_right: 3.0,
+            axis: Axis::X,
+        };
+        let (_, lo) = zone.displacement(36.0, 0.0);
+        let (_, hi) = zone.displacement(44.0, 0.0);
+        assert!(((hi - lo) / 3.0 - 0.95).abs() < 1e-9);
+    }
+
+    #[test]
     fn bad_parameters_are_errors() {
         let f = Flow::ShearZone {
             centre: 0.0,
@@ -339,6 +480,19 @@ mod tests {
             axis: Axis::X,
         };
         assert!(f.validate().unwrap_err().to_string().contains("width"));
+        let fault = Flow::Fault {
+            cx: 0.0,
+            cy: 0.0,
+            angle_rad: 0.0,
+            width: -1.0,
+            slip_left: 0.0,
+            slip_right: 1.0,
+        };
+        assert!(fault
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("fault width"));
         assert!(Flow::Uniform {
             u: f64::NAN,
             v: 0.0
