@@ -6,6 +6,7 @@ use super::{fatal, EXIT_OK};
 use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
+use crate::correlate::predictor::PredictorInterpolation;
 use crate::correlate::{CorrelationSettings, SubPixel};
 use crate::enhance::{Background, EnhanceSettings, Step};
 use crate::error::Result;
@@ -109,6 +110,19 @@ pub struct PassArgs {
     /// Peak-search radius (px) in the refinement passes [default: the whole plane].
     #[arg(long, default_value_t = 0)]
     pub peak_radius: usize,
+    /// Gaussian low-pass of each predictor, σ as a fraction of its window (0: none): keeps
+    /// faults and narrow zones from ringing (docs/sharp-features.md).
+    #[arg(long, value_name = "FRACTION", default_value_t = multipass::DEFAULT_PREDICTOR_LOWPASS)]
+    pub predictor_lowpass: f64,
+    /// Interpolation of a predictor onto a finer pass: `cubic` (Keys) or `limited` (cubic
+    /// within the range of the four nearest vectors).
+    #[arg(long, value_name = "MODE", default_value = "cubic", value_parser = PredictorInterpolation::parse)]
+    pub predictor_interp: PredictorInterpolation,
+    /// Vectors where the final predictor departs from a plane by more than this many pixels
+    /// (RMS over a window: faults, steps) are measured again with offset, undeformed windows
+    /// (0: never).
+    #[arg(long, value_name = "PX", default_value_t = multipass::DEFAULT_JUMP_THRESHOLD)]
+    pub jump_threshold: f64,
 }
 
 /// Passes as given on the command line: (window, explicit step).
@@ -158,6 +172,9 @@ impl PassArgs {
             smooth_predictor: self.smooth_predictor,
             refine_max_shift: self.peak_radius,
             roi,
+            predictor_lowpass: self.predictor_lowpass,
+            predictor_interpolation: self.predictor_interp,
+            jump_threshold: self.jump_threshold,
             ..MultipassSettings::default()
         };
         settings.check()?;

@@ -125,6 +125,7 @@ pub mod fft2d;
 pub mod multipass;
 pub mod offset;
 pub mod params;
+pub mod predictor;
 pub mod reference;
 
 /// Both frames must have the same size and consistent buffers.

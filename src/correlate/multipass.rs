@@ -4,6 +4,7 @@
 //! resampled along that predictor, so that only a small residual is left to measure. The last
 //! pass is repeated until the mean change falls below a tolerance.
 
+use super::predictor::{self as conditioning, PredictorInterpolation};
 use super::{CorrelationSettings, Engine};
 use crate::cumulative::{Interpolation as SampleInterpolation, Sample, Sampler};
 use crate::error::{Error, Result};
@@ -125,6 +126,35 @@ pub struct MultipassSettings {
     /// Peak-search radius (px) in the refinement passes; 0 searches the whole plane.
     pub refine_max_shift: usize,
     pub roi: Option<Roi>,
+    /// Gaussian low-pass of each predictor, σ as a fraction of the window of the pass that
+    /// measured it (0: none): damps the ringing of the passes at sharp features
+    /// ([`conditioning`]).
+    #[serde(default = "default_lowpass")]
+    pub predictor_lowpass: f64,
+    /// How a predictor is carried onto a finer pass's vectors.
+    #[serde(default)]
+    pub predictor_interpolation: PredictorInterpolation,
+    /// Vectors where the final predictor departs from a plane by more than this (RMS px over
+    /// a window, [`conditioning::near_jumps`]) are measured again without deformation, with
+    /// frame B's windows offset by the rounded predictor (0: never).
+    #[serde(default = "default_jump_threshold")]
+    pub jump_threshold: f64,
+}
+
+/// The jump threshold chosen by measurement (docs/sharp-features.md).
+pub const DEFAULT_JUMP_THRESHOLD: f64 = 0.2;
+
+fn default_jump_threshold() -> f64 {
+    DEFAULT_JUMP_THRESHOLD
+}
+
+/// No predictor low-pass by default: measured, it narrows a fault's overshoot only at the
+/// cost of its rise and hides the jumps from [`conditioning::near_jumps`]
+/// (docs/sharp-features.md).
+pub const DEFAULT_PREDICTOR_LOWPASS: f64 = 0.0;
+
+fn default_lowpass() -> f64 {
+    DEFAULT_PREDICTOR_LOWPASS
 }
 
 impl Default for MultipassSettings {
@@ -141,6 +171,9 @@ impl Default for MultipassSettings {
             smooth_predictor: false,
             refine_max_shift: 0,
             roi: None,
+            predictor_lowpass: DEFAULT_PREDICTOR_LOWPASS,
+            predictor_interpolation: PredictorInterpolation::default(),
+            jump_threshold: DEFAULT_JUMP_THRESHOLD,
         }
     }
 }
@@ -171,6 +204,18 @@ impl MultipassSettings {
             return Err(Error::Settings(format!(
                 "repeat tolerance {} must be ≥ 0",
                 self.tolerance
+            )));
+        }
+        if !(self.jump_threshold.is_finite() && self.jump_threshold >= 0.0) {
+            return Err(Error::Settings(format!(
+                "jump threshold {} must be ≥ 0 px",
+                self.jump_threshold
+            )));
+        }
+        if !(self.predictor_lowpass.is_finite() && self.predictor_lowpass >= 0.0) {
+            return Err(Error::Settings(format!(
+                "predictor low-pass {} must be a fraction of the window ≥ 0",
+                self.predictor_lowpass
             )));
         }
         self.predictor_validation.check()
@@ -259,6 +304,65 @@ pub fn run(
         to_frame_a(&mut field, settings)?;
     }
     Ok((field, reports))
+}
+
+/// Deformation along a predictor that has smoothed a step into a ramp leaves the particles of
+/// each side of a window with a residual that varies across it, and the peak follows the
+/// wrong side's part too: the passes overshoot on both flanks. An offset window sees each
+/// side's particles move together, and the peak of the side that fills most of the window
+/// wins, without overshoot. So vectors at jumps are measured again that way.
+fn remeasure_jumps(
+    engine: &dyn Engine,
+    a: &Image,
+    b: &Image,
+    field: &mut VectorField,
+    settings: &MultipassSettings,
+    correlation: &CorrelationSettings,
+) -> Result<()> {
+    let p = predictor(field, settings)?;
+    let jumps = conditioning::near_jumps(&p, settings.jump_threshold);
+    let g = field.grid;
+    // Bands of rows, each correlated over the columns its jumps span: a fault costs a few
+    // narrow strips, not another pass over the whole grid.
+    const BAND_ROWS: usize = 16;
+    for band in (0..g.ny).step_by(BAND_ROWS) {
+        let rows = band..(band + BAND_ROWS).min(g.ny);
+        let flagged = || {
+            rows.clone()
+                .flat_map(move |iy| (0..g.nx).map(move |ix| (ix, iy)))
+                .filter(|&(ix, iy)| jumps[iy * g.nx + ix])
+        };
+        let Some(((x0, y0), (x1, y1))) = flagged().fold(None, |bounds, (ix, iy)| {
+            let ((x0, y0), (x1, y1)) = bounds.unwrap_or(((ix, iy), (ix, iy)));
+            Some(((x0.min(ix), y0.min(iy)), (x1.max(ix), y1.max(iy))))
+        }) else {
+            continue;
+        };
+        let strip = Grid {
+            nx: x1 - x0 + 1,
+            ny: y1 - y0 + 1,
+            origin_x: g.origin_x + x0 * g.step_x,
+            origin_y: g.origin_y + y0 * g.step_y,
+            ..g
+        };
+        let at = |k: usize| (y0 + k / strip.nx) * g.nx + x0 + k % strip.nx;
+        let offsets = super::offset::clamp_offsets(
+            &strip,
+            (0..strip.len()).map(|k| [p.u[at(k)].round() as i32, p.v[at(k)].round() as i32]),
+        );
+        let plain = engine.correlate_shifted(a, b, &strip, correlation, &offsets)?;
+        for (j, k) in (0..strip.len())
+            .map(|j| (j, at(j)))
+            .filter(|&(_, k)| jumps[k])
+        {
+            field.u[k] = plain.u[j];
+            field.v[k] = plain.v[j];
+            field.status[k] = plain.status[j];
+            field.snr[k] = plain.snr[j];
+            field.peak_ratio[k] = plain.peak_ratio[j];
+        }
+    }
+    Ok(())
 }
 
 /// Symmetric deformation measures, at each vector position x, the displacement of the particle
@@ -368,6 +472,10 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
     if settings.smooth_predictor && p.len() > 1 {
         crate::smooth::smoothn(&mut p, None)?;
     }
+    if settings.predictor_lowpass > 0.0 {
+        let window = p.grid.window_x.min(p.grid.window_y) as f64;
+        conditioning::lowpass(&mut p, settings.predictor_lowpass * window);
+    }
     Ok(p)
 }
 
@@ -378,7 +486,11 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
 /// coarser predictor grid would leave its chord error on a curved profile — nothing at its
 /// nodes, most halfway — for the pass to measure, and a window responds to only part of such a
 /// short-wavelength error, so it would stay in the result.
-fn on_grid(predictor: &VectorField, grid: &Grid) -> Result<VectorField> {
+fn on_grid(
+    predictor: &VectorField,
+    grid: &Grid,
+    settings: &MultipassSettings,
+) -> Result<VectorField> {
     let sampler = Sampler::new(predictor)?;
     let g = &predictor.grid;
     let kernel = deform_params(
@@ -388,11 +500,23 @@ fn on_grid(predictor: &VectorField, grid: &Grid) -> Result<VectorField> {
         1.0,
         Interpolation::Bilinear,
     );
+    let jumps = (settings.jump_threshold > 0.0)
+        .then(|| conditioning::near_jumps(predictor, settings.jump_threshold));
     let mut out = VectorField::zeros(*grid);
     for k in 0..grid.len() {
         let (x, y) = (grid.x(k % grid.nx), grid.y(k / grid.nx));
         let (u, v) = match sampler.sample(x, y, SampleInterpolation::Bicubic) {
-            Sample::Value(u, v) => (u as f32, v as f32),
+            Sample::Value(u, v) => {
+                let corners = conditioning::cell(predictor, x, y);
+                let at_jump = jumps
+                    .as_ref()
+                    .is_some_and(|j| corners.iter().any(|&c| j[c]));
+                if at_jump || settings.predictor_interpolation == PredictorInterpolation::Limited {
+                    conditioning::limit_to_cell(predictor, corners, (u as f32, v as f32))
+                } else {
+                    (u as f32, v as f32)
+                }
+            }
             _ => deform::predictor_at(&kernel, &predictor.u, &predictor.v, x as f32, y as f32),
         };
         out.u[k] = u;
@@ -443,7 +567,7 @@ fn refine_pass(
     let predictor = if predictor.grid == *grid {
         predictor
     } else {
-        resampled = on_grid(predictor, grid)?;
+        resampled = on_grid(predictor, grid, settings)?;
         &resampled
     };
     let base = deform_params(predictor, w, h, 1.0, frames.interpolation);
@@ -492,6 +616,17 @@ fn refine_pass(
     for (k, &(pu, pv)) in at_vectors.iter().enumerate() {
         field.u[k] += pu;
         field.v[k] += pv;
+    }
+    // Every pass, so that no later predictor inherits a flank's overshoot.
+    if settings.jump_threshold > 0.0 {
+        remeasure_jumps(
+            engine,
+            frames.a,
+            frames.b,
+            &mut field,
+            settings,
+            correlation,
+        )?;
     }
     let change = mean_change(&field, &at_vectors);
     Ok((field, change))

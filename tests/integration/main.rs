@@ -41,6 +41,7 @@ mod reader_fuzz;
 mod render;
 mod roi;
 mod shaders_validate;
+mod sharp;
 mod slurm;
 mod status_limits;
 mod synth;
