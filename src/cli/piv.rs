@@ -211,10 +211,15 @@ pub struct CorrelationArgs {
     /// peak ratio is not sought.
     #[arg(long, default_value_t = 2)]
     pub peak_exclusion: usize,
-    /// Correlate a second time with frame B's windows shifted by the first estimate: needed for
-    /// displacements beyond about a tenth of the window.
-    #[arg(long)]
+    /// Correlate a second time with frame B's windows shifted by the first estimate, every
+    /// window [default: only the windows whose estimate exceeds a tenth of the window, which
+    /// lose too many particle pairs without it].
+    #[arg(long, conflicts_with = "no_window_offset")]
     pub window_offset: bool,
+    /// One plain correlation, without the window offset that the single pass otherwise
+    /// applies where the displacement exceeds a tenth of the window.
+    #[arg(long)]
+    pub no_window_offset: bool,
     /// Linear (zero-padded) correlation instead of circular: no particle pairs wrap around the
     /// window, shifts up to a whole window are seen; about four times the cost.
     #[arg(long)]
@@ -276,6 +281,7 @@ impl CorrelationArgs {
             subpixel: self.subpixel,
             peak_exclusion: self.peak_exclusion,
             window_offset: self.window_offset,
+            window_offset_where_large: !self.no_window_offset,
             max_shift: 0,
             linear: self.linear,
         }
@@ -328,10 +334,14 @@ fn parse_background(text: &str) -> std::result::Result<Background, String> {
 impl PivArgs {
     /// The pair settings the flags describe, checked.
     pub fn pair_settings(&self) -> Result<PairSettings> {
+        let multipass = self.passes.settings(self.window.overlap, self.window.roi)?;
+        let mut correlation = self.correlation.settings();
+        // The passes deform the frames instead; the provenance says what was done.
+        correlation.window_offset_where_large &= multipass.is_none();
         let settings = PairSettings {
             grid: self.window.spec()?,
-            multipass: self.passes.settings(self.window.overlap, self.window.roi)?,
-            correlation: self.correlation.settings(),
+            multipass,
+            correlation,
             enhance: self.enhance.settings(),
             post: self.post.settings()?,
             dt: self.post.dt,

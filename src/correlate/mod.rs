@@ -29,6 +29,12 @@ pub struct CorrelationSettings {
     /// second pass: removes the loss of pairs that limits a single pass at large displacements.
     #[serde(default)]
     pub window_offset: bool,
+    /// Without `window_offset`: the second pass only where the first estimate exceeds a
+    /// tenth of the window ([`offset::LARGE_FRACTION`]), where the particles that leave the
+    /// window would decide the error; a pair whose displacements are all smaller keeps its
+    /// single correlation.
+    #[serde(default)]
+    pub window_offset_where_large: bool,
     /// Largest |shift| (px per axis) searched for the peak; 0 searches the whole plane.
     /// Refinement passes, whose residual is small, use it to ignore spurious far peaks.
     #[serde(default)]
@@ -46,6 +52,7 @@ impl Default for CorrelationSettings {
             subpixel: SubPixel::Gauss3,
             peak_exclusion: 2,
             window_offset: false,
+            window_offset_where_large: false,
             max_shift: 0,
             linear: false,
         }
@@ -104,7 +111,8 @@ pub trait Engine: Send + Sync {
 }
 
 /// One PIV pass as the settings ask: a single correlation, or with `window_offset` a first
-/// pass followed by a second one whose B windows follow the first estimate.
+/// pass followed by a second one whose B windows follow the first estimate (with
+/// `window_offset_where_large`, only the windows whose estimate exceeds a tenth of the window).
 pub fn run(
     engine: &dyn Engine,
     a: &Image,
@@ -113,10 +121,16 @@ pub fn run(
     settings: &CorrelationSettings,
 ) -> Result<VectorField> {
     let first = engine.correlate(a, b, grid, settings)?;
-    if !settings.window_offset {
+    let offsets = if settings.window_offset {
+        offset::integer_offsets(&first)
+    } else if settings.window_offset_where_large {
+        offset::offsets_where_large(&first)
+    } else {
+        return Ok(first);
+    };
+    if !settings.window_offset && offsets.iter().all(|o| *o == [0, 0]) {
         return Ok(first);
     }
-    let offsets = offset::integer_offsets(&first);
     engine.correlate_shifted(a, b, grid, settings, &offsets)
 }
 

@@ -38,6 +38,28 @@ pub fn integer_offsets(first: &VectorField) -> Vec<[i32; 2]> {
     clamp_offsets(g, out)
 }
 
+/// The fraction of the window beyond which a displacement is offset by
+/// [`offsets_where_large`]: about where the pairs lost from a window start to decide the
+/// error of a single pass.
+pub const LARGE_FRACTION: f64 = 0.1;
+
+/// [`integer_offsets`], kept only where the offset is longer than [`LARGE_FRACTION`] of the
+/// window's smaller side (zero elsewhere).
+pub fn offsets_where_large(first: &VectorField) -> Vec<[i32; 2]> {
+    let g = &first.grid;
+    let limit = LARGE_FRACTION * g.window_x.min(g.window_y) as f64;
+    integer_offsets(first)
+        .into_iter()
+        .map(|o| {
+            if (o[0] as f64).hypot(o[1] as f64) > limit {
+                o
+            } else {
+                [0, 0]
+            }
+        })
+        .collect()
+}
+
 /// Clamps each window's offset so that frame B's shifted window stays inside the frame.
 pub fn clamp_offsets(g: &Grid, offsets: impl IntoIterator<Item = [i32; 2]>) -> Vec<[i32; 2]> {
     offsets

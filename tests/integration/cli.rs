@@ -82,6 +82,7 @@ fn a_real_pair_through_the_command_line_matches_the_direct_correlation() {
         "32",
         "--step",
         "32",
+        "--no-window-offset",
     ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 

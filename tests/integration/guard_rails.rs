@@ -64,7 +64,13 @@ fn tiny_windows_are_refused_and_small_ones_never_claim_the_impossible() {
     for w in [4usize, 8, 12] {
         let nc = dir.path().join(format!("w{w}.nc"));
         let ws = w.to_string();
-        let out = piv("cpu", &a, &b, &nc, &["--window", &ws, "--step", &ws]);
+        let out = piv(
+            "cpu",
+            &a,
+            &b,
+            &nc,
+            &["--window", &ws, "--step", &ws, "--no-window-offset"],
+        );
         assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
         let field = tecpiv::output::read_field(&nc).unwrap();
         let half = w as f32 / 2.0;

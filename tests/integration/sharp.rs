@@ -1,12 +1,15 @@
 //! Sharp features against exact flows: a fault rendered by the default multi-pass without
-//! overshoot, and the Rankine vortex ring by ring.
+//! overshoot, the Rankine vortex ring by ring, and the default single pass's window offset.
 
+use std::process::Command;
 use tecpiv::accuracy::{
     column_profile, compare, one_window_border, ring_speed_errors, step_response,
 };
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
-use tecpiv::correlate::CorrelationSettings;
+use tecpiv::correlate::{CorrelationSettings, Engine};
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::image_io::{write_image, BitDepth};
 use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
 
 #[test]
@@ -92,4 +95,90 @@ fn the_default_multipass_keeps_the_rankine_speed_ring_by_ring() {
     // The kink at the radius is the worst ring (docs/sharp-features.md).
     assert!(worst.0.abs() <= 0.003, "{worst:?}");
     assert!(compare(&field, &exact, border).rms <= 0.02);
+}
+
+/// 3 ± 0.5 px particles at 0.03 per px².
+fn dense_particles() -> ParticleSettings {
+    ParticleSettings {
+        diameter: 3.0,
+        diameter_sigma: 0.5,
+        density: 0.03,
+        ..ParticleSettings::default()
+    }
+}
+
+#[test]
+fn the_default_single_pass_is_precise_up_to_a_quarter_window() {
+    let settings = CorrelationSettings {
+        window_offset_where_large: true,
+        ..CorrelationSettings::default()
+    };
+    let engine = CpuEngine::new();
+    let cases = [
+        (7.6, -6.3),
+        (-5.45, 3.7),
+        (3.35, -7.85),
+        (-7.2, -4.4),
+        (1.3, -0.7),
+    ];
+    for (i, &(u, v)) in cases.iter().enumerate() {
+        let flow = Flow::Uniform { u, v };
+        let (a, b) = render_pair(384, 384, &dense_particles(), &flow, 300 + i as u64);
+        let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+        let field = tecpiv::correlate::run(&engine, &a, &b, &grid, &settings).unwrap();
+        let e = compare(
+            &field,
+            &exact_field(&flow, &grid),
+            one_window_border(&field),
+        );
+        println!("u={u} v={v}: {e}");
+        assert_eq!(e.invalid, 0);
+        assert!(
+            e.mean_u.abs() <= 0.01 && e.mean_v.abs() <= 0.01 && e.rms_u <= 0.05 && e.rms_v <= 0.05,
+            "u={u} v={v}: {e}"
+        );
+        // Below a tenth of the window nothing is offset: the plain single correlation.
+        if u.hypot(v) < 3.0 {
+            let plain = engine.correlate(&a, &b, &grid, &settings).unwrap();
+            assert_eq!((&plain.u, &plain.v), (&field.u, &field.v));
+        }
+    }
+}
+
+#[test]
+fn tecpiv_piv_offsets_by_default_and_records_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let flow = Flow::Uniform { u: 6.4, v: -2.3 };
+    let (a, b) = render_pair(160, 128, &dense_particles(), &flow, 7);
+    let (fa, fb) = (dir.path().join("a.tif"), dir.path().join("b.tif"));
+    write_image(&fa, &a, BitDepth::U8).unwrap();
+    write_image(&fb, &b, BitDepth::U8).unwrap();
+    let run = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let status = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+            .arg("piv")
+            .args([&fa, &fb])
+            .args(["--window", "32", "--step", "16", "-o"])
+            .arg(&out)
+            .args(extra)
+            .status()
+            .unwrap();
+        assert!(status.success(), "{extra:?}");
+        tecpiv::output::read_field(&out).unwrap()
+    };
+    let offset = run(&[], "offset.nc");
+    let plain = run(&["--no-window-offset"], "plain.nc");
+    assert!(offset
+        .provenance
+        .settings
+        .contains("window_offset_where_large = true"));
+    assert!(plain
+        .provenance
+        .settings
+        .contains("window_offset_where_large = false"));
+    let grid = Grid::new(&GridSpec::square(32, 16), 160, 128).unwrap();
+    let exact = exact_field(&flow, &grid);
+    let (eo, ep) = (compare(&offset, &exact, 1), compare(&plain, &exact, 1));
+    println!("offset: {eo}\nplain: {ep}");
+    assert!(eo.rms < ep.rms);
 }
