@@ -1,8 +1,8 @@
 //! Sharp features: how each way of conditioning the multi-pass predictor renders a fault, narrow
 //! shear zones and a Rankine vortex's radius (docs/sharp-features.md).
 //!
-//! `cargo bench --bench sharp` (`TECPIV_SHARP_SIZE=512` for a smaller image;
-//! `TECPIV_SHARP_FRAMES=DIR` also writes the fault's frames there, for peers). A fault with a
+//! `cargo bench --bench sharp` (`TECPIV_SHARP_SIZE=512` for a smaller image; OpenPIV windef
+//! on the same frames: `benches/windef_fault.py`). A fault with a
 //! 3-px step (vertical trace at x = size/2 + 0.3) correlated with passes 64 → 32 → 32 at 75 %
 //! overlap (final window 32, step 8): the along-strike mean profile's overshoot on either side
 //! and its 10–90 % rise; the same variants on the DESIGN §5 Rankine vortex (radius a quarter of
@@ -20,7 +20,6 @@ use tecpiv::correlate::predictor::PredictorInterpolation;
 use tecpiv::correlate::{CorrelationSettings, Engine};
 use tecpiv::field::VectorField;
 use tecpiv::grid::{Grid, GridSpec};
-use tecpiv::image::Image;
 use tecpiv::synth::{exact_field, render_pair, Axis, Flow, ParticleSettings};
 use tecpiv::validate::ValidationSettings;
 
@@ -62,9 +61,6 @@ fn main() {
         slip_right: JUMP,
     };
     let (fa, fb) = render_pair(size, size, &ParticleSettings::default(), &fault, 1);
-    if let Ok(dir) = std::env::var("TECPIV_SHARP_FRAMES") {
-        write_frames(&dir, &fa, &fb);
-    }
     let vortex = Flow::Rankine {
         cx: size as f64 / 2.0,
         cy: size as f64 / 2.0,
@@ -226,12 +222,4 @@ fn peak_strain(field: &VectorField) -> f64 {
     p.windows(3)
         .map(|w| (w[2].1 - w[0].1) / (w[2].0 - w[0].0))
         .fold(f64::NEG_INFINITY, f64::max)
-}
-
-fn write_frames(dir: &str, a: &Image, b: &Image) {
-    use tecpiv::image_io::{write_image, BitDepth};
-    let dir = std::path::Path::new(dir);
-    std::fs::create_dir_all(dir).unwrap();
-    write_image(&dir.join("fault_a.tif"), a, BitDepth::U8).unwrap();
-    write_image(&dir.join("fault_b.tif"), b, BitDepth::U8).unwrap();
 }
