@@ -88,3 +88,43 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
         );
     }
 }
+
+#[test]
+fn gpu_multipass_re_measures_a_fault_as_the_cpu_does() {
+    let Some(ctx) = gpu_common::context("gpu_multipass_re_measures_a_fault_as_the_cpu_does") else {
+        return;
+    };
+    let gpu = GpuEngine::from_context(ctx).unwrap();
+    let cpu = CpuEngine::new();
+    // A 3-px step across a small pair: the strips along the trace are correlated again with
+    // offset windows on grids that start inside the frame.
+    let flow = Flow::Fault {
+        cx: 96.3,
+        cy: 64.0,
+        angle_rad: 0.0,
+        width: 0.0,
+        slip_left: -1.2,
+        slip_right: 1.8,
+    };
+    let (a, b) = render_pair(192, 128, &ParticleSettings::default(), &flow, 23);
+    let corr = CorrelationSettings::default();
+    let s = MultipassSettings::from_windows(&[64, 32, 32], 75.0, multipass::Predictors::Coarse)
+        .unwrap();
+    let (fg, _) = multipass::run(&gpu, &a, &b, &s, &corr).unwrap();
+    let (fc, _) = multipass::run(&cpu, &a, &b, &s, &corr).unwrap();
+    assert_eq!(fg.status, fc.status);
+    let worst = (0..fg.len()).fold(0.0f32, |w, k| {
+        w.max((fg.u[k] - fc.u[k]).abs())
+            .max((fg.v[k] - fc.v[k]).abs())
+    });
+    println!("fault: max |gpu − cpu| = {worst:.2e} px");
+    assert!(worst < 1e-3, "{worst}");
+    // The vectors next to the trace hold either side's slip, not a ramp's.
+    let g = fg.grid;
+    let iy = g.ny / 2;
+    let left = (0..g.nx).filter(|&ix| g.x(ix) < 96.3 - 24.0 && g.x(ix) > 40.0);
+    for ix in left {
+        let v = fg.v[fg.index(ix, iy)];
+        assert!((v + 1.2).abs() < 0.15, "x = {}: {v}", g.x(ix));
+    }
+}
