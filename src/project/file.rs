@@ -136,6 +136,14 @@ pub struct PivSection {
     pub smooth_predictor: bool,
     #[serde(default)]
     pub peak_radius: usize,
+    #[serde(default = "default_jump_threshold")]
+    pub jump_threshold: f64,
+    #[serde(default)]
+    pub predictor_lowpass: f64,
+}
+
+fn default_jump_threshold() -> f64 {
+    crate::correlate::multipass::DEFAULT_JUMP_THRESHOLD
 }
 
 fn default_subpixel() -> SubPixel {

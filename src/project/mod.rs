@@ -378,6 +378,8 @@ fn piv_settings(
                 smooth_predictor: piv.smooth_predictor,
                 refine_max_shift: piv.peak_radius,
                 roi,
+                jump_threshold: piv.jump_threshold,
+                predictor_lowpass: piv.predictor_lowpass,
                 ..MultipassSettings::default()
             };
             Ok((grid, Some(m)))

@@ -182,3 +182,19 @@ fn tecpiv_piv_offsets_by_default_and_records_it() {
     println!("offset: {eo}\nplain: {ep}");
     assert!(eo.rms < ep.rms);
 }
+
+#[test]
+fn a_project_sets_the_jump_threshold_and_the_predictor_low_pass() {
+    let parse = |extra: &str| {
+        let text = format!("[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, 32]\n{extra}");
+        tecpiv::project::Project::parse(&text, std::path::Path::new("/data/p/project.toml"))
+            .map(|p| p.settings.multipass.unwrap())
+            .map_err(|e| e.to_string())
+    };
+    let m = parse("").unwrap();
+    assert_eq!((m.jump_threshold, m.predictor_lowpass), (0.2, 0.0));
+    let m = parse("jump_threshold = 0\npredictor_lowpass = 0.1\n").unwrap();
+    assert_eq!((m.jump_threshold, m.predictor_lowpass), (0.0, 0.1));
+    let e = parse("jump_threshold = -1\n").unwrap_err();
+    assert!(e.contains("jump threshold"), "{e}");
+}
