@@ -6,6 +6,7 @@ use super::{parse, ExitCode};
 use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
+use crate::correlate::predictor::PredictorInterpolation;
 use crate::correlate::{CorrelationSettings, SubPixel};
 use crate::enhance::{Background, EnhanceSettings, Step};
 use crate::error::Result;
@@ -109,6 +110,19 @@ pub struct PassArgs {
     /// Peak-search radius (px) in the refinement passes [default: the whole plane].
     #[arg(long, default_value_t = 0)]
     pub peak_radius: usize,
+    /// Gaussian low-pass of each predictor, σ as a fraction of its window (0: none): keeps
+    /// faults and narrow zones from ringing (docs/sharp-features.md).
+    #[arg(long, value_name = "FRACTION", default_value_t = multipass::DEFAULT_PREDICTOR_LOWPASS)]
+    pub predictor_lowpass: f64,
+    /// Interpolation of a predictor onto a finer pass: `cubic` (Keys) or `limited` (cubic
+    /// within the range of the four nearest vectors).
+    #[arg(long, value_name = "MODE", default_value = "cubic", value_parser = PredictorInterpolation::parse)]
+    pub predictor_interp: PredictorInterpolation,
+    /// Vectors where the final predictor departs from a plane by more than this many pixels
+    /// (RMS over a window: faults, steps) are measured again with offset, undeformed windows
+    /// (0: never).
+    #[arg(long, value_name = "PX", default_value_t = multipass::DEFAULT_JUMP_THRESHOLD)]
+    pub jump_threshold: f64,
 }
 
 /// Passes as given on the command line: (window, explicit step).
@@ -158,6 +172,9 @@ impl PassArgs {
             smooth_predictor: self.smooth_predictor,
             refine_max_shift: self.peak_radius,
             roi,
+            predictor_lowpass: self.predictor_lowpass,
+            predictor_interpolation: self.predictor_interp,
+            jump_threshold: self.jump_threshold,
             ..MultipassSettings::default()
         };
         settings.check()?;
@@ -194,10 +211,15 @@ pub struct CorrelationArgs {
     /// peak ratio is not sought.
     #[arg(long, default_value_t = 2)]
     pub peak_exclusion: usize,
-    /// Correlate a second time with frame B's windows shifted by the first estimate: needed for
-    /// displacements beyond about a tenth of the window.
-    #[arg(long)]
+    /// Correlate a second time with frame B's windows shifted by the first estimate, every
+    /// window [default: only the windows whose estimate exceeds a tenth of the window, which
+    /// lose too many particle pairs without it].
+    #[arg(long, conflicts_with = "no_window_offset")]
     pub window_offset: bool,
+    /// One plain correlation, without the window offset that the single pass otherwise
+    /// applies where the displacement exceeds a tenth of the window.
+    #[arg(long)]
+    pub no_window_offset: bool,
     /// Linear (zero-padded) correlation instead of circular: no particle pairs wrap around the
     /// window, shifts up to a whole window are seen; about four times the cost.
     #[arg(long)]
@@ -259,6 +281,7 @@ impl CorrelationArgs {
             subpixel: self.subpixel,
             peak_exclusion: self.peak_exclusion,
             window_offset: self.window_offset,
+            window_offset_where_large: !self.no_window_offset,
             max_shift: 0,
             linear: self.linear,
         }
@@ -290,10 +313,14 @@ fn parse_background(text: &str) -> std::result::Result<Background, String> {
 impl PivArgs {
     /// The pair settings the flags describe, checked.
     pub fn pair_settings(&self) -> Result<PairSettings> {
+        let multipass = self.passes.settings(self.window.overlap, self.window.roi)?;
+        let mut correlation = self.correlation.settings();
+        // The passes deform the frames instead; the provenance says what was done.
+        correlation.window_offset_where_large &= multipass.is_none();
         let settings = PairSettings {
             grid: self.window.spec()?,
-            multipass: self.passes.settings(self.window.overlap, self.window.roi)?,
-            correlation: self.correlation.settings(),
+            multipass,
+            correlation,
             enhance: self.enhance.settings(),
             post: self.post.settings()?,
             dt: self.post.dt,

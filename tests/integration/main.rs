@@ -44,6 +44,7 @@ mod render;
 mod roi;
 #[cfg(feature = "gpu")]
 mod shaders_validate;
+mod sharp;
 mod slurm;
 mod status_limits;
 mod synth;

@@ -1,0 +1,200 @@
+//! Sharp features against exact flows: a fault rendered by the default multi-pass without
+//! overshoot, the Rankine vortex ring by ring, and the default single pass's window offset.
+
+use std::process::Command;
+use tecpiv::accuracy::{
+    column_profile, compare, one_window_border, ring_speed_errors, step_response,
+};
+use tecpiv::correlate::cpu::CpuEngine;
+use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
+use tecpiv::correlate::{CorrelationSettings, Engine};
+use tecpiv::grid::{Grid, GridSpec};
+use tecpiv::image_io::{write_image, BitDepth};
+use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
+
+#[test]
+fn the_default_multipass_renders_a_3_px_fault_without_overshoot() {
+    // A strike-slip step of 3 px between −1.2 and +1.8 px, its trace off the pixel grid.
+    let (low, high, centre) = (-1.2, 1.8, 192.3);
+    let flow = Flow::Fault {
+        cx: centre,
+        cy: 128.0,
+        angle_rad: 0.0,
+        width: 0.0,
+        slip_left: low,
+        slip_right: high,
+    };
+    let (a, b) = render_pair(384, 256, &ParticleSettings::default(), &flow, 61);
+    let corr = CorrelationSettings::default();
+    let s = MultipassSettings::from_windows(&[64, 32, 32], 75.0, Predictors::Coarse).unwrap();
+    assert_eq!(s.passes.last().unwrap().step, (8, 8));
+    let response = |s: &MultipassSettings| {
+        let (field, _) = multipass::run(&CpuEngine::new(), &a, &b, s, &corr).unwrap();
+        step_response(
+            &column_profile(&field, one_window_border(&field)),
+            low,
+            high,
+            centre,
+        )
+    };
+    let r = response(&s);
+    println!("default multi-pass: {r}");
+    assert!(
+        r.overshoot_low <= 0.01 && r.overshoot_high <= 0.01 && r.rise_10_90 <= 24.0,
+        "{r}"
+    );
+    // Without the re-measurement at jumps the same passes ring on both flanks.
+    let ringing = response(&MultipassSettings {
+        jump_threshold: 0.0,
+        ..s
+    });
+    println!("without it: {ringing}");
+    assert!(
+        ringing.overshoot_low.min(ringing.overshoot_high) > 0.03,
+        "{ringing}"
+    );
+}
+
+#[test]
+fn the_default_multipass_keeps_the_rankine_speed_ring_by_ring() {
+    // DESIGN §5 at a quarter of the size: radius 256 px, 5 px at the radius.
+    let (c, radius) = (512.0, 256.0);
+    let flow = Flow::Rankine {
+        cx: c,
+        cy: c,
+        radius,
+        max_displacement: 5.0,
+    };
+    let (a, b) = render_pair(1024, 1024, &ParticleSettings::default(), &flow, 32);
+    let s = MultipassSettings::from_windows(&[128, 64, 32], 50.0, Predictors::Coarse).unwrap();
+    let corr = CorrelationSettings::default();
+    let (field, _) = multipass::run(&CpuEngine::new(), &a, &b, &s, &corr).unwrap();
+    let exact = exact_field(&flow, &field.grid);
+    let border = one_window_border(&field);
+    let rings = ring_speed_errors(&field, &exact, (c, c), 32.0, border);
+    let mut worst = (0.0f64, 0.0);
+    // From the second ring out (the first, under 0.6 px, is all noise) to where the rings
+    // still fit in the image.
+    let inside = rings
+        .iter()
+        .filter(|(r, _, _)| (32.0..c - 64.0).contains(r));
+    for &(r, e, n) in inside {
+        println!(
+            "ring at r = {r:6.1} px ({n:4} vectors): speed {:+.3} %",
+            100.0 * e
+        );
+        if e.abs() > worst.0.abs() {
+            worst = (e, r);
+        }
+    }
+    println!(
+        "worst ring: {:+.3} % at r = {:.0}",
+        100.0 * worst.0,
+        worst.1
+    );
+    // The kink at the radius is the worst ring (docs/sharp-features.md).
+    assert!(worst.0.abs() <= 0.003, "{worst:?}");
+    assert!(compare(&field, &exact, border).rms <= 0.02);
+}
+
+/// 3 ± 0.5 px particles at 0.03 per px².
+fn dense_particles() -> ParticleSettings {
+    ParticleSettings {
+        diameter: 3.0,
+        diameter_sigma: 0.5,
+        density: 0.03,
+        ..ParticleSettings::default()
+    }
+}
+
+#[test]
+fn the_default_single_pass_is_precise_up_to_a_quarter_window() {
+    let settings = CorrelationSettings {
+        window_offset_where_large: true,
+        ..CorrelationSettings::default()
+    };
+    let engine = CpuEngine::new();
+    let cases = [
+        (7.6, -6.3),
+        (-5.45, 3.7),
+        (3.35, -7.85),
+        (-7.2, -4.4),
+        (1.3, -0.7),
+    ];
+    for (i, &(u, v)) in cases.iter().enumerate() {
+        let flow = Flow::Uniform { u, v };
+        let (a, b) = render_pair(384, 384, &dense_particles(), &flow, 300 + i as u64);
+        let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
+        let field = tecpiv::correlate::run(&engine, &a, &b, &grid, &settings).unwrap();
+        let e = compare(
+            &field,
+            &exact_field(&flow, &grid),
+            one_window_border(&field),
+        );
+        println!("u={u} v={v}: {e}");
+        assert_eq!(e.invalid, 0);
+        assert!(
+            e.mean_u.abs() <= 0.01 && e.mean_v.abs() <= 0.01 && e.rms_u <= 0.05 && e.rms_v <= 0.05,
+            "u={u} v={v}: {e}"
+        );
+        // Below a tenth of the window nothing is offset: the plain single correlation.
+        if u.hypot(v) < 3.0 {
+            let plain = engine.correlate(&a, &b, &grid, &settings).unwrap();
+            assert_eq!((&plain.u, &plain.v), (&field.u, &field.v));
+        }
+    }
+}
+
+#[test]
+fn tecpiv_piv_offsets_by_default_and_records_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let flow = Flow::Uniform { u: 6.4, v: -2.3 };
+    let (a, b) = render_pair(160, 128, &dense_particles(), &flow, 7);
+    let (fa, fb) = (dir.path().join("a.tif"), dir.path().join("b.tif"));
+    write_image(&fa, &a, BitDepth::U8).unwrap();
+    write_image(&fb, &b, BitDepth::U8).unwrap();
+    let run = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let status = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+            .arg("piv")
+            .args([&fa, &fb])
+            .args(["--window", "32", "--step", "16", "-o"])
+            .arg(&out)
+            .args(extra)
+            .status()
+            .unwrap();
+        assert!(status.success(), "{extra:?}");
+        tecpiv::output::read_field(&out).unwrap()
+    };
+    let offset = run(&[], "offset.nc");
+    let plain = run(&["--no-window-offset"], "plain.nc");
+    assert!(offset
+        .provenance
+        .settings
+        .contains("window_offset_where_large = true"));
+    assert!(plain
+        .provenance
+        .settings
+        .contains("window_offset_where_large = false"));
+    let grid = Grid::new(&GridSpec::square(32, 16), 160, 128).unwrap();
+    let exact = exact_field(&flow, &grid);
+    let (eo, ep) = (compare(&offset, &exact, 1), compare(&plain, &exact, 1));
+    println!("offset: {eo}\nplain: {ep}");
+    assert!(eo.rms < ep.rms);
+}
+
+#[test]
+fn a_project_sets_the_jump_threshold_and_the_predictor_low_pass() {
+    let parse = |extra: &str| {
+        let text = format!("[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, 32]\n{extra}");
+        tecpiv::project::Project::parse(&text, std::path::Path::new("/data/p/project.toml"))
+            .map(|p| p.settings.multipass.unwrap())
+            .map_err(|e| e.to_string())
+    };
+    let m = parse("").unwrap();
+    assert_eq!((m.jump_threshold, m.predictor_lowpass), (0.2, 0.0));
+    let m = parse("jump_threshold = 0\npredictor_lowpass = 0.1\n").unwrap();
+    assert_eq!((m.jump_threshold, m.predictor_lowpass), (0.0, 0.1));
+    let e = parse("jump_threshold = -1\n").unwrap_err();
+    assert!(e.contains("jump threshold"), "{e}");
+}
