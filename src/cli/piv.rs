@@ -7,12 +7,16 @@ use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
 use crate::correlate::{CorrelationSettings, SubPixel};
+use crate::engine::Runtime;
 use crate::enhance::{Background, EnhanceSettings, Step};
 use crate::error::Result;
+use crate::field::VectorField;
 use crate::grid::{GridSpec, Roi};
+use crate::image::Image;
 use crate::image_io::Grey;
 use crate::output::{self, Format};
 use crate::pipeline::{CalibrationUse, PairSettings, Pipeline};
+use crate::postprocess::PostReport;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -303,6 +307,21 @@ impl PivArgs {
     }
 }
 
+/// Correlates one pair read into memory, on the engine and threads of `rt`; `names` (paths, or
+/// what stands for frames that are not files) go into errors and the field's provenance. The
+/// command and the Python package both run a pair through this.
+pub fn process_pair(
+    pipeline: &Pipeline,
+    rt: &Runtime,
+    (a, b): (&Image, &Image),
+    names: [String; 2],
+) -> Result<(VectorField, PostReport)> {
+    pipeline.check_frame(a.width, a.height, &names[0])?;
+    let (mut field, report) = rt.install(|engine| pipeline.process(engine, (a, b)))?;
+    field.provenance.input_files = names.to_vec();
+    Ok((field, report))
+}
+
 pub fn run(args: &PivArgs) -> Result<ExitCode> {
     let format = match args.format {
         Some(f) => f,
@@ -316,18 +335,14 @@ pub fn run(args: &PivArgs) -> Result<ExitCode> {
     let (a, b) = rt.threads().install(|| {
         crate::image_io::read_pair_as(&args.frame_a, &args.frame_b, args.enhance.grey_from)
     })?;
-    pipeline.check_frame(a.width, a.height, &args.frame_a.display().to_string())?;
     eprintln!("engine: {} ({})", rt.engine().info().engine, rt.reason());
     let start = Instant::now();
-    let (mut field, report) = rt.install(|engine| pipeline.process(engine, (&a, &b)))?;
+    let names = [&args.frame_a, &args.frame_b].map(|p| p.display().to_string());
+    let (field, report) = process_pair(&pipeline, &rt, (&a, &b), names)?;
     if report != Default::default() {
         eprintln!("post-processing: {report}");
     }
     let seconds = start.elapsed().as_secs_f64();
-    field.provenance.input_files = vec![
-        args.frame_a.display().to_string(),
-        args.frame_b.display().to_string(),
-    ];
     output::write_field_as(&args.output, &field, format)?;
     eprintln!(
         "{}: {} × {} vectors ({} valid) in {seconds:.3} s on {} ({})",

@@ -141,6 +141,24 @@ pub struct SynthArgs {
 }
 
 impl SynthArgs {
+    /// The particles, the flow and the grid of the exact field, checked (sizes against memory)
+    /// before anything is rendered.
+    pub fn checked(&self) -> Result<(ParticleSettings, Flow, Grid)> {
+        let (width, height) = self.size;
+        let settings = self.particle_settings();
+        let flow = self.flow();
+        settings.validate()?;
+        flow.validate()?;
+        let size = format!("--size {width}x{height}");
+        crate::limits::check_pixels(&size, width, height)?;
+        crate::limits::check_memory(
+            &size,
+            crate::synth::memory_estimate(width, height, &settings, &flow),
+        )?;
+        let grid = Grid::new(&GridSpec::square(self.window, self.step), width, height)?;
+        Ok((settings, flow, grid))
+    }
+
     /// The particle settings these arguments ask for.
     pub fn particle_settings(&self) -> ParticleSettings {
         ParticleSettings {
@@ -213,17 +231,7 @@ struct Record<'a> {
 
 pub fn run(args: &SynthArgs) -> Result<ExitCode> {
     let (width, height) = args.size;
-    let settings = args.particle_settings();
-    let flow = args.flow();
-    settings.validate()?;
-    flow.validate()?;
-    let size = format!("--size {width}x{height}");
-    crate::limits::check_pixels(&size, width, height)?;
-    crate::limits::check_memory(
-        &size,
-        crate::synth::memory_estimate(width, height, &settings, &flow),
-    )?;
-    let grid = Grid::new(&GridSpec::square(args.window, args.step), width, height)?;
+    let (settings, flow, grid) = args.checked()?;
     let depth = if args.bits == 16 {
         BitDepth::U16
     } else {
