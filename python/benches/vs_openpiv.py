@@ -2,9 +2,10 @@
 
 A 1024² synthetic pair (tecpiv.synth, uniform flow u = 2.3, v = -1.4 px, non-integer and
 different in u and v; and a Rankine vortex) correlated with 32-px windows every 16 px, one
-pass, Gaussian peak fit, no validation; the best of REPEATS wall-clock times of each and the
-RMS error against the exact field at the vector positions (interior vectors: windows whose
-centre is at least a window from the edge). Run: python python/benches/vs_openpiv.py
+pass, Gaussian peak fit, no validation; the median of REPEATS wall-clock times of each (after
+a warm-up call) and the RMS error against the exact field at the vector positions (interior
+vectors: windows whose centre is at least a window from the edge). Needs openpiv (with
+openpiv-rust for its Rust backend). Run: python python/benches/vs_openpiv.py
 """
 
 import time
@@ -14,17 +15,18 @@ from openpiv import pyprocess
 
 import tecpiv
 
-REPEATS = 3
+REPEATS = 5
 W, OVERLAP = 32, 16
 
 
-def best(f):
+def median_time(f):
+    f()
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
         out = f()
         times.append(time.perf_counter() - start)
-    return min(times), out
+    return float(np.median(times)), out
 
 
 def rms(u, v, exact_u, exact_v, keep):
@@ -42,11 +44,12 @@ def main():
         x, y = np.meshgrid(exact.x.values, exact.y.values)
         keep = (x >= W) & (x <= 1024 - W) & (y >= W) & (y <= 1024 - W)
         fa, fb = a.astype(np.int32), b.astype(np.int32)
-        t_o, (uo, vo, _) = best(lambda: pyprocess.extended_search_area_piv(
+        t_o, (uo, vo, _) = median_time(lambda: pyprocess.extended_search_area_piv(
             fa, fb, W, OVERLAP, sig2noise_method="peak2peak", backend="auto"))
-        t_t, (ut, vt, _) = best(lambda: tecpiv.extended_search_area_piv(
+        t_t, (ut, vt, _) = median_time(lambda: tecpiv.extended_search_area_piv(
             a, b, W, OVERLAP, sig2noise_method="peak2peak", backend="cpu"))
-        t_p, ds = best(lambda: tecpiv.piv(a, b, window=W, step=W - OVERLAP, backend="cpu"))
+        t_p, ds = median_time(
+            lambda: tecpiv.piv(a, b, window=W, step=W - OVERLAP, backend="cpu"))
         tu, tv = exact.u.values, exact.v.values
         assert uo.shape == ut.shape == tu.shape, (uo.shape, ut.shape, tu.shape)
         print(f"{flow['flow']}: openpiv {t_o:.3f} s, rms {rms(uo, vo, tu, tv, keep):.4f} px | "

@@ -71,20 +71,20 @@ fn piv<'py>(
     field_dict(py, &field)
 }
 
-/// `tecpiv synth` for one pair, in memory: (frame A, frame B as float32 bytes, width, height,
-/// bits, the exact field as a NetCDF dictionary).
-#[pyfunction]
-fn synth<'py>(
-    py: Python<'py>,
-    flags: Vec<String>,
-) -> PyResult<(
+/// Frames A and B (float32 bytes), width, height, bits per sample, the exact field.
+type SynthPair<'py> = (
     Bound<'py, PyBytes>,
     Bound<'py, PyBytes>,
     usize,
     usize,
     u32,
     Bound<'py, PyDict>,
-)> {
+);
+
+/// `tecpiv synth` for one pair, in memory: (frame A, frame B as float32 bytes, width, height,
+/// bits, the exact field as a NetCDF dictionary).
+#[pyfunction]
+fn synth<'py>(py: Python<'py>, flags: Vec<String>) -> PyResult<SynthPair<'py>> {
     let args: SynthArgs = flags::parse("tecpiv.synth", &flags)?;
     if args.frames != 2 {
         return Err(PyValueError::new_err(

@@ -226,3 +226,48 @@ def test_derivatives_of_a_solid_rotation():
     np.testing.assert_array_equal(direct.omega.values, d.omega.values)
     with pytest.raises(ValueError, match="scale"):
         tecpiv.derivatives(ds, scale=-1)
+
+
+def test_openpiv_shim_keeps_openpivs_shape_and_signs():
+    # 250×190 px: OpenPIV's get_field_shape gives (190 - 32) // 20 + 1 rows and
+    # (250 - 32) // 20 + 1 columns for 32-px windows overlapping by 12.
+    a, b, _ = tecpiv.synth(flow="uniform", u=U, v=V, size=(250, 190), seed=8)
+    u, v, s2n = tecpiv.extended_search_area_piv(a, b, window_size=32, overlap=12, dt=2.0,
+                                                sig2noise_method="peak2peak")
+    assert u.shape == v.shape == s2n.shape == (8, 11)
+    # Pixels per dt, v positive downwards as OpenPIV returns it.
+    np.testing.assert_allclose(np.median(u), U / 2, atol=0.05)
+    np.testing.assert_allclose(np.median(v), V / 2, atol=0.05)
+    assert np.median(s2n) > 1.5
+    # A larger search area: windows centred in 48-px areas, 48 - 16 px apart.
+    big_u, big_v = 7.6, -5.3
+    a, b, _ = tecpiv.synth(flow="uniform", u=big_u, v=big_v, size=(256, 256), seed=9)
+    u, v, _ = tecpiv.extended_search_area_piv(a, b, window_size=32, overlap=16,
+                                              search_area_size=48)
+    assert u.shape == ((256 - 48) // 32 + 1,) * 2
+    np.testing.assert_allclose(np.median(u), big_u, atol=0.1)
+    np.testing.assert_allclose(np.median(v), big_v, atol=0.1)
+    with pytest.raises(ValueError, match="subpixel_method 'centroid'"):
+        tecpiv.extended_search_area_piv(a, b, 32, 16, subpixel_method="centroid")
+    with pytest.raises(ValueError, match="Overlap has to be smaller"):
+        tecpiv.extended_search_area_piv(a, b, 32, 32)
+
+
+def test_run_a_project_and_open_its_series(tmp_path):
+    cli("synth", "--flow", "uniform", f"--u={U}", f"--v={V}", "--size", "192x160",
+        "--frames", 3, "--seed", 6, "-o", tmp_path / "frames")
+    project = tmp_path / "tecpiv.toml"
+    cli("init", project)
+    series = tecpiv.run(project, backend="cpu", threads=2)
+    assert series == str(tmp_path / "results" / "series.nc")
+    ds = tecpiv.open_series(series)
+    with xr.open_dataset(series, engine="scipy") as expected:
+        xr.testing.assert_identical(ds, expected.load())
+    assert ds.u.dims == ("t", "y", "x") and ds.sizes["t"] == 2
+    ok = ds.chc.values == 1
+    np.testing.assert_allclose(np.median(ds.u.values[ok]), U, atol=0.05)
+    np.testing.assert_allclose(np.median(ds.v.values[ok]), V, atol=0.05)
+    with pytest.raises(ValueError, match="3/2"):
+        tecpiv.run(project, shard=(3, 2))
+    with pytest.raises(OSError, match="nothing.toml"):
+        tecpiv.run(tmp_path / "nothing.toml")
