@@ -34,6 +34,7 @@ __all__ = [
     "open_series",
     "run",
     "derivatives",
+    "to_pivpy",
     "extended_search_area_piv",
 ]
 
@@ -279,3 +280,14 @@ def derivatives(
     known = {"x", "y", "u", "v", "chc", "status", "interpolated", "snr", "peak_ratio"}
     added = [name for name in out.data_vars if name not in known]
     return ds.assign({name: out[name] for name in added})
+
+
+def to_pivpy(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with pivpy's dimension order (y, x, t), a one-step ``t`` added to a single field.
+
+    pivpy's ``ds.piv.vorticity()``, ``strain()``, ``divergence()`` and ``quiver()`` work on a
+    field as tecpiv returns it; its averages and filters want a ``t`` dimension last.
+    """
+    if "t" not in ds.dims:
+        ds = ds.expand_dims(t=[0.0])
+    return ds.transpose("y", "x", "t", ...)

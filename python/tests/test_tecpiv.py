@@ -271,3 +271,12 @@ def test_run_a_project_and_open_its_series(tmp_path):
         tecpiv.run(project, shard=(3, 2))
     with pytest.raises(OSError, match="nothing.toml"):
         tecpiv.run(tmp_path / "nothing.toml")
+
+
+def test_to_pivpy_orders_the_dimensions_as_pivpy(pair_arrays):
+    a, b, _ = pair_arrays
+    ds = tecpiv.piv(a, b, window=32, step=16, backend="cpu")
+    p = tecpiv.to_pivpy(ds)
+    assert p.u.dims == ("y", "x", "t") and p.sizes["t"] == 1
+    np.testing.assert_array_equal(p.u.values[:, :, 0], ds.u.values)
+    assert tecpiv.to_pivpy(p).u.dims == ("y", "x", "t")
