@@ -8,6 +8,7 @@ mod cdf;
 mod errors;
 mod flags;
 mod frames;
+mod runtimes;
 
 use errors::to_py;
 use frames::Frame;
@@ -15,7 +16,6 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
-use tecpiv::cli::backend::runtime;
 use tecpiv::cli::piv::{process_pair, PivArgs};
 use tecpiv::cli::post::PostArgs;
 use tecpiv::cli::run::RunArgs;
@@ -61,7 +61,7 @@ fn piv<'py>(
     let field = py
         .allow_threads(|| {
             let pipeline = Pipeline::new(args.pair_settings()?)?;
-            let rt = runtime(&args.backend, args.threads)?;
+            let rt = runtimes::cached(&args.backend, args.threads)?;
             let (ia, ib) = rt
                 .threads()
                 .install(|| frames::pair(&a, &b, args.enhance.grey_from))?;
