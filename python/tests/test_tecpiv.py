@@ -1,7 +1,8 @@
 """The Python package against the command line and against exact synthetic fields.
 
 The command line binary is `target/release/tecpiv` of this clone (built by `cargo test
---release`) or `$TECPIV_BIN`. Reading its NetCDF files with xarray needs scipy.
+--release`) or `$TECPIV_BIN`. Reading its NetCDF files with xarray needs scipy; one test
+uses pivpy's accessor on a Dataset.
 """
 
 import os
@@ -280,3 +281,18 @@ def test_to_pivpy_orders_the_dimensions_as_pivpy(pair_arrays):
     assert p.u.dims == ("y", "x", "t") and p.sizes["t"] == 1
     np.testing.assert_array_equal(p.u.values[:, :, 0], ds.u.values)
     assert tecpiv.to_pivpy(p).u.dims == ("y", "x", "t")
+
+
+def test_pivpy_reads_the_dataset():
+    # pivpy's accessor registers on import; its vorticity dv/dx − du/dy of a solid rotation by
+    # `angle` (y down on screen) is −2 sin(angle) everywhere.
+    from pivpy import pivpy  # noqa: F401
+
+    degrees = 1.3
+    a, b, _ = tecpiv.synth(flow="rotation", angle=degrees, size=(384, 384), seed=4)
+    ds = tecpiv.piv(a, b, window=32, step=16, backend="cpu")
+    w = ds.piv.vorticity().w.isel(x=slice(2, -2), y=slice(2, -2))
+    np.testing.assert_allclose(float(w.median()), -2 * np.sin(np.deg2rad(degrees)), rtol=0.02)
+    # Its averages want (y, x, t): to_pivpy gives that order.
+    mean = tecpiv.to_pivpy(ds).piv.average
+    np.testing.assert_allclose(mean.u.values, ds.u.values)
