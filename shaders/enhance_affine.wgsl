@@ -16,20 +16,9 @@ struct AffineParams {
 
 const MODE_INVERT: u32 = 0u;
 
-fn value(k: u32) -> f32 {
-    if ((k & 0x80000000u) != 0u) {
-        return bitcast<f32>(k & 0x7fffffffu);
-    }
-    return bitcast<f32>(~k);
-}
-
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let i = (wid.x + wid.y * nwg.x) * 256u + t;
+fn main(inv: Invocation) {
+    let i = pixel_of(inv);
     if (i >= params.len) {
         return;
     }

@@ -31,12 +31,8 @@ const AXIS_COLUMNS_HIGHPASS: u32 = 2u;
 @group(0) @binding(4) var<storage, read_write> dst: array<f32>;
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let i = (wid.x + wid.y * nwg.x) * 256u + t;
+fn main(inv: Invocation) {
+    let i = pixel_of(inv);
     let w = params.width;
     if (i >= params.out_rows * w) {
         return;

@@ -86,12 +86,8 @@ fn clip_tile(tile: u32) {
 }
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let i = (wid.x + wid.y * nwg.x) * 256u + t;
+fn main(inv: Invocation) {
+    let i = pixel_of(inv);
     if (i >= params.len) {
         return;
     }

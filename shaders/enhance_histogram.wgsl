@@ -21,21 +21,9 @@ struct HistogramParams {
 const MODE_COARSE: u32 = 0u;
 const HALF_BINS: u32 = 65536u;
 
-fn key(v: f32) -> u32 {
-    let b = bitcast<u32>(v);
-    if ((b & 0x80000000u) != 0u) {
-        return ~b;
-    }
-    return b | 0x80000000u;
-}
-
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let i = (wid.x + wid.y * nwg.x) * 256u + t;
+fn main(inv: Invocation) {
+    let i = pixel_of(inv);
     if (i >= params.len) {
         return;
     }

@@ -14,30 +14,14 @@ struct MinMaxParams {
 @group(0) @binding(1) var<storage, read> data: array<f32>;
 @group(0) @binding(2) var<storage, read_write> range: array<atomic<u32>, 2>;
 
-const THREADS: u32 = 256u;
 const PER_THREAD: u32 = 16u;
 var<workgroup> lo_keys: array<u32, 256>;
 var<workgroup> hi_keys: array<u32, 256>;
 
-fn key(v: f32) -> u32 {
-    let b = bitcast<u32>(v);
-    if ((b & 0x80000000u) != 0u) {
-        return ~b;
-    }
-    return b | 0x80000000u;
-}
-
-fn is_nan(v: f32) -> bool {
-    return (bitcast<u32>(v) & 0x7fffffffu) > 0x7f800000u;
-}
-
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let group = wid.x + wid.y * nwg.x;
+fn main(inv: Invocation) {
+    let group = group_of(inv);
+    let t = inv.t;
     let start = group * THREADS * PER_THREAD;
     var lo = 0xffffffffu;
     var hi = 0u;

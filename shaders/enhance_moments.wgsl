@@ -14,21 +14,13 @@ struct MomentsParams {
 @group(0) @binding(1) var<storage, read> data: array<f32>;
 @group(0) @binding(2) var<storage, read_write> partials: array<vec4<f32>>;
 
-const THREADS: u32 = 256u;
 const PER_THREAD: u32 = 16u;
 var<workgroup> sums: array<vec4<f32>, 256>;
 
-fn is_finite(v: f32) -> bool {
-    return (bitcast<u32>(v) & 0x7f800000u) != 0x7f800000u;
-}
-
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let group = wid.x + wid.y * nwg.x;
+fn main(inv: Invocation) {
+    let group = group_of(inv);
+    let t = inv.t;
     let start = group * THREADS * PER_THREAD;
     var acc = vec4<f32>(0.0);
     for (var j = 0u; j < PER_THREAD; j++) {

@@ -26,12 +26,8 @@ struct WienerParams {
 const MODE_VARIANCE: u32 = 0u;
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let i = (wid.x + wid.y * nwg.x) * 256u + t;
+fn main(inv: Invocation) {
+    let i = pixel_of(inv);
     let w = i32(params.width);
     if (i >= params.out_rows * params.width) {
         return;

@@ -15,6 +15,7 @@ use super::kernels::{Kernel, Pipeline};
 use crate::enhance::EnhanceSettings;
 use crate::error::{Error, Result};
 use crate::image::Image;
+use crate::kernels_cpu::enhance_minmax::THREADS;
 use bytemuck::Pod;
 use std::sync::Arc;
 
@@ -148,9 +149,9 @@ impl<'a> Batch<'a> {
     }
 }
 
-/// Workgroups of 256 invocations covering `len` values.
+/// Workgroups of [`THREADS`] invocations covering `len` values.
 pub(super) fn groups(len: usize) -> usize {
-    len.div_ceil(256)
+    len.div_ceil(THREADS)
 }
 
 impl<'a> Frame<'a> {

@@ -14,8 +14,12 @@ pub struct MinMaxParams {
     pub _pad: [u32; 3],
 }
 
-/// Values one workgroup reduces (256 invocations × 16).
-pub const GROUP_VALUES: usize = 256 * 16;
+/// Invocations of every enhancement workgroup (`THREADS` of shaders/prelude/enhance.wgsl,
+/// whose key and value are the functions below).
+pub const THREADS: usize = 256;
+
+/// Values one workgroup reduces (`THREADS` invocations × 16).
+pub const GROUP_VALUES: usize = THREADS * 16;
 
 /// The range before any value was seen.
 pub const EMPTY: [u32; 2] = [u32::MAX, 0];

@@ -7,8 +7,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// Values one workgroup reduces (256 invocations × 16).
-pub const GROUP_VALUES: usize = 256 * 16;
+/// Values one workgroup reduces (`THREADS` invocations × 16).
+pub const GROUP_VALUES: usize = super::enhance_minmax::THREADS * 16;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]

@@ -314,19 +314,22 @@ fn shader_constants_equal_their_twins() {
         ),
     ]);
     // The constants of each prelude, in every kernel that opts into it.
-    let prelude: BTreeMap<&str, Vec<(&str, f64)>> = BTreeMap::from([(
-        "correlation",
-        vec![
-            ("STATUS_VALID", peak_fit::STATUS_VALID as f64),
-            (
-                "STATUS_NO_CORRELATION",
-                peak_fit::STATUS_NO_CORRELATION as f64,
-            ),
-        ],
-    )]);
+    let prelude: BTreeMap<&str, Vec<(&str, f64)>> = BTreeMap::from([
+        (
+            "correlation",
+            vec![
+                ("STATUS_VALID", peak_fit::STATUS_VALID as f64),
+                (
+                    "STATUS_NO_CORRELATION",
+                    peak_fit::STATUS_NO_CORRELATION as f64,
+                ),
+            ],
+        ),
+        ("enhance", vec![("THREADS", enhance_minmax::THREADS as f64)]),
+    ]);
     let own: BTreeMap<&str, Vec<&str>> = BTreeMap::from([
-        ("enhance_minmax", vec!["THREADS", "PER_THREAD"]),
-        ("enhance_moments", vec!["THREADS", "PER_THREAD"]),
+        ("enhance_minmax", vec!["PER_THREAD"]),
+        ("enhance_moments", vec!["PER_THREAD"]),
         ("extract_windows", vec!["THREADS"]),
         ("peak_fit", vec!["THREADS"]),
     ]);
