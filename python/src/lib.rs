@@ -206,6 +206,7 @@ fn derivatives<'py>(
 #[pymodule]
 fn _tecpiv(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", tecpiv::VERSION)?;
+    m.add("GRID_ATTRS", tecpiv::output::GRID_ATTRS.to_vec())?;
     m.add_function(wrap_pyfunction!(piv, m)?)?;
     m.add_function(wrap_pyfunction!(synth, m)?)?;
     m.add_function(wrap_pyfunction!(open, m)?)?;

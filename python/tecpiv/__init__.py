@@ -216,17 +216,8 @@ def run(
 
 
 #: Global attributes of a tecpiv field that hold its grid, in the order the compiled module
-#: takes them (after nx, ny).
-_GRID_ATTRS = (
-    "grid_window_x",
-    "grid_window_y",
-    "grid_step_x",
-    "grid_step_y",
-    "grid_origin_x",
-    "grid_origin_y",
-    "image_width",
-    "image_height",
-)
+#: takes them (after nx, ny): the NetCDF writer's own list.
+_GRID_ATTRS = tuple(_tecpiv.GRID_ATTRS)
 
 
 def derivatives(

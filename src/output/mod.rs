@@ -24,7 +24,7 @@ mod tecplot;
 mod vtk;
 
 pub use self::csv::sidecar_path;
-pub use self::netcdf::{read_series, write_series, write_series_with, Series};
+pub use self::netcdf::{read_series, write_series, write_series_with, Series, GRID_ATTRS};
 pub use grid_infer::infer_grid;
 pub use target::check_target;
 

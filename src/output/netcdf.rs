@@ -27,8 +27,8 @@ pub use read::{read, read_series};
 /// Schema tag pivpy looks for.
 const PIVPY_SCHEMA_VERSION: &str = "1";
 
-/// Global attributes holding the grid, in [`Grid`](crate::grid::Grid) field order.
-const GRID_ATTRS: [&str; 8] = [
+/// Global attributes holding the grid, in [`Grid`](crate::grid::Grid) field order (after nx, ny).
+pub const GRID_ATTRS: [&str; 8] = [
     "grid_window_x",
     "grid_window_y",
     "grid_step_x",
