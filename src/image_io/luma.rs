@@ -78,15 +78,45 @@ pub fn luminance(r: f32, g: f32, b: f32) -> f32 {
 /// Grey plane from interleaved samples, `channels` per pixel. With `rgb` the first three are
 /// R, G, B and give grey by `grey`; otherwise the first sample is the grey value. Further
 /// channels (alpha, extra samples) are ignored.
-pub fn interleaved_to_grey(samples: &[f32], channels: usize, rgb: bool, grey: Grey) -> Vec<f32> {
-    if channels == 1 {
-        samples.to_vec()
-    } else if rgb {
-        samples
-            .chunks_exact(channels)
-            .map(|p| grey.of(p[0], p[1], p[2]))
-            .collect()
-    } else {
-        samples.chunks_exact(channels).map(|p| p[0]).collect()
-    }
+pub fn interleaved_to_grey<T>(samples: &[T], channels: usize, rgb: bool, grey: Grey) -> Vec<f32>
+where
+    T: Copy + Into<f32> + Sync,
+{
+    let mut out = vec![0.0f32; samples.len() / channels.max(1)];
+    interleaved_into_grey(samples, channels, rgb, grey, &mut out);
+    out
+}
+
+/// [`interleaved_to_grey`] into `out` (one value per pixel; samples beyond them are ignored).
+/// Samples are taken in their decoded type (8- or 16-bit integers, floats) and converted pixel
+/// by pixel, in parallel over runs of pixels, so that no full-size `f32` copy of the colour
+/// samples is ever made.
+pub fn interleaved_into_grey<T>(
+    samples: &[T],
+    channels: usize,
+    rgb: bool,
+    grey: Grey,
+    out: &mut [f32],
+) where
+    T: Copy + Into<f32> + Sync,
+{
+    use rayon::prelude::*;
+    /// Pixels per parallel task: large enough to amortise the task, small enough to balance.
+    const CHUNK: usize = 1 << 16;
+    out.par_chunks_mut(CHUNK)
+        .zip(samples.par_chunks(CHUNK * channels))
+        .for_each(|(dst, src)| {
+            let pixels = src.chunks_exact(channels);
+            if channels == 1 {
+                dst.iter_mut().zip(src).for_each(|(d, &s)| *d = s.into());
+            } else if rgb {
+                dst.iter_mut()
+                    .zip(pixels)
+                    .for_each(|(d, p)| *d = grey.of(p[0].into(), p[1].into(), p[2].into()));
+            } else {
+                dst.iter_mut()
+                    .zip(pixels)
+                    .for_each(|(d, p)| *d = p[0].into());
+            }
+        });
 }

@@ -67,31 +67,20 @@ pub(crate) fn decode(path: &Path, bytes: &[u8], format: Format, mode: Grey) -> R
     Image::from_vec(w, h, data)
 }
 
-/// The decoded pixels as grey, native scale.
+/// The decoded pixels as grey, native scale, converted from the decoder's own buffer.
 fn grey(img: DynamicImage, mode: Grey) -> Option<Vec<f32>> {
-    let to_f32 = |v: &[u8]| v.iter().map(|&x| f32::from(x)).collect::<Vec<_>>();
-    let to_f32_16 = |v: &[u16]| v.iter().map(|&x| f32::from(x)).collect::<Vec<_>>();
+    use luma::interleaved_to_grey as to_grey;
     Some(match img {
-        DynamicImage::ImageLuma8(b) => to_f32(b.as_raw()),
-        DynamicImage::ImageLumaA8(b) => {
-            luma::interleaved_to_grey(&to_f32(b.as_raw()), 2, false, mode)
-        }
-        DynamicImage::ImageRgb8(b) => luma::interleaved_to_grey(&to_f32(b.as_raw()), 3, true, mode),
-        DynamicImage::ImageRgba8(b) => {
-            luma::interleaved_to_grey(&to_f32(b.as_raw()), 4, true, mode)
-        }
-        DynamicImage::ImageLuma16(b) => to_f32_16(b.as_raw()),
-        DynamicImage::ImageLumaA16(b) => {
-            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 2, false, mode)
-        }
-        DynamicImage::ImageRgb16(b) => {
-            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 3, true, mode)
-        }
-        DynamicImage::ImageRgba16(b) => {
-            luma::interleaved_to_grey(&to_f32_16(b.as_raw()), 4, true, mode)
-        }
-        DynamicImage::ImageRgb32F(b) => luma::interleaved_to_grey(b.as_raw(), 3, true, mode),
-        DynamicImage::ImageRgba32F(b) => luma::interleaved_to_grey(b.as_raw(), 4, true, mode),
+        DynamicImage::ImageLuma8(b) => to_grey(b.as_raw(), 1, false, mode),
+        DynamicImage::ImageLumaA8(b) => to_grey(b.as_raw(), 2, false, mode),
+        DynamicImage::ImageRgb8(b) => to_grey(b.as_raw(), 3, true, mode),
+        DynamicImage::ImageRgba8(b) => to_grey(b.as_raw(), 4, true, mode),
+        DynamicImage::ImageLuma16(b) => to_grey(b.as_raw(), 1, false, mode),
+        DynamicImage::ImageLumaA16(b) => to_grey(b.as_raw(), 2, false, mode),
+        DynamicImage::ImageRgb16(b) => to_grey(b.as_raw(), 3, true, mode),
+        DynamicImage::ImageRgba16(b) => to_grey(b.as_raw(), 4, true, mode),
+        DynamicImage::ImageRgb32F(b) => to_grey(b.as_raw(), 3, true, mode),
+        DynamicImage::ImageRgba32F(b) => to_grey(b.as_raw(), 4, true, mode),
         _ => return None,
     })
 }

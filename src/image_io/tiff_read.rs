@@ -1,10 +1,16 @@
 //! TIFF to grey plane with the `tiff` crate: 8/16/32-bit integer and 16/32/64-bit float samples,
 //! grey, grey + alpha, RGB, RGBA (chunky or planar), strips or tiles, any compression the crate
 //! decodes (none, LZW, Deflate, PackBits, JPEG, CCITT).
+//!
+//! Chunky strip images (nearly every camera and export TIFF) are decoded strip by strip in
+//! parallel, each strip straight into its rows of the grey plane: the only full-size buffer is
+//! the grey plane itself (plus one strip per thread). Tiled and planar files go through the
+//! crate's whole-image decode.
 
-use super::luma;
+use super::luma::{self, interleaved_into_grey};
 use crate::error::{Error, Result};
 use crate::image::Image;
+use rayon::prelude::*;
 use std::io::Cursor;
 use std::path::Path;
 use tiff::decoder::{Decoder, DecodingResult, Limits};
@@ -104,15 +110,14 @@ pub(crate) fn decode(path: &Path, bytes: &[u8], grey: luma::Grey) -> Result<Imag
         .find_tag_unsigned::<u16>(Tag::PlanarConfiguration)
         .map_err(err)?
         == Some(2);
+    if !planar && dec.get_chunk_type() == tiff::decoder::ChunkType::Strip {
+        let data = decode_strips(path, bytes, (w, h), channels, rgb, grey)?;
+        check_single_page(path, &mut dec)?;
+        return Image::from_vec(w, h, data);
+    }
     let mut buf = DecodingResult::U8(Vec::new());
     dec.read_image_to_buffer(&mut buf).map_err(err)?;
-    let pages = 1 + full_size_pages_after(&mut dec);
-    if pages > 1 {
-        return Err(unsupported(format!(
-            "TIFF with {pages} pages: tecpiv reads one frame per file (split the pages, e.g. \
-             with tiffsplit)"
-        )));
-    }
+    check_single_page(path, &mut dec)?;
     let samples = samples_f32(buf);
     let n = w * h;
     if samples.len() < n * channels {
@@ -142,4 +147,100 @@ pub(crate) fn decode(path: &Path, bytes: &[u8], grey: luma::Grey) -> Result<Imag
         luma::interleaved_to_grey(&samples[..n * channels], channels, rgb, grey)
     };
     Image::from_vec(w, h, data)
+}
+
+/// An error when the file holds further full-size pages after the current one.
+fn check_single_page(path: &Path, dec: &mut Decoder<Cursor<&[u8]>>) -> Result<()> {
+    let pages = 1 + full_size_pages_after(dec);
+    if pages > 1 {
+        return Err(Error::Unsupported {
+            path: path.into(),
+            reason: format!(
+                "TIFF with {pages} pages: tecpiv reads one frame per file (split the pages, e.g. \
+                 with tiffsplit)"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The grey plane of a chunky strip image, its strips decoded in parallel (one decoder per
+/// task over the same bytes) and converted straight into their rows.
+fn decode_strips(
+    path: &Path,
+    bytes: &[u8],
+    (w, h): (usize, usize),
+    channels: usize,
+    rgb: bool,
+    grey: luma::Grey,
+) -> Result<Vec<f32>> {
+    let dec = open(path, bytes)?;
+    let rows_per_strip = (dec.chunk_dimensions().1 as usize).clamp(1, h.max(1));
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(rows_per_strip * w)
+        .enumerate()
+        .map_init(
+            || open(path, bytes).ok(),
+            |dec, (strip, dst)| {
+                let dec = dec.as_mut().ok_or_else(|| {
+                    Error::bad_image(path, "corrupt TIFF: its header could not be read again")
+                })?;
+                let chunk = dec
+                    .read_chunk(strip as u32)
+                    .map_err(|e| tiff_error(path, e))?;
+                let pixels = dst.len();
+                let found = chunk_len(&chunk);
+                if found < pixels * channels {
+                    return Err(Error::bad_image(
+                        path,
+                        format!(
+                            "TIFF strip {strip} decoded to {found} samples, expected {} for \
+                             {w}×{}×{channels}",
+                            pixels * channels,
+                            pixels / w.max(1)
+                        ),
+                    ));
+                }
+                chunk_into_grey(chunk, channels, rgb, grey, dst);
+                Ok(())
+            },
+        )
+        .collect::<Result<()>>()?;
+    Ok(out)
+}
+
+fn chunk_len(buf: &DecodingResult) -> usize {
+    match buf {
+        DecodingResult::U8(v) => v.len(),
+        DecodingResult::U16(v) => v.len(),
+        DecodingResult::U32(v) => v.len(),
+        DecodingResult::U64(v) => v.len(),
+        DecodingResult::F16(v) => v.len(),
+        DecodingResult::F32(v) => v.len(),
+        DecodingResult::F64(v) => v.len(),
+        DecodingResult::I8(v) => v.len(),
+        DecodingResult::I16(v) => v.len(),
+        DecodingResult::I32(v) => v.len(),
+        DecodingResult::I64(v) => v.len(),
+    }
+}
+
+/// One decoded strip into its grey rows, from the strip's own sample type where `f32` holds
+/// it exactly, else through an `f32` copy of the strip.
+fn chunk_into_grey(
+    buf: DecodingResult,
+    channels: usize,
+    rgb: bool,
+    grey: luma::Grey,
+    dst: &mut [f32],
+) {
+    match buf {
+        DecodingResult::U8(v) => interleaved_into_grey(&v, channels, rgb, grey, dst),
+        DecodingResult::U16(v) => interleaved_into_grey(&v, channels, rgb, grey, dst),
+        DecodingResult::I8(v) => interleaved_into_grey(&v, channels, rgb, grey, dst),
+        DecodingResult::I16(v) => interleaved_into_grey(&v, channels, rgb, grey, dst),
+        DecodingResult::F16(v) => interleaved_into_grey(&v, channels, rgb, grey, dst),
+        DecodingResult::F32(v) => interleaved_into_grey(&v, channels, rgb, grey, dst),
+        other => interleaved_into_grey(&samples_f32(other), channels, rgb, grey, dst),
+    }
 }
