@@ -15,6 +15,7 @@
 //! The caller guarantees that every shifted window lies inside the frame (see
 //! `correlate::offset`), so the kernel needs no bounds logic.
 
+use super::lane_sums::{Lanes, LANES};
 use super::Complex32;
 use bytemuck::{Pod, Zeroable};
 
@@ -107,15 +108,15 @@ pub fn extract_window(
     let row_start = |r: usize| (r0 + r - p.band_row0 as usize) * stride + c0;
     let shift = offset[1] as isize * stride as isize + offset[0] as isize;
     let row_start_b = |r: usize| (row_start(r) as isize + shift) as usize;
-    let (mut sum_a, mut sum_b) = (0.0f64, 0.0f64);
+    let (mut sum_a, mut sum_b) = (Lanes::default(), Lanes::default());
     for r in 0..wy {
         let (s, t) = (row_start(r), row_start_b(r));
-        sum_a += image_a[s..s + wx].iter().map(|&x| x as f64).sum::<f64>();
-        sum_b += image_b[t..t + wx].iter().map(|&x| x as f64).sum::<f64>();
+        sum_a.add(&image_a[s..s + wx]);
+        sum_b.add(&image_b[t..t + wx]);
     }
     let n = (wx * wy) as f64;
-    let (mean_a, mean_b) = ((sum_a / n) as f32, (sum_b / n) as f32);
-    let (mut ss_a, mut ss_b) = (0.0f64, 0.0f64);
+    let (mean_a, mean_b) = ((sum_a.total() / n) as f32, (sum_b.total() / n) as f32);
+    let (mut ss_a, mut ss_b) = (Lanes::default(), Lanes::default());
     let (px, py) = p.plane();
     let zero = Complex32::new(0.0, 0.0);
     for r in 0..py {
@@ -127,22 +128,28 @@ pub fn extract_window(
         row[wx..].fill(zero);
         let (s, t) = (row_start(r), row_start_b(r));
         let dst = &mut row[..wx];
-        for ((d, &a), &b) in dst
-            .iter_mut()
-            .zip(&image_a[s..s + wx])
-            .zip(&image_b[t..t + wx])
+        let mut sq = [[0.0f32; LANES]; 2];
+        for ((d, a), b) in dst
+            .chunks_mut(LANES)
+            .zip(image_a[s..s + wx].chunks(LANES))
+            .zip(image_b[t..t + wx].chunks(LANES))
         {
-            let (da, db) = (a - mean_a, b - mean_b);
-            ss_a += (da * da) as f64;
-            ss_b += (db * db) as f64;
-            *d = Complex32::new(da, db);
+            for (j, ((d, &a), &b)) in d.iter_mut().zip(a).zip(b).enumerate() {
+                let (da, db) = (a - mean_a, b - mean_b);
+                sq[0][j] = da * da;
+                sq[1][j] = db * db;
+                *d = Complex32::new(da, db);
+            }
+            let m = d.len();
+            ss_a.add(&sq[0][..m]);
+            ss_b.add(&sq[1][..m]);
         }
     }
     WindowStats {
         mean_a,
         mean_b,
-        var_a: (ss_a / n) as f32,
-        var_b: (ss_b / n) as f32,
+        var_a: (ss_a.total() / n) as f32,
+        var_b: (ss_b.total() / n) as f32,
     }
 }
 

@@ -16,6 +16,7 @@ pub mod enhance_pointwise;
 pub mod enhance_wiener;
 pub mod extract_windows;
 pub mod fft;
+pub mod lane_sums;
 pub mod peak_fit;
 
 pub use num_complex::Complex32;

@@ -12,6 +12,7 @@
 //! (storage, one [`PeakResult`] per window).
 
 use super::extract_windows::WindowStats;
+use super::lane_sums::Lanes;
 use super::Complex32;
 use bytemuck::{Pod, Zeroable};
 
@@ -131,19 +132,19 @@ pub fn fit_window(
 
     // Highest value (first index on ties), plane mean and variance.
     let (mut best, mut best_i) = (f32::NEG_INFINITY, 0usize);
-    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    let (mut sum, mut sum2) = (Lanes::default(), Lanes::default());
     for i in 0..nx * ny {
         let c = value(i);
-        sum += c as f64;
-        sum2 += (c as f64) * (c as f64);
+        sum.add_at(i, c as f64);
+        sum2.add_at(i, (c as f64) * (c as f64));
         if c > best && searched(i % nx, i / nx) {
             best = c;
             best_i = i;
         }
     }
     let n = (nx * ny) as f64;
-    let mean = sum / n;
-    let std = (sum2 / n - mean * mean).max(0.0).sqrt();
+    let mean = sum.total() / n;
+    let std = (sum2.total() / n - mean * mean).max(0.0).sqrt();
     if best <= 0.0 || !best.is_finite() || std <= 0.0 {
         return PeakResult::no_correlation();
     }
