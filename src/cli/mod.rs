@@ -4,6 +4,7 @@
 //! error.
 
 pub mod backend;
+pub mod bench_case;
 pub mod calibrate;
 mod demo;
 pub mod import;
@@ -57,6 +58,8 @@ pub enum Command {
     Cumulate(run::CumulateArgs),
     /// Write a frame after the pre-processing chain: what the correlation sees.
     Pre(Box<pre::PreArgs>),
+    /// Time one pair's correlation on one engine (a JSON line), or list the GPU adapters.
+    BenchCase(Box<bench_case::BenchCaseArgs>),
 }
 
 /// Exit code for success.
@@ -127,6 +130,7 @@ where
         Command::Init(args) => init::run(args),
         Command::Cumulate(args) => run::run_cumulate(args),
         Command::Pre(args) => pre::run(args),
+        Command::BenchCase(args) => bench_case::run(args),
     })
 }
 
