@@ -75,9 +75,11 @@ impl Engine for CpuEngine {
     }
 }
 
-/// Per-thread buffers for one pair of windows.
+/// Per-thread buffers for one pair of windows. Square planes are transformed in place in
+/// `spectra` and `packed` (384 KiB per thread at 128 px, inside a 512 KiB L2); other planes
+/// go through `z` and `plane` as well.
 struct Scratch {
-    z: [Vec<Complex32>; 2],
+    z: Vec<Complex32>,
     spectra: Vec<Complex32>,
     packed: Vec<Complex32>,
     plane: Vec<Complex32>,
@@ -88,12 +90,44 @@ impl Scratch {
     fn new(plan: &Fft2dPlan) -> Self {
         let n = plan.nx * plan.ny;
         let zero = Complex32::new(0.0, 0.0);
+        let extra = if plan.is_square() { 0 } else { n };
         Scratch {
-            z: [vec![zero; n], vec![zero; n]],
+            z: vec![zero; extra],
             spectra: vec![zero; 2 * n],
             packed: vec![zero; n],
-            plane: vec![zero; n],
+            plane: vec![zero; extra],
             fft: vec![zero; plan.scratch_len()],
+        }
+    }
+
+    /// Window `j`'s spectrum (transposed) from its extracted plane, written by `extract`.
+    fn forward(
+        &mut self,
+        plan: &Fft2dPlan,
+        j: usize,
+        extract: impl FnOnce(&mut [Complex32]) -> extract_windows::WindowStats,
+    ) -> extract_windows::WindowStats {
+        let n = plan.nx * plan.ny;
+        let spectrum = &mut self.spectra[j * n..(j + 1) * n];
+        if plan.is_square() {
+            let stats = extract(spectrum);
+            plan.forward_in_place(spectrum, &mut self.fft);
+            stats
+        } else {
+            let stats = extract(&mut self.z);
+            plan.forward_transposed(&mut self.z, spectrum, &mut self.fft);
+            stats
+        }
+    }
+
+    /// The correlation plane (row-major) from the packed cross spectrum.
+    fn inverse(&mut self, plan: &Fft2dPlan) -> &[Complex32] {
+        if plan.is_square() {
+            plan.inverse_in_place(&mut self.packed, &mut self.fft);
+            &self.packed
+        } else {
+            plan.inverse_from_transposed(&mut self.packed, &mut self.plane, &mut self.fft);
+            &self.plane
         }
     }
 }
@@ -141,8 +175,9 @@ fn correlate_pair(
     let mut stats = [extract_windows::WindowStats::default(); 2];
     for (j, st) in stats.iter_mut().enumerate().take(count) {
         let offset = extract_windows::offset_of(ep, offsets, first + j);
-        *st = extract_windows::extract_window(ep, image_a, image_b, first + j, offset, &mut s.z[j]);
-        plan.forward_transposed(&mut s.z[j], &mut s.spectra[j * n..(j + 1) * n], &mut s.fft);
+        *st = s.forward(plan, j, |out| {
+            extract_windows::extract_window(ep, image_a, image_b, first + j, offset, out)
+        });
     }
     // Transposed spectra: the cross spectrum sees an nx × ny plane with the axes swapped.
     let sp = SpectrumParams {
@@ -153,10 +188,10 @@ fn correlate_pair(
     };
     let (s0, s1) = s.spectra.split_at(n);
     cross_spectrum::pack_pair(&sp, s0, (count == 2).then_some(&s1[..n]), &mut s.packed);
-    plan.inverse_from_transposed(&mut s.packed, &mut s.plane, &mut s.fft);
+    let plane = s.inverse(plan);
     let mut out = [PeakResult::default(); 2];
     for j in 0..count {
-        out[j] = peak_fit::fit_window(pp, &s.plane, &stats[j], j);
+        out[j] = peak_fit::fit_window(pp, plane, &stats[j], j);
     }
     out
 }
@@ -190,8 +225,9 @@ fn plane_of(a: &[f32], b: &[f32], (nx, ny): (usize, usize), (px, py): (usize, us
         ..ExtractParams::default()
     };
     let n = px * py;
-    extract_windows::extract_window(&ep, a, b, 0, [0, 0], &mut s.z[0]);
-    plan.forward_transposed(&mut s.z[0], &mut s.spectra[..n], &mut s.fft);
+    s.forward(&plan, 0, |out| {
+        extract_windows::extract_window(&ep, a, b, 0, [0, 0], out)
+    });
     let sp = SpectrumParams {
         nx: py as u32,
         ny: px as u32,
@@ -199,7 +235,6 @@ fn plane_of(a: &[f32], b: &[f32], (nx, ny): (usize, usize), (px, py): (usize, us
         _pad: 0,
     };
     cross_spectrum::pack_pair(&sp, &s.spectra[..n], None, &mut s.packed);
-    plan.inverse_from_transposed(&mut s.packed, &mut s.plane, &mut s.fft);
     let scale = 1.0 / n as f32;
-    s.plane.iter().map(|c| c.re * scale).collect()
+    s.inverse(&plan).iter().map(|c| c.re * scale).collect()
 }

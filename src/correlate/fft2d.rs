@@ -53,6 +53,30 @@ impl Fft2dPlan {
         self.fwd_y.process_with_scratch(out, scratch);
     }
 
+    /// Whether the plane is square, so that [`Self::forward_in_place`] and
+    /// [`Self::inverse_in_place`] apply.
+    pub fn is_square(&self) -> bool {
+        self.nx == self.ny
+    }
+
+    /// As [`Self::forward_transposed`] with the spectrum left in `data`, for square planes:
+    /// the same transforms in the same order (the same values), one plane instead of two, so
+    /// that a thread's planes stay in its L2 cache.
+    pub fn forward_in_place(&self, data: &mut [Complex32], scratch: &mut [Complex32]) {
+        assert!(self.is_square(), "in-place 2-D FFT of a non-square plane");
+        self.fwd_x.process_with_scratch(data, scratch);
+        transpose_square(data, self.nx);
+        self.fwd_y.process_with_scratch(data, scratch);
+    }
+
+    /// As [`Self::inverse_from_transposed`] with the signal left in `spec`, for square planes.
+    pub fn inverse_in_place(&self, spec: &mut [Complex32], scratch: &mut [Complex32]) {
+        assert!(self.is_square(), "in-place 2-D FFT of a non-square plane");
+        self.inv_y.process_with_scratch(spec, scratch);
+        transpose_square(spec, self.ny);
+        self.inv_x.process_with_scratch(spec, scratch);
+    }
+
     /// Transposed spectrum `spec` (nx × ny, clobbered) → signal in `out` (ny × nx, row-major).
     pub fn inverse_from_transposed(
         &self,
@@ -63,6 +87,21 @@ impl Fft2dPlan {
         self.inv_y.process_with_scratch(spec, scratch);
         transpose(spec, out, self.ny, self.nx);
         self.inv_x.process_with_scratch(out, scratch);
+    }
+}
+
+/// Square `n × n` matrix transposed in place, in blocks for the cache.
+pub fn transpose_square(m: &mut [Complex32], n: usize) {
+    const B: usize = 16;
+    for r0 in (0..n).step_by(B) {
+        for c0 in (r0..n).step_by(B) {
+            for r in r0..(r0 + B).min(n) {
+                let from = if c0 == r0 { r + 1 } else { c0 };
+                for c in from..(c0 + B).min(n) {
+                    m.swap(r * n + c, c * n + r);
+                }
+            }
+        }
     }
 }
 
@@ -77,5 +116,50 @@ pub fn transpose(src: &[Complex32], dst: &mut [Complex32], cols: usize, rows: us
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seeded(len: usize) -> Vec<Complex32> {
+        let mut s = 12345u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32 / (1u64 << 24) as f32) - 0.5
+        };
+        (0..len).map(|_| Complex32::new(next(), next())).collect()
+    }
+
+    #[test]
+    fn square_transpose_in_place_matches_the_copying_one() {
+        for n in [1usize, 15, 16, 37, 128] {
+            let m = seeded(n * n);
+            let mut copy = vec![Complex32::new(0.0, 0.0); n * n];
+            transpose(&m, &mut copy, n, n);
+            let mut inplace = m.clone();
+            transpose_square(&mut inplace, n);
+            assert_eq!(inplace, copy, "n = {n}");
+        }
+    }
+
+    #[test]
+    fn in_place_transforms_give_the_same_bits() {
+        let n = 64;
+        let plan = Fft2dPlan::new(n, n);
+        let mut scratch = vec![Complex32::new(0.0, 0.0); plan.scratch_len()];
+        let x = seeded(n * n);
+        let (mut a, mut b) = (x.clone(), x);
+        let mut spec = vec![Complex32::new(0.0, 0.0); n * n];
+        plan.forward_transposed(&mut a, &mut spec, &mut scratch);
+        plan.forward_in_place(&mut b, &mut scratch);
+        assert_eq!(spec, b);
+        let mut back = vec![Complex32::new(0.0, 0.0); n * n];
+        plan.inverse_from_transposed(&mut spec, &mut back, &mut scratch);
+        plan.inverse_in_place(&mut b, &mut scratch);
+        assert_eq!(back, b);
     }
 }
