@@ -157,17 +157,22 @@ pub fn fit_window(
     // Second peak: the highest 3×3 local maximum outside the exclusion square.
     let excl = p.exclusion as usize;
     let mut second = f32::NEG_INFINITY;
+    // Neighbours on a circular axis without a division per pixel.
+    let before = |i: usize, n: usize| if i == 0 { n - 1 } else { i - 1 };
+    let after = |i: usize, n: usize| if i + 1 == n { 0 } else { i + 1 };
     for y in 0..ny {
+        let row_excluded = circular_distance(y, py, ny) <= excl;
+        let rows = [before(y, ny), y, after(y, ny)];
         for x in 0..nx {
-            if circular_distance(x, px, nx) <= excl && circular_distance(y, py, ny) <= excl {
+            if row_excluded && circular_distance(x, px, nx) <= excl {
                 continue;
             }
             let c = at(x, y);
             if c <= second {
                 continue;
             }
-            let is_local_max = (0..3)
-                .all(|j| (0..3).all(|i| at((x + nx + i - 1) % nx, (y + ny + j - 1) % ny) <= c));
+            let cols = [before(x, nx), x, after(x, nx)];
+            let is_local_max = rows.iter().all(|&r| cols.iter().all(|&q| at(q, r) <= c));
             if is_local_max {
                 second = c;
             }
