@@ -74,7 +74,8 @@ case_args() {
 echo "# tecpiv: $("$bin" --version) ($bin)"
 echo "# host: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')"
 echo "# adapters:"
-adapters="$("$bin" bench-case --list-adapters)"
+# Mesa's software driver complains on stderr when XDG_RUNTIME_DIR is unset; nothing else is hidden.
+adapters="$("$bin" bench-case --list-adapters 2> >(grep -v XDG_RUNTIME_DIR >&2))"
 if [[ -n "$adapters" ]]; then
     echo "$adapters" | sed 's/^/#   /'
 else
