@@ -81,6 +81,14 @@ pub struct Provenance {
     pub settings: String,
 }
 
+/// The one spelling of pixels in every file tecpiv writes.
+pub const PIXEL_UNIT: &str = "px";
+
+/// Whether a file's unit means pixels: tecpiv's own, older files' "pix", or other tools'.
+pub fn is_pixel_unit(unit: &str) -> bool {
+    matches!(unit.trim(), "px" | "pix" | "pixel" | "pixels" | "")
+}
+
 /// What a field's positions and displacements are measured in.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub enum Space {
@@ -199,10 +207,10 @@ impl VectorField {
         }
     }
 
-    /// Unit of positions and displacements: "pix" in pixel space.
+    /// Unit of positions and displacements: [`PIXEL_UNIT`] in pixel space.
     pub fn length_unit(&self) -> &str {
         match &self.space {
-            Space::Pixels => "pix",
+            Space::Pixels => PIXEL_UNIT,
             Space::Physical(p) => &p.unit,
         }
     }

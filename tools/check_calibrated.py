@@ -54,7 +54,7 @@ def rectified(path):
 
 def source(path):
     ds = xr.open_dataset(path)
-    check("source: x, y stay camera pixels", ds.x.attrs.get("units") == "pix")
+    check("source: x, y stay camera pixels", ds.x.attrs.get("units") == "px")
     check("source: x_world, y_world are coordinates",
           "x_world" in ds.coords and "y_world" in ds.coords, list(ds.coords))
     for name in ["x_world", "y_world", "u", "v"]:

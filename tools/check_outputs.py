@@ -76,7 +76,7 @@ def check_xarray(d):
         check(f"xarray[{engine}] status", close(ds.status, status))
         check(f"xarray[{engine}] interpolated", close(ds.interpolated, interp))
         check(f"xarray[{engine}] omega", close(ds.omega, np.full((NY, NX), 2 * OMEGA)))
-        check(f"xarray[{engine}] units", ds.u.attrs.get("units") == "pix" and ds.x.attrs.get("units") == "pix"
+        check(f"xarray[{engine}] units", ds.u.attrs.get("units") == "px" and ds.x.attrs.get("units") == "px"
               and ds.omega.attrs.get("units") == "1/frame")
         fill = ds.u.encoding.get("_FillValue")
         check(f"xarray[{engine}] _FillValue NaN", fill is not None and np.isnan(fill), repr(fill))
@@ -138,7 +138,7 @@ def check_pivpy(d):
     check("pivpy read_piv(field.vec) (Tecplot) coords", close(ds.x, x) and close(ds.y, y))
     check("pivpy read_piv(field.vec) u, v, chc", close(ds.u.isel(t=0), u0) and close(ds.v.isel(t=0), v0)
           and close(ds.chc.isel(t=0), chc))
-    check("pivpy .vec units", ds.x.attrs.get("units") == "pix" and ds.u.attrs.get("units") == "pix",
+    check("pivpy .vec units", ds.x.attrs.get("units") == "px" and ds.u.attrs.get("units") == "px",
           f"{ds.x.attrs.get('units')} {ds.u.attrs.get('units')}")
 
     # pivpy 0.4 reads column 5 of OpenPIV's 6-column files as chc (1 = valid) and folds the

@@ -239,7 +239,7 @@ def derivatives(
             f"derivatives: u has dims {ds['u'].dims}; give one field (dims y, x), e.g. "
             "series.isel(t=k)"
         )
-    if ds["u"].attrs.get("units") != "pix":
+    if ds["u"].attrs.get("units") not in ("px", "pix"):
         raise ValueError(
             "derivatives: the field is calibrated (u in "
             f"{ds['u'].attrs.get('units')}); tecpiv takes derivatives of calibrated fields "

@@ -71,7 +71,7 @@ def test_dataset_equals_the_command_lines_netcdf(pair_files, tmp_path):
     expected = cli_field(tmp_path, a, b, CLI_FLAGS)
     got = tecpiv.piv(a, b, **KEYWORDS)
     xr.testing.assert_identical(got, expected)
-    assert got.u.dims == ("y", "x") and got.u.attrs["units"] == "pix"
+    assert got.u.dims == ("y", "x") and got.u.attrs["units"] == "px"
     assert got.attrs["engine"] == "cpu" and "window_x = 32" in got.attrs["settings"]
     assert {"u", "v", "chc", "status", "snr"} <= set(got.data_vars)
 

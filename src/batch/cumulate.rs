@@ -15,7 +15,7 @@ use crate::cumulative::{
 };
 use crate::error::{Error, Result};
 use crate::field::VectorField;
-use crate::output::{read_field, write_series_with};
+use crate::output::{read_field, write_series_of_pairs, PairRecord};
 use crate::project::{FollowRegion, Pair, Project};
 use crate::roi::apply_mask;
 use std::path::PathBuf;
@@ -87,10 +87,19 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         }
     }
     let pairs = steps;
-    let (times, units): (Vec<f64>, &str) = match project.dt {
-        Some(dt) => (pairs.iter().map(|p| p.b as f64 * dt).collect(), "s"),
-        None => (pairs.iter().map(|p| p.b as f64).collect(), "frame"),
+    let (scale, units) = match project.dt {
+        Some(dt) => (dt, "s"),
+        None => (1.0, "frame"),
     };
+    let times: Vec<f64> = pairs.iter().map(|p| p.b as f64 * scale).collect();
+    // Each step's frames and the time of its first, for figures to name the pair.
+    let records: Vec<PairRecord> = pairs
+        .iter()
+        .map(|p| PairRecord {
+            frames: [p.a, p.b].map(|i| project.frames[i].display().to_string()),
+            t_a: p.a as f64 * scale,
+        })
+        .collect();
     // Fields from frames correlated as taken go back to pixels through the map.
     let calibration = match &project.settings.calibration {
         Some(using) if !using.rectify => Some(crate::calibration::load(&using.file)?),
@@ -129,6 +138,7 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
                 .map(|d| d.scheme)
                 .unwrap_or_default(),
             calibration,
+            pairs: records,
             ..SeriesOptions::default()
         };
         Some(write_cumulative_series(
@@ -136,7 +146,7 @@ pub fn cumulate(project: &Project) -> Result<CumulateReport> {
         )?)
     } else {
         let mut increments = increments;
-        write_series_with(&path, &like, &times, units, |_| {
+        write_series_of_pairs(&path, &like, &times, units, &records, |_| {
             increments.next().expect("one increment per time")
         })?;
         drop(increments);

@@ -189,50 +189,11 @@ pub fn physical_derivatives_with(
             col.push(x as f32);
         }
     }
-    let (per, per2, what) = match dt {
-        Some(_) => ("1/s", "1/s^2", "rate"),
-        None => ("1/pair", "1/pair^2", "per image pair"),
-    };
-    let mag_units = match dt {
-        Some(_) => format!("{unit}/s"),
-        None => unit.clone(),
-    };
-    let describe: [(&str, String); 17] = [
-        (per, "du/dx, gradient of x displacement along board x".into()),
-        (per, "du/dy, gradient of x displacement along board y (up)".into()),
-        (per, "dv/dx, gradient of y displacement (up) along board x".into()),
-        (per, "dv/dy, gradient of y displacement along board y".into()),
-        (per, format!("normal strain {what} exx = du/dx")),
-        (per, format!("normal strain {what} eyy = dv/dy")),
-        (per, format!("shear strain {what} exy = (du/dy + dv/dx)/2 (tensor component)")),
-        (
-            per,
-            "vorticity dv/dx - du/dy in board axes (y up): positive is counterclockwise".into(),
-        ),
-        (per, "divergence du/dx + dv/dy".into()),
-        (
-            per,
-            format!(
-                "maximum (engineering) shear strain {what} e1 - e2 = 2 sqrt(((exx-eyy)/2)^2 + exy^2)"
-            ),
-        ),
-        (per, format!("most extensional principal strain {what} e1")),
-        (per, format!("least extensional principal strain {what} e2")),
-        (
-            "degree",
-            "azimuth of e1 from board +x, counterclockwise (towards +y, up), in (-90, 90]".into(),
-        ),
-        (per, "first strain invariant exx + eyy".into()),
-        (per2, "second strain invariant exx*eyy - exy^2".into()),
-        (&mag_units, "displacement magnitude sqrt(u^2 + v^2)".into()),
-        (
-            "degree",
-            "displacement azimuth atan2(v, u) from board +x, counterclockwise".into(),
-        ),
-    ];
-    for ((name, values), (units, long_name)) in derivatives::NAMES.iter().zip(columns).zip(describe)
+    let described = derivatives::descriptions(dt.is_some(), &unit, true);
+    for ((name, values), (units, long_name)) in
+        derivatives::NAMES.iter().zip(columns).zip(described)
     {
-        field.set_extra(name, units, &long_name, values);
+        field.set_extra(name, &units, &long_name, values);
     }
     Ok(())
 }

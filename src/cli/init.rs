@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 /// Writes a commented project file to start from.
 #[derive(clap::Args, Debug, Clone)]
 pub struct InitArgs {
-    /// Where to write it.
+    /// Where to write it; missing directories on the way are created.
     #[arg(default_value = "tecpiv.toml")]
     pub path: PathBuf,
     /// Replace an existing file.
@@ -29,13 +29,20 @@ pub fn run(args: &InitArgs) -> Result<ExitCode> {
     Ok(ExitCode::Success)
 }
 
-/// Writes [`TEMPLATE`] to `path`, refusing to replace a file unless `force`.
+/// Writes [`TEMPLATE`] to `path` (creating its directory), refusing to replace a file unless
+/// `force`.
 pub fn write_template(path: &Path, force: bool) -> Result<()> {
     if path.exists() && !force {
         return Err(Error::Output {
             path: path.to_path_buf(),
             reason: "exists already; give --force to replace it".into(),
         });
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+            path: path.to_path_buf(),
+            reason: format!("cannot create its directory {}: {e}", dir.display()),
+        })?;
     }
     write_atomically(path, |w| {
         w.write_all(TEMPLATE.as_bytes())

@@ -5,9 +5,10 @@ use crate::derivatives;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image_io::read_image;
-use crate::output::{read_fields, read_frame};
+use crate::output::{pick_frame, read_frame, read_frames};
 use crate::render::{
-    self, parse_flow, AnimationSettings, MapKind, ProfileSettings, RenderSettings,
+    self, parse_flow, AnimationSettings, MapKind, Placement, ProfileSettings, RenderSettings,
+    VectorsOf,
 };
 use std::path::{Path, PathBuf};
 
@@ -45,6 +46,12 @@ pub struct FigureArgs {
     /// Pixels per millimetre: axes in mm [default: the scale stored with the field, if any].
     #[arg(long, value_name = "PX_PER_MM")]
     pub px_per_mm: Option<f64>,
+    /// Displacement the arrows show: the pair's, or a series' cumulative one.
+    #[arg(long, value_enum, default_value = "increment")]
+    pub vectors_of: VectorsOf,
+    /// Where Lagrangian quantities of a series (u_lag, s1, gamma_max, …) are drawn.
+    #[arg(long, value_enum, default_value = "start")]
+    pub lagrangian_at: Placement,
 }
 
 impl FigureArgs {
@@ -60,6 +67,10 @@ impl FigureArgs {
             grey_range: self.grey.map(|(a, b)| (a as f32, b as f32)),
             px_per_mm: self.px_per_mm,
             source: source.file_name().map(|n| n.to_string_lossy().into_owned()),
+            caption: None,
+            vectors_of: self.vectors_of,
+            placement: self.lagrangian_at,
+            title_rows: (1, 1),
         }
     }
 }
@@ -188,8 +199,11 @@ pub fn run_render(args: &RenderArgs) -> Result<ExitCode> {
     let mut inputs = vec![args.field.as_path()];
     inputs.extend(args.image.as_deref());
     check_png_target(&args.output, &inputs, false)?;
-    let settings = args.figure.settings(&args.field);
-    let mut field = read_frame(&args.field, args.frame)?;
+    let mut settings = args.figure.settings(&args.field);
+    let mut series = read_frames(&args.field)?;
+    let captions = render::name_pairs(&mut series);
+    let (k, mut field) = pick_frame(&args.field, series.fields, args.frame)?;
+    settings.caption = captions.get(k).cloned();
     ensure_derivatives(
         &mut field,
         std::slice::from_ref(&settings.show),
@@ -212,8 +226,8 @@ pub fn run_render(args: &RenderArgs) -> Result<ExitCode> {
         fig.canvas.width(),
         fig.canvas.height(),
         fig.quantity.name,
-        fig.map.lo,
-        fig.map.hi,
+        render::axes::significant(fig.map.lo, 3),
+        render::axes::significant(fig.map.hi, 3),
         fig.alpha
     );
     Ok(ExitCode::Success)
@@ -271,9 +285,13 @@ pub fn run_animate(args: &AnimateArgs) -> Result<ExitCode> {
         .map(PathBuf::as_path)
         .collect();
     check_png_target(&args.output, &inputs, true)?;
-    let mut fields = Vec::new();
+    let (mut fields, mut captions) = (Vec::new(), Vec::new());
     for path in &args.fields {
-        fields.extend(read_fields(path)?);
+        let mut series = read_frames(path)?;
+        let mut own = render::name_pairs(&mut series);
+        own.resize(series.fields.len(), String::new());
+        captions.extend(own);
+        fields.extend(series.fields);
     }
     let n = fields.len();
     if args.image.len() > 1 && args.image.len() != n {
@@ -302,8 +320,9 @@ pub fn run_animate(args: &AnimateArgs) -> Result<ExitCode> {
         _ => None,
     };
     let images = &args.image;
-    render::animate(
+    render::animate_captioned(
         &fields,
+        &captions,
         |k| match (&shared, images.get(k)) {
             (Some(img), _) => Ok(Some(img.clone())),
             (None, Some(path)) => read_image(path).map(Some),

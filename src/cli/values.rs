@@ -5,7 +5,7 @@ use crate::calibration::{Extent, ImageFormat, Interpolation as RectifyInterpolat
 use crate::correlate::multipass::{Deformation, Interpolation as DeformInterpolation, Predictors};
 use crate::correlate::SubPixel;
 use crate::output::Format;
-use crate::render::MapKind;
+use crate::render::{MapKind, Placement, VectorsOf};
 use crate::validate::MedianCombine;
 use clap::builder::PossibleValue;
 
@@ -50,6 +50,17 @@ value_enums! {
             "RdBu reversed: blue at the lower limit, white at the midpoint, red at the upper limit",
         Sequential => "sequential":
             "Viridis: dark blue at the lower limit to yellow at the upper limit",
+    }
+    VectorsOf {
+        Increment => "increment": "The pair's own displacement (u, v)",
+        Eulerian => "eul": "Eulerian cumulative displacement of a series (u_eul, v_eul)",
+        Lagrangian => "lag":
+            "Lagrangian cumulative displacement of a series (u_lag, v_lag), tails at the start",
+    }
+    Placement {
+        Start => "start": "At the material points' start positions (draw over the first frame)",
+        Current => "current":
+            "Where the material points are now (draw over the pair's second frame)",
     }
     SubPixel {
         Gauss3 => "gauss3": "Separable three-point Gaussian in x and y",

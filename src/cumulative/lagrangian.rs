@@ -151,13 +151,13 @@ impl Lagrangian {
         f.set_extra(
             "path_length",
             "px",
-            "length of the material point's path (sum of its incremental displacements)",
+            "length of the material point's path",
             self.path.iter().map(|&x| x as f32).collect(),
         );
         f.set_extra(
             "tracked_pairs",
             "1",
-            "number of increments the material point was followed through",
+            "pairs the point was followed through",
             tracked,
         );
         f.delta_t = self.delta_t.filter(|_| self.increments > 0);

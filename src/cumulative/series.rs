@@ -31,7 +31,7 @@ use crate::derivatives::Scheme;
 use crate::error::{Error, Result};
 use crate::field::{ExtraField, Status, VectorField};
 use crate::grid::Grid;
-use crate::output::write_series_with;
+use crate::output::{write_series_of_pairs, PairRecord};
 use std::path::Path;
 
 /// What the series holds besides the increments.
@@ -51,6 +51,9 @@ pub struct SeriesOptions {
     /// it such increments are accumulated (their grid's image size is the calibration's
     /// source size); without it only pixel and rectified increments are.
     pub calibration: Option<Calibration>,
+    /// Each step's pair (frames, time of the first) for the file to record; none: `t_a` from
+    /// each increment's Δt and no frame names.
+    pub pairs: Vec<PairRecord>,
 }
 
 impl Default for SeriesOptions {
@@ -61,6 +64,7 @@ impl Default for SeriesOptions {
             time_units: "pair".into(),
             derivatives: Scheme::default(),
             calibration: None,
+            pairs: Vec::new(),
         }
     }
 }
@@ -76,7 +80,7 @@ pub struct SeriesReport {
 }
 
 /// Extra fields, besides those of the increments, that every frame of the series has.
-pub const EULERIAN_NAMES: [&str; 7] = [
+pub const EULERIAN_NAMES: [&str; 11] = [
     "u_eul",
     "v_eul",
     "eul_missing",
@@ -84,7 +88,18 @@ pub const EULERIAN_NAMES: [&str; 7] = [
     "eul_eyy",
     "eul_exy",
     "eul_omega",
+    "eul_gmax",
+    "eul_e1",
+    "eul_e2",
+    "eul_theta_p",
 ];
+
+/// The derivative of the Eulerian total that series field `name` (after u_eul, v_eul) holds.
+fn eulerian_source(name: &str) -> &str {
+    name.strip_prefix("eul_")
+        .filter(|d| *d != "missing")
+        .unwrap_or(name)
+}
 pub const LAGRANGIAN_NAMES: [&str; 4] = ["u_lag", "v_lag", "path_length", "tracked_pairs"];
 
 /// Stand-in for a pair whose field could not be made or read: every vector `NoCorrelation`,
@@ -179,7 +194,7 @@ impl Cumulative {
         }
         lag.space = map.positions();
         let path: Vec<f32> = map.path.iter().map(|&x| x as f32).collect();
-        let long = "length of the material point's path on the board (sum of its steps)";
+        let long = "length of the path on the board";
         lag.set_extra("path_length", &map.unit, long, path);
         if self.finite_strain {
             let grads = board_deformation_gradients(&lag, self.scheme)?;
@@ -222,26 +237,26 @@ fn eulerian_fields(eul: &VectorField, length: &str, out: &mut Vec<ExtraField>) {
         out,
         "u_eul",
         length,
-        "Eulerian cumulative displacement along x (sum on the fixed grid)",
+        "Eulerian x displacement",
         eul.u.clone(),
     );
     push_field(
         out,
         "v_eul",
         length,
-        "Eulerian cumulative displacement along y (sum on the fixed grid)",
+        "Eulerian y displacement",
         eul.v.clone(),
     );
-    for (from, to) in [
-        ("eul_missing", "eul_missing"),
-        ("exx", "eul_exx"),
-        ("eyy", "eul_eyy"),
-        ("exy", "eul_exy"),
-        ("omega", "eul_omega"),
-    ] {
+    for (from, to) in EULERIAN_NAMES[2..]
+        .iter()
+        .map(|to| (eulerian_source(to), *to))
+    {
         let e = eul.extra(from).expect("computed by the caller");
-        let long = format!("{} (of the Eulerian cumulative displacement)", e.long_name);
-        let long = long.replace(" per image pair", "");
+        let long = if from == "eul_missing" {
+            "increments missing from the Eulerian sum".to_string()
+        } else {
+            format!("Eulerian {}", e.long_name)
+        };
         push_field(
             out,
             to,
@@ -267,14 +282,14 @@ fn lagrangian_fields(lag: VectorField, length: &str, out: &mut Vec<ExtraField>) 
         out,
         "u_lag",
         length,
-        "Lagrangian cumulative displacement along x of the material point that started here",
+        "Lagrangian x displacement",
         masked(&lag.u),
     );
     push_field(
         out,
         "v_lag",
         length,
-        "Lagrangian cumulative displacement along y of the material point that started here",
+        "Lagrangian y displacement",
         masked(&lag.v),
     );
     out.extend(lag.extra);
@@ -307,7 +322,8 @@ where
     let mut template = Some(state.push(first)?);
     let header = template.clone().expect("just set");
     let last = times.len().saturating_sub(1);
-    write_series_with(path, &header, times, &options.time_units, |i| {
+    let (units, pairs) = (&options.time_units, &options.pairs);
+    write_series_of_pairs(path, &header, times, units, pairs, |i| {
         let frame = match template.take() {
             Some(t) => t,
             None => {

@@ -19,9 +19,10 @@ pub(super) struct LinearMap {
 
 /// Cumulative fields odd under y → −y: F = D·F·D, U = D·U·D, angles and the shear and
 /// vorticity of the Eulerian total change sign (D = diag(1, −1)).
-const ODD_IN_Y: [&str; 8] = [
+const ODD_IN_Y: [&str; 9] = [
     "eul_exy",
     "eul_omega",
+    "eul_theta_p",
     "f_xy",
     "f_yx",
     "rotation",
@@ -135,18 +136,10 @@ impl LinearMap {
 pub(super) fn board_long_name(name: &str, long: &str) -> String {
     let mut long = long.to_string();
     if matches!(name, "v_eul" | "v_lag") {
-        long = long.replace("along y", "along board y (up)");
+        long = long.replace("y displacement", "y displacement (up)");
     }
     if ODD_IN_Y.contains(&name) {
-        long = long
-            .replace("(clockwise on the image)", "(counterclockwise)")
-            .replace(
-                "in image axes (y down): positive is clockwise as seen on the image",
-                "in board axes (y up): positive is counterclockwise",
-            );
-    }
-    if matches!(name, "rotation" | "s1_azimuth" | "s1_azimuth_ref") {
-        long = long.replace("from +x towards +y", "from board +x towards board +y (up)");
+        long = long.replace("(clockwise on image)", "(counterclockwise)");
     }
     long
 }

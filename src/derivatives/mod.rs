@@ -111,57 +111,70 @@ pub fn compute_with(
         }
     }
 
-    let per = if dt.is_some() { "1/s" } else { "1/pair" };
-    let per2 = if dt.is_some() { "1/s^2" } else { "1/pair^2" };
     let length = if scale_px_per_mm.is_some() {
         "mm"
     } else {
-        "px"
+        crate::field::PIXEL_UNIT
     };
-    let mag_units = match dt {
-        Some(_) => format!("{length}/s"),
-        None => length.to_string(),
-    };
-    let what = if dt.is_some() {
-        "rate"
-    } else {
-        "per image pair"
-    };
-    let describe: [(&str, String); 17] = [
-        (per, "du/dx, gradient of x displacement along x".into()),
-        (per, "du/dy, gradient of x displacement along y (image axes, y down)".into()),
-        (per, "dv/dx, gradient of y displacement along x (image axes, y down)".into()),
-        (per, "dv/dy, gradient of y displacement along y".into()),
-        (per, format!("normal strain {what} exx = du/dx")),
-        (per, format!("normal strain {what} eyy = dv/dy")),
-        (per, format!("shear strain {what} exy = (du/dy + dv/dx)/2 (tensor component)")),
-        (
-            per,
-            "vorticity dv/dx - du/dy in image axes (y down): positive is clockwise as seen on the image".into(),
-        ),
-        (per, "divergence du/dx + dv/dy".into()),
-        (
-            per,
-            format!("maximum (engineering) shear strain {what} e1 - e2 = 2 sqrt(((exx-eyy)/2)^2 + exy^2)"),
-        ),
-        (per, format!("most extensional principal strain {what} e1")),
-        (per, format!("least extensional principal strain {what} e2")),
-        (
-            "degree",
-            "azimuth of e1 from +x, positive towards +y (clockwise on the image), in (-90, 90]".into(),
-        ),
-        (per, "first strain invariant exx + eyy".into()),
-        (per2, "second strain invariant exx*eyy - exy^2".into()),
-        (&mag_units, "displacement magnitude sqrt(u^2 + v^2)".into()),
-        (
-            "degree",
-            "displacement azimuth atan2(v, u) from +x, positive towards +y (clockwise on the image)".into(),
-        ),
-    ];
-    for ((name, values), (units, long_name)) in NAMES.iter().zip(columns).zip(describe) {
-        field.set_extra(name, units, &long_name, values);
+    let described = descriptions(dt.is_some(), length, false);
+    for ((name, values), (units, long_name)) in NAMES.iter().zip(columns).zip(described) {
+        field.set_extra(name, &units, &long_name, values);
     }
     Ok(())
+}
+
+/// Units and long names of [`NAMES`], per pair or per second (`rate`), lengths in `length`;
+/// long names are short enough for a plot's axis label (units go beside them), and in `board`
+/// axes (y up) angles turn the other way.
+pub fn descriptions(rate: bool, length: &str, board: bool) -> Vec<(String, String)> {
+    let (per, per2, strain) = if rate {
+        ("1/s", "1/s^2", "strain rate")
+    } else {
+        ("1/pair", "1/pair^2", "strain")
+    };
+    let mag = if rate {
+        format!("{length}/s")
+    } else {
+        length.to_string()
+    };
+    let turn = if board {
+        "(counterclockwise)"
+    } else {
+        "(clockwise on image)"
+    };
+    let axes = if board { "(board, y up)" } else { "(y down)" };
+    let long: [String; 17] = [
+        "gradient du/dx".into(),
+        format!("gradient du/dy {axes}"),
+        format!("gradient dv/dx {axes}"),
+        "gradient dv/dy".into(),
+        format!("normal {strain} exx"),
+        format!("normal {strain} eyy"),
+        format!("shear {strain} exy"),
+        format!("vorticity {turn}"),
+        "divergence du/dx + dv/dy".into(),
+        format!("maximum shear {strain} e1 - e2"),
+        format!("largest principal {strain} e1"),
+        format!("smallest principal {strain} e2"),
+        format!("e1 azimuth {turn}"),
+        "first strain invariant".into(),
+        "second strain invariant".into(),
+        "displacement magnitude".into(),
+        format!("azimuth of (u, v) {turn}"),
+    ];
+    NAMES
+        .iter()
+        .zip(long)
+        .map(|(name, long)| {
+            let units = match *name {
+                "theta_p" | "azimuth" => "degree".to_string(),
+                "i2" => per2.to_string(),
+                "mag" => mag.clone(),
+                _ => per.to_string(),
+            };
+            (units, long)
+        })
+        .collect()
 }
 
 #[cfg(test)]

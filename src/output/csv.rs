@@ -7,7 +7,9 @@
 
 use super::{grid_infer::infer_grid, numfmt::shortest, write_text};
 use crate::error::{Error, Result};
-use crate::field::{ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField};
+use crate::field::{
+    ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField, PIXEL_UNIT,
+};
 use crate::grid::Grid;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -63,10 +65,10 @@ fn fixed_columns(field: &VectorField) -> Vec<Column> {
     };
     let positions = match &field.space {
         Space::Pixels => vec![
-            c("x", "pix", "x of the window centre (column, right)"),
-            c("y", "pix", "y of the window centre (row, down)"),
-            c("u", "pix", "displacement along +x"),
-            c("v", "pix", "displacement along +y (down)"),
+            c("x", PIXEL_UNIT, "x of the window centre (column, right)"),
+            c("y", PIXEL_UNIT, "y of the window centre (row, down)"),
+            c("u", PIXEL_UNIT, "displacement along +x"),
+            c("v", PIXEL_UNIT, "displacement along +y (down)"),
         ],
         Space::Physical(p) => vec![
             c("x", &p.unit, "board x of the vector (right)"),
@@ -198,7 +200,7 @@ pub fn read(path: &Path) -> Result<VectorField> {
         .as_ref()
         .and_then(|s| s.columns.iter().find(|c| c.name == "x"))
         .map(|c| c.units.clone())
-        .filter(|u| u != "pix");
+        .filter(|u| !crate::field::is_pixel_unit(u));
     let grid = match (&sidecar, &physical_unit) {
         (Some(s), Some(_)) => {
             if s.grid.len() != rows.len() {

@@ -24,7 +24,10 @@ mod tecplot;
 mod vtk;
 
 pub use self::csv::sidecar_path;
-pub use self::netcdf::{read_series, write_series, write_series_with, Series, GRID_ATTRS};
+pub use self::netcdf::{
+    read_series, write_series, write_series_of_pairs, write_series_with, PairRecord, Series,
+    GRID_ATTRS,
+};
 pub use grid_infer::infer_grid;
 pub use target::check_target;
 
@@ -186,27 +189,47 @@ pub fn read_field(path: &Path) -> Result<VectorField> {
 /// All fields of a file: each frame of a series `.nc` (a single field is a series of one),
 /// else the one field of a `.csv`.
 pub fn read_fields(path: &Path) -> Result<Vec<VectorField>> {
+    Ok(read_frames(path)?.fields)
+}
+
+/// [`read_fields`] with the times of a series (a `.csv` field is a series of one at time 0).
+pub fn read_frames(path: &Path) -> Result<Series> {
     let is_nc = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("nc"));
     if is_nc {
-        Ok(read_series(path)?.fields)
+        read_series(path)
     } else {
-        Ok(vec![read_field(path)?])
+        Ok(Series {
+            fields: vec![read_field(path)?],
+            times: vec![0.0],
+            start_times: vec![f64::NAN],
+            pair_files: Vec::new(),
+            time_units: "frame".into(),
+        })
     }
 }
 
 /// One field of a file; `frame` picks it from a series, and a series of more than one needs it.
 pub fn read_frame(path: &Path, frame: Option<usize>) -> Result<VectorField> {
-    let mut fields = read_fields(path)?;
+    pick_frame(path, read_fields(path)?, frame).map(|(_, f)| f)
+}
+
+/// Field `frame` of the fields read from `path` (the only one when `frame` is `None`), and its
+/// index.
+pub fn pick_frame(
+    path: &Path,
+    mut fields: Vec<VectorField>,
+    frame: Option<usize>,
+) -> Result<(usize, VectorField)> {
     let n = fields.len();
     match frame {
-        Some(k) if k < n => Ok(fields.swap_remove(k)),
+        Some(k) if k < n => Ok((k, fields.swap_remove(k))),
         Some(k) => Err(Error::Settings(format!(
             "{}: frame {k} asked for, the file holds {n}",
             path.display()
         ))),
-        None if n == 1 => Ok(fields.remove(0)),
+        None if n == 1 => Ok((0, fields.remove(0))),
         None => Err(Error::Settings(format!(
             "{} holds a series of {n} frames: choose one with --frame K (or use tecpiv animate)",
             path.display()
@@ -215,9 +238,10 @@ pub fn read_frame(path: &Path, frame: Option<usize>) -> Result<VectorField> {
 }
 
 /// Names that the fixed columns and variables already use.
-const RESERVED: [&str; 12] = [
+const RESERVED: [&str; 13] = [
     "x",
     "y",
+    "t_a",
     "x_world",
     "y_world",
     "t",

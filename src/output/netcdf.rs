@@ -13,7 +13,7 @@
 
 use super::title;
 use crate::error::{Error, Result};
-use crate::field::{PhysicalPositions, Space, Status, VectorField};
+use crate::field::{PhysicalPositions, Space, Status, VectorField, PIXEL_UNIT};
 use crate::image_io::atomic::write_atomically;
 use netcdf3::{DataSet, DataType, FileWriter, Version};
 use std::cell::RefCell;
@@ -43,40 +43,58 @@ pub const GRID_ATTRS: [&str; 8] = [
 /// the netcdf3 crate pads short integer attributes (`flag_values`) with fill bytes where the
 /// format wants zeros, which its own reader then rejects.
 const FIXED_VARS: [(&str, DataType, &str, &str); 7] = [
-    ("u", DataType::F32, "pix", "displacement along +x (right)"),
-    ("v", DataType::F32, "pix", "displacement along +y (down)"),
     (
-        "chc",
-        DataType::I32,
-        "1",
-        "usable vector: 1 valid or interpolated, 0 not",
+        "u",
+        DataType::F32,
+        PIXEL_UNIT,
+        "displacement along +x (right)",
     ),
+    (
+        "v",
+        DataType::F32,
+        PIXEL_UNIT,
+        "displacement along +y (down)",
+    ),
+    ("chc", DataType::I32, "1", "usable vector (valid or filled)"),
     ("status", DataType::I32, "1", "vector status"),
-    (
-        "interpolated",
-        DataType::I32,
-        "1",
-        "1 where replacement filled the vector",
-    ),
+    ("interpolated", DataType::I32, "1", "filled by replacement"),
     (
         "snr",
         DataType::F32,
         "1",
-        "correlation signal-to-noise ratio (max - mean) / std",
+        "correlation signal-to-noise ratio",
     ),
     (
         "peak_ratio",
         DataType::F32,
         "1",
-        "first to second correlation peak ratio",
+        "first to second peak ratio",
     ),
 ];
+
+/// Global attribute of a series naming each step's two frames: a JSON list of [A, B] file
+/// names (without directories).
+pub const PAIR_FILES_ATTR: &str = "pair_files";
+
+/// What a series records of the pair of each step: its frames and the time of the first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairRecord {
+    /// Frames A and B (paths; the file keeps their names).
+    pub frames: [String; 2],
+    /// Time of frame A, in the series' time units.
+    pub t_a: f64,
+}
 
 /// Fields of a series file, with the time of each.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Series {
     pub fields: Vec<VectorField>,
+    /// Time of each pair's second frame (the `t` coordinate).
     pub times: Vec<f64>,
+    /// Time of each pair's first frame (`t_a`), NaN where the file does not say.
+    pub start_times: Vec<f64>,
+    /// Names of each step's frames A and B (`pair_files`); empty when the file has none.
+    pub pair_files: Vec<[String; 2]>,
     /// `units` of the `t` coordinate.
     pub time_units: String,
 }
@@ -122,17 +140,42 @@ pub fn write_series(path: &Path, fields: &[VectorField], times: &[f64]) -> Resul
 }
 
 /// Writes a series whose fields come one at a time from `next(i)`, so memory does not grow with
-/// the number of frames. Every field must have the grid and extra fields of `template`.
+/// the number of frames. Every field must have the grid and extra fields of `template`. The
+/// time of each pair's first frame (`t_a`) is `t` less the field's Δt.
 pub fn write_series_with<F>(
     path: &Path,
     template: &VectorField,
     times: &[f64],
     time_units: &str,
+    next: F,
+) -> Result<()>
+where
+    F: FnMut(usize) -> Result<VectorField>,
+{
+    write_series_of_pairs(path, template, times, time_units, &[], next)
+}
+
+/// [`write_series_with`] recording each step's pair: its frames' names (`pair_files`) and the
+/// time of its first frame (`t_a`). `pairs` has one record per time, or none.
+pub fn write_series_of_pairs<F>(
+    path: &Path,
+    template: &VectorField,
+    times: &[f64],
+    time_units: &str,
+    pairs: &[PairRecord],
     mut next: F,
 ) -> Result<()>
 where
     F: FnMut(usize) -> Result<VectorField>,
 {
+    if !pairs.is_empty() && pairs.len() != times.len() {
+        return Err(Error::Mismatch(format!(
+            "{}: {} times but {} pair records",
+            path.display(),
+            times.len(),
+            pairs.len()
+        )));
+    }
     super::check_field(path, template)?;
     if times.is_empty() {
         return Err(Error::Output {
@@ -140,7 +183,7 @@ where
             reason: "a series needs at least one time".into(),
         });
     }
-    let set = define(path, template, Some((times.len(), time_units)))?;
+    let set = define(path, template, Some((times.len(), time_units, pairs)))?;
     write_dataset(path, &set, |w| {
         write_coords(path, w, template)?;
         for (i, &t) in times.iter().enumerate() {
@@ -160,7 +203,12 @@ where
                     path.display()
                 )));
             }
+            let t_a = match pairs.get(i) {
+                Some(p) => p.t_a,
+                None => field.delta_t.map_or(f64::NAN, |dt| t - dt),
+            };
             w.write_record_f64("t", i, &[t])
+                .and_then(|_| w.write_record_f64("t_a", i, &[t_a]))
                 .map_err(|e| output_error(path, e))?;
             for (name, values) in per_vector(&field) {
                 match values {
@@ -172,6 +220,13 @@ where
         }
         Ok(())
     })
+}
+
+/// The file name of `path` without its directory.
+fn file_name(path: &str) -> String {
+    Path::new(path)
+        .file_name()
+        .map_or_else(|| path.to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 enum Values {
@@ -235,18 +290,37 @@ fn write_coords(path: &Path, w: &mut FileWriter, field: &VectorField) -> Result<
     Ok(())
 }
 
-/// The header: dimensions, variables, attributes. `series` = (frames, time units).
-fn define(path: &Path, field: &VectorField, series: Option<(usize, &str)>) -> Result<DataSet> {
+/// The header: dimensions, variables, attributes. `series` = (frames, time units, records of
+/// the pairs).
+fn define(
+    path: &Path,
+    field: &VectorField,
+    series: Option<(usize, &str, &[PairRecord])>,
+) -> Result<DataSet> {
     let mut d = DataSet::new();
     let g = &field.grid;
     let err = |e: netcdf3::InvalidDataSet| output_error(path, e);
-    let dims: &[&str] = if let Some((frames, time_units)) = series {
+    let dims: &[&str] = if let Some((frames, time_units, pairs)) = series {
         d.set_unlimited_dim("t", frames).map_err(err)?;
         d.add_var_f64("t", &["t"]).map_err(err)?;
         d.add_var_attr_string("t", "units", time_units)
             .map_err(err)?;
-        d.add_var_attr_string("t", "long_name", "time of the frame pair")
+        d.add_var_attr_string("t", "long_name", "time of the pair's second frame")
             .map_err(err)?;
+        d.add_var_f64("t_a", &["t"]).map_err(err)?;
+        d.add_var_attr_string("t_a", "units", time_units)
+            .map_err(err)?;
+        d.add_var_attr_string("t_a", "long_name", "time of the pair's first frame")
+            .map_err(err)?;
+        if !pairs.is_empty() {
+            let names: Vec<[String; 2]> = pairs
+                .iter()
+                .map(|p| p.frames.clone().map(|f| file_name(&f)))
+                .collect();
+            let json = serde_json::to_string(&names).expect("strings serialise");
+            d.add_global_attr_string(PAIR_FILES_ATTR, json)
+                .map_err(err)?;
+        }
         &["t", "y", "x"]
     } else {
         &["y", "x"]
@@ -269,20 +343,12 @@ fn define(path: &Path, field: &VectorField, series: Option<(usize, &str)>) -> Re
             ),
         ],
         (true, Some(_)) => [
-            (
-                "y",
-                "pix",
-                "y of the window centre in the camera image (pixel row, down)",
-            ),
-            (
-                "x",
-                "pix",
-                "x of the window centre in the camera image (pixel column, right)",
-            ),
+            ("y", PIXEL_UNIT, "camera image y (row, down)"),
+            ("x", PIXEL_UNIT, "camera image x (column, right)"),
         ],
         (false, _) => [
-            ("y", "pix", "y of the window centre (pixel row, down)"),
-            ("x", "pix", "x of the window centre (pixel column, right)"),
+            ("y", PIXEL_UNIT, "y of the window centre (row, down)"),
+            ("x", PIXEL_UNIT, "x of the window centre (column, right)"),
         ],
     };
     for (name, units, long_name) in axes {

@@ -1,10 +1,12 @@
 //! An animated PNG of a series of fields: every frame drawn like [`render`] with the colour
-//! limits, map and arrow scale shared by all frames, so that a colour or a length means the
-//! same throughout. Frames are drawn and compressed one at a time.
+//! limits, map, arrow scale and title layout shared by all frames, so that a colour or a
+//! length means the same throughout and every frame has one size; each frame's title names
+//! its own pair. Frames are drawn and compressed one at a time.
 
 use super::colormap::ColourMap;
-use super::figure::{figure_size, render, vector_plan, RenderSettings};
+use super::figure::{figure_size, render, title_rows, title_text, vector_plan, RenderSettings};
 use super::sample::quantity;
+use super::title::Title;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::image::Image;
@@ -20,6 +22,55 @@ pub struct AnimationSettings {
     pub delay_ms: u16,
     /// Number of plays, 0 for endless.
     pub loops: u32,
+}
+
+/// The drawing settings of each frame: its caption (added to its first title line: its pair
+/// and times; one per frame, or none), and the colour map, arrow scale and title rows shared
+/// by all frames.
+pub fn frame_settings(
+    fields: &[VectorField],
+    captions: &[String],
+    settings: &AnimationSettings,
+) -> Result<Vec<RenderSettings>> {
+    if !captions.is_empty() && captions.len() != fields.len() {
+        return Err(Error::Mismatch(format!(
+            "{} captions for {} frames",
+            captions.len(),
+            fields.len()
+        )));
+    }
+    let common = shared(fields, &settings.render)?;
+    let mut frames: Vec<RenderSettings> = (0..fields.len())
+        .map(|k| RenderSettings {
+            caption: captions.get(k).cloned().or(common.caption.clone()),
+            ..common.clone()
+        })
+        .collect();
+    // Over an image or not, the title's opacity may differ: room for the longer.
+    let mut rows = common.title_rows;
+    for (f, s) in fields.iter().zip(&frames) {
+        for over_image in [false, true] {
+            let r = title_rows(f, over_image, s)?;
+            rows = (rows.0.max(r.0), rows.1.max(r.1));
+        }
+    }
+    frames.iter_mut().for_each(|s| s.title_rows = rows);
+    Ok(frames)
+}
+
+/// The title each frame of the animation is drawn with (`over_image`: frames have images).
+pub fn frame_titles(
+    fields: &[VectorField],
+    captions: &[String],
+    over_image: bool,
+    settings: &AnimationSettings,
+) -> Result<Vec<Title>> {
+    let frames = frame_settings(fields, captions, settings)?;
+    fields
+        .iter()
+        .zip(&frames)
+        .map(|(f, s)| title_text(f, over_image, s))
+        .collect()
 }
 
 /// The colour map and arrow scale shared by all frames.
@@ -49,6 +100,17 @@ fn shared(fields: &[VectorField], settings: &RenderSettings) -> Result<RenderSet
 /// Writes `fields` as an animated PNG at `path`; `image(k)` gives frame k's image, if any.
 pub fn animate(
     fields: &[VectorField],
+    image: impl FnMut(usize) -> Result<Option<Image>>,
+    settings: &AnimationSettings,
+    path: &Path,
+) -> Result<()> {
+    animate_captioned(fields, &[], image, settings, path)
+}
+
+/// [`animate`] with a caption per frame in its title (see [`frame_settings`]).
+pub fn animate_captioned(
+    fields: &[VectorField],
+    captions: &[String],
     mut image: impl FnMut(usize) -> Result<Option<Image>>,
     settings: &AnimationSettings,
     path: &Path,
@@ -66,18 +128,16 @@ pub fn animate(
             fields[k].grid.image_width, fields[k].grid.image_height, size.0, size.1
         )));
     }
-    let frame_settings = shared(fields, &settings.render)?;
+    let frames = frame_settings(fields, captions, settings)?;
     let out_err = |e: png::EncodingError| Error::Output {
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
     let mut draw = |k: usize| -> Result<Vec<u8>> {
         let img = image(k)?;
-        Ok(render(&fields[k], img.as_ref(), &frame_settings)?
-            .canvas
-            .rgb())
+        Ok(render(&fields[k], img.as_ref(), &frames[k])?.canvas.rgb())
     };
-    let (fw, fh) = figure_size(first, &frame_settings)?;
+    let (fw, fh) = figure_size(first, false, &frames[0])?;
     let (fw, fh) = (fw as u32, fh as u32);
     write_atomically(path, |w| {
         let mut enc = png::Encoder::new(w, fw, fh);

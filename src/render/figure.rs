@@ -19,10 +19,12 @@ use super::canvas::{Canvas, Rgb, BLACK};
 use super::colormap::{ColourMap, MapKind};
 use super::colourbar;
 use super::sample::{quantity, Quantity, Sampler};
+use super::series::{arrow_field, is_lagrangian, MovedRaster, Placement, VectorsOf};
 use super::text::{self, Align, VAlign};
+use super::title::{self, Title};
 use super::vectors::{self, round_125, VectorPlan, FLAGGED};
 use crate::error::{Error, Result};
-use crate::field::VectorField;
+use crate::field::{Status, VectorField};
 use crate::image::Image;
 use rayon::prelude::*;
 use std::path::Path;
@@ -57,6 +59,15 @@ pub struct RenderSettings {
     pub px_per_mm: Option<f64>,
     /// Names the frame in the title when the field's provenance lists no input files.
     pub source: Option<String>,
+    /// Added to the first title line: which pair of a series, and its times.
+    pub caption: Option<String>,
+    /// Which displacement the arrows show: the pair's, or a cumulative one of a series.
+    pub vectors_of: VectorsOf,
+    /// Where a Lagrangian quantity of a series is drawn.
+    pub placement: Placement,
+    /// At least this many rows of the first and second title line, so that the frames of an
+    /// animation share one layout.
+    pub title_rows: (usize, usize),
 }
 
 impl Default for RenderSettings {
@@ -72,6 +83,10 @@ impl Default for RenderSettings {
             grey_range: None,
             px_per_mm: None,
             source: None,
+            caption: None,
+            vectors_of: VectorsOf::Increment,
+            placement: Placement::Start,
+            title_rows: (1, 1),
         }
     }
 }
@@ -129,14 +144,22 @@ struct Layout {
     height: usize,
     plot: PixelRect,
     font: f32,
+    /// Rows of the two title lines above the plot.
+    rows: (usize, usize),
 }
 
 impl Layout {
-    fn new(width: usize, w: usize, h: usize) -> Result<Layout> {
-        let font = (width as f32 / 80.0).clamp(11.0, 24.0);
+    /// Font size of a figure `width` pixels wide.
+    fn font(width: usize) -> f32 {
+        (width as f32 / 80.0).clamp(11.0, 24.0)
+    }
+
+    /// The layout with `rows` rows of the two title lines.
+    fn new(width: usize, w: usize, h: usize, rows: (usize, usize)) -> Result<Layout> {
+        let font = Layout::font(width);
         let left = (6.5 * font).round() as usize;
         let right = (9.5 * font).round() as usize;
-        let top = (3.8 * font).round() as usize;
+        let top = (title::height(rows) * font).round() as usize;
         let bottom = (5.0 * font).round() as usize;
         if width < left + right + 64 {
             return Err(Error::Settings(format!(
@@ -161,24 +184,76 @@ impl Layout {
                 h: ph,
             },
             font,
+            rows,
         })
     }
 }
 
-/// Width and height in pixels of the figure of `field` drawn with `settings`.
-pub fn figure_size(field: &VectorField, settings: &RenderSettings) -> Result<(usize, usize)> {
+/// The quantity, colour map, opacity and title of the figure of `field` (over an image when
+/// `over_image`) and the layout their title needs.
+fn prepare(
+    field: &VectorField,
+    over_image: bool,
+    settings: &RenderSettings,
+) -> Result<(Quantity, ColourMap, f64, Title, Layout)> {
     check(settings)?;
     let g = &field.grid;
-    let layout = Layout::new(settings.width, g.image_width, g.image_height)?;
+    let q = quantity(field, &settings.show)?;
+    let map = match settings.limits {
+        Some((lo, hi)) => ColourMap::new(settings.map, lo, hi)?,
+        None => ColourMap::auto(settings.map, &q.values)?,
+    };
+    let alpha = settings
+        .alpha
+        .unwrap_or(if over_image { DEFAULT_ALPHA } else { 1.0 });
+    let font = Layout::font(settings.width);
+    let title = Title::new(field, &q, &map, alpha, settings, (settings.width, font));
+    let rows = (
+        title.rows().0.max(settings.title_rows.0),
+        title.rows().1.max(settings.title_rows.1),
+    );
+    let layout = Layout::new(settings.width, g.image_width, g.image_height, rows)?;
+    Ok((q, map, alpha, title, layout))
+}
+
+/// Width and height in pixels of the figure of `field` drawn with `settings` (over an image
+/// when `over_image`: the default opacity, written in the title, differs).
+pub fn figure_size(
+    field: &VectorField,
+    over_image: bool,
+    settings: &RenderSettings,
+) -> Result<(usize, usize)> {
+    let (.., layout) = prepare(field, over_image, settings)?;
     Ok((layout.width, layout.height))
+}
+
+/// Rows of the two title lines of the figure of `field` (over an image when `over_image`).
+pub fn title_rows(
+    field: &VectorField,
+    over_image: bool,
+    settings: &RenderSettings,
+) -> Result<(usize, usize)> {
+    let (.., title, _) = prepare(field, over_image, settings)?;
+    Ok(title.rows())
+}
+
+/// The title of the figure of `field` as drawn, row by row (first line, then second).
+pub fn title_text(
+    field: &VectorField,
+    over_image: bool,
+    settings: &RenderSettings,
+) -> Result<Title> {
+    let (.., title, _) = prepare(field, over_image, settings)?;
+    Ok(title)
 }
 
 /// Which arrows a figure of `field` draws and at what scale (`None` when arrows are off).
 pub fn vector_plan(field: &VectorField, settings: &RenderSettings) -> Result<Option<VectorPlan>> {
     check(settings)?;
     let g = &field.grid;
-    let layout = Layout::new(settings.width, g.image_width, g.image_height)?;
-    Ok(plan_vectors(field, settings, &layout))
+    let layout = Layout::new(settings.width, g.image_width, g.image_height, (1, 1))?;
+    let arrows = arrow_field(field, settings.vectors_of)?;
+    Ok(plan_vectors(&arrows, settings, &layout))
 }
 
 /// About one arrow per 1.8 font sizes (at least 18 px) unless `settings.vectors` says.
@@ -253,16 +328,8 @@ pub fn render(
         }
     }
     let (w, h) = (g.image_width, g.image_height);
-    let layout = Layout::new(settings.width, w, h)?;
+    let (q, map, alpha, title, layout) = prepare(field, image.is_some(), settings)?;
     let plot = layout.plot;
-    let q = quantity(field, &settings.show)?;
-    let map = match settings.limits {
-        Some((lo, hi)) => ColourMap::new(settings.map, lo, hi)?,
-        None => ColourMap::auto(settings.map, &q.values)?,
-    };
-    let alpha = settings
-        .alpha
-        .unwrap_or(if image.is_some() { DEFAULT_ALPHA } else { 1.0 });
     let mut canvas = Canvas::new(layout.width, layout.height)?;
 
     let view = image.map(|img| area_average(img, plot.w, plot.h));
@@ -272,6 +339,9 @@ pub fn render(
             .unwrap_or_else(|| background::auto_range(v))
     });
     let sampler = Sampler::new(&field.grid, &q.values);
+    let moved = (is_lagrangian(&q.name) && settings.placement == Placement::Current)
+        .then(|| MovedRaster::new(field, &q.values, plot.w, plot.h))
+        .transpose()?;
     let (sx, sy) = (w as f64 / plot.w as f64, h as f64 / plot.h as f64);
     let stride = layout.width * 4;
     canvas
@@ -286,7 +356,11 @@ pub fn render(
                     (Some(v), Some(r)) => background::grey(v[row * plot.w + col], r),
                     _ => NO_IMAGE_GREY,
                 };
-                let rgb = composite(grey, sampler.at(x, y).map(|v| map.colour(v)), alpha);
+                let sample = match &moved {
+                    Some(m) => m.at(col, row),
+                    None => sampler.at(x, y),
+                };
+                let rgb = composite(grey, sample.map(|v| map.colour(v)), alpha);
                 let i = (plot.x + col) * 4;
                 line[i..i + 3].copy_from_slice(&rgb);
                 line[i + 3] = 255;
@@ -303,7 +377,9 @@ pub fn render(
     let font = layout.font;
     let line = (font / 13.0).max(1.0);
     let mm = settings.px_per_mm.or_else(|| scale_from_provenance(field));
-    let (vectors, reference) = if let Some(plan) = plan_vectors(field, settings, &layout) {
+    let arrows = arrow_field(field, settings.vectors_of)?;
+    let (vectors, reference) = if let Some(plan) = plan_vectors(&arrows, settings, &layout) {
+        let field = arrows.as_ref();
         vectors::draw(&mut canvas, field, &plan, to_fig, line);
         let typical = plan.typical_magnitude(field);
         let (unit, per_unit) = match mm {
@@ -317,7 +393,10 @@ pub fn render(
         };
         let value = round_125(typical / per_unit);
         let len = (value * per_unit * plan.scale) as f32;
-        let label = format!("{} {unit}", axes::label(value, value));
+        let label = match settings.vectors_of {
+            VectorsOf::Increment => format!("{} {unit}", axes::label(value, value)),
+            of => format!("{} {unit} ({})", axes::label(value, value), of.describe()),
+        };
         let y = (plot.y + plot.h) as f32 + 4.1 * font;
         let x1 = (plot.x + plot.w) as f32 - text::width(&label, font) - 0.6 * font;
         vectors::arrow(&mut canvas, x1 - len, y, len, 0.0, line, BLACK);
@@ -331,9 +410,10 @@ pub fn render(
             Align::Left,
             VAlign::Middle,
         );
-        let flagged = plan
-            .indices(field)
-            .any(|k| field.chc(k) == 0 || field.interpolated[k]);
+        // Masked vectors are not drawn: only interpolated arrows and crosses are magenta.
+        let flagged = plan.indices(field).any(|k| {
+            field.interpolated[k] || (field.chc(k) == 0 && field.status[k] != Status::Masked)
+        });
         if flagged {
             text::draw(
                 &mut canvas,
@@ -397,23 +477,7 @@ pub fn render(
         &bar_title,
         font,
     );
-    let (line1, line2) = title(field, &q, &map, alpha, settings);
-    fit_text(
-        &mut canvas,
-        &line1,
-        1.15 * font,
-        0.9 * font,
-        layout.width,
-        font,
-    );
-    fit_text(
-        &mut canvas,
-        &line2,
-        0.85 * font,
-        2.45 * font,
-        layout.width,
-        font,
-    );
+    title::draw(&mut canvas, &title, layout.rows, font, layout.width);
     Ok(Figure {
         canvas,
         plot,
@@ -434,83 +498,6 @@ pub fn composite(grey: f64, colour: Option<Rgb>, alpha: f64) -> Rgb {
         Some(c) => c.map(|c| ((1.0 - alpha) * g + alpha * f64::from(c)).round() as u8),
         None => [g.round() as u8; 3],
     }
-}
-
-/// Writes `text` centred at height `y`, shrunk until it fits the figure's width.
-fn fit_text(canvas: &mut Canvas, text: &str, size: f32, y: f32, width: usize, font: f32) {
-    let room = width as f32 - 2.0 * font;
-    let size = (size * (room / text::width(text, size)).min(1.0)).max(6.0);
-    text::draw(
-        canvas,
-        text,
-        width as f32 / 2.0,
-        y,
-        size,
-        BLACK,
-        Align::Centre,
-        VAlign::Top,
-    );
-}
-
-/// Title lines: what is shown, of which frames; then the grid, counts and colour settings.
-fn title(
-    field: &VectorField,
-    q: &Quantity,
-    map: &ColourMap,
-    alpha: f64,
-    settings: &RenderSettings,
-) -> (String, String) {
-    let names: Vec<String> = field
-        .provenance
-        .input_files
-        .iter()
-        .map(|p| {
-            Path::new(p)
-                .file_name()
-                .map_or_else(|| p.clone(), |n| n.to_string_lossy().into_owned())
-        })
-        .collect();
-    let frames = if names.is_empty() {
-        settings.source.clone().unwrap_or_default()
-    } else {
-        names.join(" → ")
-    };
-    let what = if q.long_name.is_empty() {
-        q.name.clone()
-    } else {
-        format!("{}: {}", q.name, q.long_name)
-    };
-    let line1 = if frames.is_empty() {
-        what
-    } else {
-        format!("{what} — {frames}")
-    };
-    let g = &field.grid;
-    let engine = if field.provenance.engine.is_empty() {
-        String::new()
-    } else {
-        format!(" · engine {}", field.provenance.engine)
-    };
-    let limits = if map.lo == -map.hi {
-        format!("±{}", axes::significant(map.hi, 3))
-    } else {
-        format!(
-            "{} to {}",
-            axes::significant(map.lo, 3),
-            axes::significant(map.hi, 3)
-        )
-    };
-    let line2 = format!(
-        "window {}×{} px, step {}×{} px · {} vectors, {} valid{engine} · {} {limits} · opacity {alpha}",
-        g.window_x,
-        g.window_y,
-        g.step_x,
-        g.step_y,
-        field.len(),
-        field.valid_count(),
-        map.name(),
-    );
-    (line1, line2)
 }
 
 /// Renders and writes the figure as PNG (atomically).
@@ -542,13 +529,14 @@ mod tests {
         f.provenance.settings = "[post.derivatives]\nscale_px_per_mm = 12.5\ndt = 60\n".into();
         assert_eq!(scale_from_provenance(&f), Some(12.5));
         assert_eq!(setting_from_provenance(&f, "dt"), Some(60.0));
-        let layout = Layout::new(1000, 640, 480).unwrap();
+        let layout = Layout::new(1000, 640, 480, (1, 1)).unwrap();
         let p = layout.plot;
         assert!((p.h as f64 - p.w as f64 * 0.75).abs() <= 0.5);
         assert_eq!(
             layout.height,
             figure_size(
                 &f,
+                false,
                 &RenderSettings {
                     width: 1000,
                     ..RenderSettings::default()

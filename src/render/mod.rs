@@ -23,14 +23,19 @@ pub mod figure;
 pub mod lineplot;
 pub mod profile;
 pub mod sample;
+pub mod series;
 pub mod text;
+pub mod title;
 pub mod vectors;
 
-pub use animate::{animate, AnimationSettings};
+pub use animate::{animate, animate_captioned, frame_settings, frame_titles, AnimationSettings};
 pub use colormap::{ColourMap, MapKind};
 pub use exact::{exact_value, parse_flow};
 pub use figure::{
-    figure_size, render, render_to_png, scale_from_provenance, vector_plan, Figure, RenderSettings,
+    figure_size, render, render_to_png, scale_from_provenance, title_rows, title_text, vector_plan,
+    Figure, RenderSettings,
 };
 pub use profile::{profile, write_csv, write_profile, Profile, ProfileColumn, ProfileSettings};
 pub use sample::{quantity, Quantity, Sampler};
+pub use series::{name_pairs, Placement, VectorsOf};
+pub use title::Title;

@@ -38,7 +38,8 @@ pub fn available(field: &VectorField) -> Vec<String> {
     names
 }
 
-/// The quantity `name` of `field`, masked to usable vectors.
+/// The quantity `name` of `field`, masked to usable vectors (a series' cumulative fields keep
+/// their own values, NaN where undefined).
 ///
 /// `u`, `v` are the displacement in pixels; `mag` is the extra of that name when derivatives
 /// were computed (it may be in mm or a rate) and |(u, v)| in pixels otherwise.
@@ -68,7 +69,13 @@ pub fn quantity(field: &VectorField, name: &str) -> Result<Quantity> {
                 field.len()
             )));
         }
-        return Ok(own(&e.units, &e.long_name, masked(&e.values)));
+        // A series' cumulative fields carry their own NaN; the pair's status is not theirs.
+        let values = if super::series::is_cumulative(name) {
+            e.values.clone()
+        } else {
+            masked(&e.values)
+        };
+        return Ok(own(&e.units, &e.long_name, values));
     }
     Ok(match name {
         "u" => own("px", "displacement along x (right)", masked(&field.u)),

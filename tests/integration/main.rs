@@ -41,6 +41,7 @@ mod preprocess_texture;
 mod project;
 mod reader_fuzz;
 mod render;
+mod render_series;
 mod roi;
 #[cfg(feature = "gpu")]
 mod shaders_validate;

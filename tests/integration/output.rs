@@ -132,7 +132,7 @@ fn csv_has_one_header_line_and_x_varies_fastest() {
     assert_eq!(side["grid"]["window_x"], 16);
     assert_eq!(side["columns"][9]["name"], "exx");
     assert_eq!(side["columns"][9]["units"], "1/frame");
-    assert_eq!(side["columns"][2]["units"], "pix");
+    assert_eq!(side["columns"][2]["units"], "px");
     assert_eq!(entries(dir.path()), ["field.csv", "field.csv.json"]);
 }
 
@@ -204,8 +204,8 @@ fn netcdf_layout_read_independently() {
         assert_eq!(d.get_var("x").unwrap().dim_names(), ["x"]);
         assert_eq!(d.var_data_type("u"), Some(DataType::F32));
         assert_eq!(d.var_data_type("chc"), Some(DataType::I32));
-        assert_eq!(d.get_var_attr_as_string("u", "units").unwrap(), "pix");
-        assert_eq!(d.get_var_attr_as_string("x", "units").unwrap(), "pix");
+        assert_eq!(d.get_var_attr_as_string("u", "units").unwrap(), "px");
+        assert_eq!(d.get_var_attr_as_string("x", "units").unwrap(), "px");
         assert_eq!(d.get_var_attr_as_string("exx", "units").unwrap(), "1/frame");
         assert!(d.get_var_attr_f32("u", "_FillValue").unwrap()[0].is_nan());
         assert!(d.get_var_attr_f32("exx", "_FillValue").unwrap()[0].is_nan());
@@ -423,7 +423,7 @@ fn tecplot_point_zone_with_one_line_header() {
     assert_eq!(
         lines(&path),
         [
-            "TITLE=\"tecpiv\" VARIABLES=\"x pix\", \"y pix\", \"u pix\", \"v pix\", \"chc\", \
+            "TITLE=\"tecpiv\" VARIABLES=\"x px\", \"y px\", \"u px\", \"v px\", \"chc\", \
              \"status\", \"interpolated\", \"snr\", \"peak_ratio\", \"exx 1/frame\" \
              ZONE I=3, J=2, F=POINT",
             "9.5, 10.5, 1.5, -0.25, 1, 0, 0, 12.5, 3, 0.5",
@@ -446,7 +446,7 @@ fn vtk_structured_points() {
         l[..12],
         [
             "# vtk DataFile Version 3.0",
-            "tecpiv 0.1.0 displacement field [pix]",
+            "tecpiv 0.1.0 displacement field [px]",
             "ASCII",
             "DATASET STRUCTURED_POINTS",
             "DIMENSIONS 3 2 1",
@@ -644,7 +644,7 @@ fn bent_calibrated_grid_keeps_every_position() {
     assert_same(&read_field(&nc).unwrap(), &f);
     let mut r = FileReader::open(&nc).unwrap();
     let d = r.data_set();
-    assert_eq!(d.get_var_attr_as_string("x", "units").unwrap(), "pix");
+    assert_eq!(d.get_var_attr_as_string("x", "units").unwrap(), "px");
     assert_eq!(d.get_var("x_world").unwrap().dim_names(), ["y", "x"]);
     assert_eq!(d.get_var_attr_as_string("y_world", "units").unwrap(), "mm");
     assert_eq!(d.get_var_attr_as_string("u", "units").unwrap(), "mm");
@@ -716,4 +716,68 @@ fn peer_formats_carry_the_calibrated_units() {
     assert!(pivlab[2].starts_with("x [mm],y [mm],u [mm/frame],v [mm/frame]"));
     let pivpy = text("f.pivpy.txt", Format::PivpyText);
     assert_eq!(pivpy[1], "14.375\t37.375\t1.5\t-0.25\t1");
+}
+
+/// Every variable of a series file with cumulative fields and per-pair derivatives: pixels
+/// spelt `px`, and long names that fit an xarray plot label (units beside them, not inside).
+#[test]
+fn series_attributes_are_short_and_spell_pixels_one_way() {
+    use tecpiv::cumulative::{write_cumulative_series, SeriesOptions};
+    use tecpiv::grid::GridSpec;
+    use tecpiv::synth::{exact_field, Flow};
+    let dir = tempfile::tempdir().unwrap();
+    let grid = Grid::new(&GridSpec::square(32, 16), 256, 192).unwrap();
+    let flow = Flow::SolidRotation {
+        cx: 120.0,
+        cy: 90.0,
+        angle_rad: 0.004,
+    };
+    let increments = (0..3).map(|_| {
+        let mut f = exact_field(&flow, &grid);
+        tecpiv::derivatives::compute(&mut f, None, None)?;
+        Ok(f)
+    });
+    let path = dir.path().join("series.nc");
+    write_cumulative_series(
+        &path,
+        increments,
+        &[1.0, 2.0, 3.0],
+        &SeriesOptions::default(),
+    )
+    .unwrap();
+    let r = FileReader::open(&path).unwrap();
+    let d = r.data_set();
+    let names = d.get_var_names();
+    for name in [
+        "u",
+        "omega",
+        "eul_exy",
+        "eul_gmax",
+        "eul_e1",
+        "eul_theta_p",
+        "u_lag",
+        "s1",
+    ] {
+        assert!(names.iter().any(|n| n == name), "{name} in {names:?}");
+    }
+    for name in &names {
+        let units = d.get_var_attr_as_string(name, "units").unwrap_or_default();
+        assert!(!units.contains("pix"), "{name}: units {units}");
+        let long = d.get_var_attr_as_string(name, "long_name").unwrap();
+        assert!(
+            long.chars().count() <= 40,
+            "{name}: '{long}' is {} chars",
+            long.len()
+        );
+        for unit in ["[", "px", "pix", "1/pair", "degree"] {
+            assert!(!long.contains(unit), "{name}: '{long}' names a unit");
+        }
+    }
+    for name in ["x", "y", "u", "v", "u_eul", "v_lag", "path_length"] {
+        assert_eq!(
+            d.get_var_attr_as_string(name, "units").unwrap(),
+            "px",
+            "{name}"
+        );
+    }
 }

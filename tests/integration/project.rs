@@ -316,6 +316,27 @@ fn glob_sorts_frames_naturally() {
 }
 
 #[test]
+fn init_creates_the_project_directory_and_names_a_blocked_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = dir.path().join("exp42/run1/tecpiv.toml");
+    let out = bin().arg("init").arg(&project).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&project).unwrap();
+    assert_eq!(text, tecpiv::project::TEMPLATE);
+    // A file where the directory should be: an error naming the path, nothing written.
+    std::fs::write(dir.path().join("blocker"), "not a directory").unwrap();
+    let blocked = dir.path().join("blocker/tecpiv.toml");
+    let out = bin().arg("init").arg(&blocked).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("blocker"), "{stderr}");
+}
+
+#[test]
 fn init_template_runs_as_is() {
     let dir = tempfile::tempdir().unwrap();
     let project = dir.path().join("tecpiv.toml");

@@ -1,7 +1,7 @@
 //! Reading the layout [`super`] writes (and the same layout from other tools): the header is
 //! checked against the file's size first, then the grid and positions, then frame by frame.
 
-use super::{Series, FIXED_VARS, GRID_ATTRS, WORLD_VARS};
+use super::{Series, FIXED_VARS, GRID_ATTRS, PAIR_FILES_ATTR, WORLD_VARS};
 use crate::error::{Error, Result};
 use crate::field::{ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField};
 use crate::grid::Grid;
@@ -52,9 +52,27 @@ pub fn read_series(path: &Path) -> Result<Series> {
         field.space = space.clone();
         fields.push(field);
     }
+    let start_times = match (shape.series, file.set.has_var("t_a")) {
+        (true, true) => file.f64("t_a", None)?,
+        _ => vec![f64::NAN; shape.frames],
+    };
+    let pair_files = match file.set.get_global_attr_as_string(PAIR_FILES_ATTR) {
+        Some(json) => serde_json::from_str::<Vec<[String; 2]>>(&json)
+            .ok()
+            .filter(|p| p.len() == shape.frames)
+            .ok_or_else(|| {
+                file.bad(format!(
+                    "attribute '{PAIR_FILES_ATTR}' is not a list of {} [A, B] names",
+                    shape.frames
+                ))
+            })?,
+        None => Vec::new(),
+    };
     Ok(Series {
         fields,
         times,
+        start_times,
+        pair_files,
         time_units,
     })
 }
@@ -182,9 +200,7 @@ impl<'a> File<'a> {
             return Err(self.bad("coordinates x, y do not match their dimensions".into()));
         }
         let x_units = self.set.get_var_attr_as_string("x", "units");
-        let pixel_axes = x_units
-            .as_deref()
-            .is_none_or(|u| matches!(u.trim(), "pix" | "px" | "pixel" | "pixels" | ""));
+        let pixel_axes = x_units.as_deref().is_none_or(crate::field::is_pixel_unit);
         let grid = match grid_from_attrs(&self.set) {
             Some(g) if g.nx == nx && g.ny == ny => g,
             _ if pixel_axes => infer_grid(self.path, &xs, &ys)?,
