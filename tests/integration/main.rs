@@ -51,3 +51,4 @@ mod status_limits;
 mod synth;
 mod temporal_background;
 mod threads;
+mod tutorial;
