@@ -41,6 +41,7 @@ mod preprocess_texture;
 mod project;
 mod reader_fuzz;
 mod render;
+mod render_series;
 mod roi;
 #[cfg(feature = "gpu")]
 mod shaders_validate;
@@ -50,3 +51,4 @@ mod status_limits;
 mod synth;
 mod temporal_background;
 mod threads;
+mod tutorial;
