@@ -35,6 +35,7 @@
 //! ```
 
 pub mod accuracy;
+pub mod advise;
 pub mod batch;
 pub mod calibration;
 pub mod cli;

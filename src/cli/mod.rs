@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 1 some of the work failed (e.g. frames of a batch), 2 usage or fatal
 //! error.
 
+pub mod advise;
 pub mod backend;
 pub mod calibrate;
 mod demo;
@@ -57,6 +58,9 @@ pub enum Command {
     Cumulate(run::CumulateArgs),
     /// Write a frame after the pre-processing chain: what the correlation sees.
     Pre(Box<pre::PreArgs>),
+    /// Measure candidate settings on the frame itself, moved by known fields, and recommend
+    /// the most accurate.
+    Advise(Box<advise::AdviseArgs>),
 }
 
 /// Exit code for success.
@@ -127,6 +131,7 @@ where
         Command::Init(args) => init::run(args),
         Command::Cumulate(args) => run::run_cumulate(args),
         Command::Pre(args) => pre::run(args),
+        Command::Advise(args) => advise::run(args),
     })
 }
 

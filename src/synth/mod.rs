@@ -26,6 +26,7 @@ mod flow;
 mod particles;
 mod render;
 mod rng;
+pub mod warp;
 
 pub use exact::{exact_cumulative_field, exact_field};
 pub use flow::{Axis, Flow, Gradient};

@@ -6,6 +6,7 @@ mod board_common;
 #[cfg(feature = "gpu")]
 mod gpu_common;
 
+mod advise;
 mod batch;
 mod calibration;
 mod cli;
