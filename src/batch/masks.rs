@@ -34,7 +34,7 @@ impl Masker {
     }
 
     /// The pixel mask for frames of `width`×`height` (the grid's images).
-    fn pixels(&mut self, width: usize, height: usize) -> Result<&PixelMask> {
+    pub fn pixels(&mut self, width: usize, height: usize) -> Result<&PixelMask> {
         let fits = |m: &PixelMask| (m.width, m.height) == (width, height);
         if !self.combined.as_ref().is_some_and(fits) {
             let polygon = self

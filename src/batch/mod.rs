@@ -11,7 +11,7 @@
 pub mod background;
 pub mod bridge;
 mod cumulate;
-mod masks;
+pub mod masks;
 mod progress;
 mod reader;
 mod select;

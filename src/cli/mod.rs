@@ -13,6 +13,7 @@ mod parse;
 pub mod piv;
 pub mod post;
 pub mod pre;
+pub mod preview;
 mod quality;
 pub mod render;
 pub mod run;
@@ -61,6 +62,9 @@ pub enum Command {
     /// Measure candidate settings on the frame itself, moved by known fields, and recommend
     /// the most accurate.
     Advise(Box<advise::AdviseArgs>),
+    /// Draw frame A after pre-processing with the interrogation grid, ROI, static mask and
+    /// followed region, and count the vectors: the check before a long run.
+    Preview(Box<preview::PreviewArgs>),
 }
 
 /// Exit code for success.
@@ -132,6 +136,7 @@ where
         Command::Cumulate(args) => run::run_cumulate(args),
         Command::Pre(args) => pre::run(args),
         Command::Advise(args) => advise::run(args),
+        Command::Preview(args) => preview::run(args),
     })
 }
 

@@ -21,6 +21,7 @@ pub mod colourbar;
 pub mod exact;
 pub mod figure;
 pub mod lineplot;
+pub mod preview;
 pub mod profile;
 pub mod sample;
 pub mod text;

@@ -39,6 +39,7 @@ mod output;
 mod postprocess;
 mod preprocess;
 mod preprocess_texture;
+mod preview;
 mod project;
 mod reader_fuzz;
 mod render;
