@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 1 some of the work failed (e.g. frames of a batch), 2 usage or fatal
 //! error.
 
+pub mod advise;
 pub mod backend;
 pub mod bench_case;
 pub mod calibrate;
@@ -13,6 +14,7 @@ mod parse;
 pub mod piv;
 pub mod post;
 pub mod pre;
+pub mod preview;
 mod quality;
 pub mod render;
 pub mod run;
@@ -60,6 +62,12 @@ pub enum Command {
     Pre(Box<pre::PreArgs>),
     /// Time one pair's correlation on one engine (a JSON line), or list the GPU adapters.
     BenchCase(Box<bench_case::BenchCaseArgs>),
+    /// Measure candidate settings on the frame itself, moved by known fields, and recommend
+    /// the most accurate.
+    Advise(Box<advise::AdviseArgs>),
+    /// Draw frame A after pre-processing with the interrogation grid, ROI, static mask and
+    /// followed region, and count the vectors: the check before a long run.
+    Preview(Box<preview::PreviewArgs>),
 }
 
 /// Exit code for success.
@@ -131,6 +139,8 @@ where
         Command::Cumulate(args) => run::run_cumulate(args),
         Command::Pre(args) => pre::run(args),
         Command::BenchCase(args) => bench_case::run(args),
+        Command::Advise(args) => advise::run(args),
+        Command::Preview(args) => preview::run(args),
     })
 }
 

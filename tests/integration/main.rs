@@ -6,6 +6,7 @@ mod board_common;
 #[cfg(feature = "gpu")]
 mod gpu_common;
 
+mod advise;
 mod batch;
 mod calibration;
 mod cli;
@@ -38,6 +39,7 @@ mod output;
 mod postprocess;
 mod preprocess;
 mod preprocess_texture;
+mod preview;
 mod project;
 mod reader_fuzz;
 mod render;
