@@ -3,7 +3,9 @@
 //!
 //! `cargo bench --bench decode` makes the frames once under `target/bench-data/decode/` from the
 //! real photo `tests/data/Fuerteventura_000000.jpeg`, upscaled bilinearly with ±12 grey levels
-//! of noise per channel (so the JPEG is as hard to compress as a textured model photo), then
+//! of noise per channel (so the JPEG is as hard to compress as a textured model photo; the
+//! `image` crate's encoder writes 4:4:4, no chroma subsampling; the TIFFs are tecpiv's own,
+//! Deflate with a predictor in strips), then
 //! reads each in a child process of its own: the first read gives the peak memory (VmHWM) over
 //! the resident size before it, the median of further reads the time. `cargo bench --bench
 //! decode -- FILE…` reads the given files instead. The transient is the peak beyond the grey
