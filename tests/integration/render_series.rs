@@ -465,3 +465,32 @@ fn command_line_series_figures() {
     assert_eq!(code, EXIT_FATAL);
     assert!(!Path::new(&out("bad.png")).exists());
 }
+
+#[test]
+fn a_series_without_recorded_frames_is_not_titled_by_its_first_pair() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = Grid::new(&GridSpec::square(32, 16), 320, 240).unwrap();
+    let path = dir.path().join("unrecorded.nc");
+    let options = SeriesOptions {
+        time_units: "s".into(),
+        ..SeriesOptions::default()
+    };
+    let increments = (0..3).map(|k| Ok(quadratic_increment(&grid, k)));
+    write_cumulative_series(&path, increments, &[30.0, 60.0, 90.0], &options).unwrap();
+    let mut series = read_frames(&path).unwrap();
+    assert!(series.pair_files.is_empty());
+    // The file's provenance names the first pair only; the titles must not repeat it.
+    assert!(!series.fields[2].provenance.input_files.is_empty());
+    let captions = name_pairs(&mut series);
+    // Frame A's time from each field's Δt (30 s).
+    assert_eq!(captions[2], "pair 3 of 3, t = 60 → 90 s");
+    for f in &series.fields {
+        assert!(f.provenance.input_files.is_empty());
+    }
+    // A single field has no caption and keeps its frames.
+    let single = dir.path().join("single.csv");
+    tecpiv::output::write_field(&single, &quadratic_increment(&grid, 4)).unwrap();
+    let mut one = read_frames(&single).unwrap();
+    assert!(name_pairs(&mut one).is_empty());
+    assert_eq!(one.fields[0].provenance.input_files.len(), 2);
+}
