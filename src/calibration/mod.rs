@@ -15,6 +15,7 @@
 pub mod board;
 pub mod camera;
 pub mod detection;
+pub mod distance;
 pub mod figure;
 pub mod homography;
 pub mod inverse;
@@ -29,6 +30,7 @@ pub mod refine;
 pub use board::Board;
 pub use camera::{CameraFit, CameraOptions, Intrinsics, Pose};
 pub use detection::{detect_board, Corner, Detection};
+pub use distance::ReferenceDistance;
 pub use models::{FitErrors, Method, Model};
 pub use persist::load;
 pub use physical::PixelSpace;
@@ -114,7 +116,12 @@ pub struct Calibration {
     /// Image scale at the board centre (mean of x and y), px/mm.
     pub px_per_mm: f64,
     pub extent: Extent,
-    pub board: Board,
+    /// The board photographed; none for a scale from a reference distance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board: Option<Board>,
+    /// The two points and their distance of a scale without a board.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceDistance>,
     pub errors: FitErrors,
     pub output: OutputGrid,
     pub model: Model,
@@ -246,7 +253,8 @@ pub fn calibrate_images(
         corners_expected: reference.expected,
         px_per_mm,
         extent,
-        board: opts.board.clone(),
+        board: Some(opts.board.clone()),
+        reference: None,
         errors,
         output,
         model,

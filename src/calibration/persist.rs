@@ -36,7 +36,15 @@ impl Calibration {
         if !(self.px_per_mm.is_finite() && self.px_per_mm > 0.0) {
             return Err("px_per_mm must be a positive number".into());
         }
-        self.board.validate().map_err(|e| e.to_string())?;
+        match (&self.board, &self.reference) {
+            (Some(board), None) => board.validate().map_err(|e| e.to_string())?,
+            (None, Some(d)) => {
+                if !(d.mm.is_finite() && d.mm > 0.0 && d.pixels() >= 1.0) {
+                    return Err("the reference distance needs two points apart and mm > 0".into());
+                }
+            }
+            _ => return Err("give either [board] or [reference], not both or neither".into()),
+        }
         self.output.validate()?;
         self.model.validate()?;
         if self.model.method() != self.method {

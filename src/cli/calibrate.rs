@@ -6,7 +6,8 @@ use super::{parse, ExitCode};
 use crate::calibration::figure::write_residual_figure;
 use crate::calibration::models::residuals_px;
 use crate::calibration::{
-    self, Board, CalibrateOptions, CameraOptions, Extent, ImageFormat, Interpolation, Method,
+    self, Board, CalibrateOptions, Calibration, CameraOptions, Extent, ImageFormat, Interpolation,
+    Method, ReferenceDistance,
 };
 use crate::error::{Error, Result};
 use crate::image_io::BitDepth;
@@ -34,15 +35,24 @@ fn parse_method(text: &str) -> std::result::Result<MethodChoice, String> {
 #[derive(clap::Args, Debug, Clone)]
 pub struct CalibrateArgs {
     /// Board photographs. The first is the measurement plane; more views (board moved
-    /// around) improve the camera model.
+    /// around) improve the camera model. With --distance: the one image the points are on.
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
     /// Chessboard inner corners COLSxROWS (e.g. 9x6); with --marker, ChArUco squares (e.g. 11x8).
-    #[arg(long)]
-    pub board: String,
+    #[arg(long, required_unless_present = "distance")]
+    pub board: Option<String>,
     /// Square size in mm.
-    #[arg(long)]
-    pub square: f64,
+    #[arg(long, required_unless_present = "distance")]
+    pub square: Option<f64>,
+    /// A uniform scale without a board: two pixels X1,Y1,X2,Y2 a known distance MM apart on
+    /// the model (x right, y up from the bottom-left pixel; no perspective or lens correction).
+    #[arg(
+        long,
+        value_name = "X1,Y1,X2,Y2,MM",
+        value_parser = ReferenceDistance::parse,
+        conflicts_with_all = ["board", "square", "marker", "method", "resolution"]
+    )]
+    pub distance: Option<ReferenceDistance>,
     /// ChArUco marker size in mm (makes the board a ChArUco board).
     #[arg(long)]
     pub marker: Option<f64>,
@@ -77,10 +87,16 @@ pub struct CalibrateArgs {
 
 impl CalibrateArgs {
     pub fn options(&self) -> Result<CalibrateOptions> {
+        let (Some(layout), Some(square)) = (&self.board, self.square) else {
+            return Err(Error::Settings(
+                "a board calibration needs --board and --square (or --distance for a scale)".into(),
+            ));
+        };
         let board = match self.marker {
-            Some(m) => Board::charuco(&self.board, self.square, m, &self.dictionary)?
-                .with_legacy_layout(self.legacy),
-            None => Board::chessboard(&self.board, self.square)?,
+            Some(m) => {
+                Board::charuco(layout, square, m, &self.dictionary)?.with_legacy_layout(self.legacy)
+            }
+            None => Board::chessboard(layout, square)?,
         };
         if let Some(r) = self.resolution {
             if !(r.is_finite() && r > 0.0) {
@@ -103,7 +119,37 @@ impl CalibrateArgs {
     }
 }
 
+/// `--distance`: the uniform scale of two points on the one image given.
+fn run_distance(args: &CalibrateArgs, distance: ReferenceDistance) -> Result<ExitCode> {
+    let [image] = args.images.as_slice() else {
+        return Err(Error::Settings(format!(
+            "--distance takes the one image the points were picked on, not {}",
+            args.images.len()
+        )));
+    };
+    let img = crate::image_io::read_image(image)?;
+    let name = image.display().to_string();
+    let cal = Calibration::from_distance(distance, img.width, img.height, &name)?;
+    cal.save(&args.output)?;
+    println!(
+        "{name}: {:.3} px between ({}, {}) and ({}, {}) = {} mm: scale {:.5} px/mm, {:.6} mm/px",
+        distance.pixels(),
+        distance.from_px[0],
+        distance.from_px[1],
+        distance.to_px[0],
+        distance.to_px[1],
+        distance.mm,
+        cal.px_per_mm,
+        cal.output.mm_per_px
+    );
+    println!("wrote {}", args.output.display());
+    Ok(ExitCode::Success)
+}
+
 pub fn run(args: &CalibrateArgs) -> Result<ExitCode> {
+    if let Some(distance) = args.distance {
+        return run_distance(args, distance);
+    }
     let opts = args.options()?;
     let run = calibration::calibrate_files(&args.images, &opts)?;
     let cal = &run.calibration;

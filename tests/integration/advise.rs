@@ -4,8 +4,8 @@
 //! on that pair: the recommended one must be within 1.3× of the best candidate's measured
 //! error, and the advisor's estimate within a factor 2.5 of the recommended one's.
 
+use crate::bin::{tecpiv, tecpiv_ok};
 use std::path::Path;
-use std::process::Command;
 use tecpiv::advise::{self, AdviseOptions, Candidate};
 use tecpiv::cli::advise::{candidate_settings, piv_settings};
 use tecpiv::correlate::cpu::CpuEngine;
@@ -62,22 +62,6 @@ fn measured(c: &Candidate, (a, b): &(Image, Image), flow: &dyn Fn(f64, f64) -> (
     let pipeline = Pipeline::new(candidate_settings(c).unwrap()).unwrap();
     let (field, _) = pipeline.process(&CpuEngine::new(), (a, b)).unwrap();
     rms(&field, flow, 68.0)
-}
-
-/// Runs the binary with `args`.
-fn tecpiv<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-/// Runs the binary with `args`, which must succeed.
-fn tecpiv_ok<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
-    let out = tecpiv(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    out
 }
 
 fn check_texture(name: &str, flow: &(dyn Fn(f64, f64) -> (f64, f64) + Sync)) {

@@ -8,11 +8,13 @@ mod gpu_common;
 
 mod advise;
 mod batch;
+mod bin;
 mod calibration;
 mod cli;
 mod correlation;
 mod cumulative;
 mod cumulative_calibrated;
+mod distance_scale;
 mod dng_import;
 mod engine_conformance;
 #[cfg(feature = "gpu")]

@@ -2,28 +2,18 @@
 //! region where their pixel coordinates put them, the vectors counted, and the frame after the
 //! pre-processing chain.
 
+use crate::bin::tecpiv_ok;
 use std::path::Path;
-use std::process::{Command, Output};
 use tecpiv::image::Image;
 use tecpiv::image_io::{write_image, BitDepth};
 use tecpiv::render::preview::{FOLLOW_COLOUR, MASK_ALPHA, MASK_COLOUR, ROI_COLOUR, WINDOW_COLOUR};
-
-fn tecpiv<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .args(args)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    out
-}
 
 /// `tecpiv preview FRAME -o DIR/p.png EXTRA…`: its standard output and the figure.
 fn preview(dir: &Path, frame: &str, extra: &[&str]) -> (String, image::RgbImage) {
     let out_png = dir.join("p.png");
     let mut args = vec!["preview", frame, "-o", out_png.to_str().unwrap()];
     args.extend(extra);
-    let out = tecpiv(&args);
+    let out = tecpiv_ok(&args);
     let img = image::open(&out_png).unwrap().to_rgb8();
     (String::from_utf8_lossy(&out.stdout).into_owned(), img)
 }
