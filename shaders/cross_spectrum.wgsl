@@ -4,7 +4,8 @@
 //
 // One invocation per frequency of each pair of windows; planes are ny × nx, row-major.
 //
-// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
+// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, cross_term, status
+// codes).
 
 struct SpectrumParams {
     nx: u32,
@@ -16,15 +17,6 @@ struct SpectrumParams {
 @group(0) @binding(0) var<uniform> params: SpectrumParams;
 @group(0) @binding(1) var<storage, read> spectra: array<vec2<f32>>;
 @group(0) @binding(2) var<storage, read_write> packed: array<vec2<f32>>;
-
-// S[k] = conj(FA[k])·FB[k] with FA = (Z[k] + conj Z[−k]) / 2 and FB = (Z[k] − conj Z[−k]) / 2i.
-fn cross_term(zk: vec2<f32>, zneg: vec2<f32>) -> vec2<f32> {
-    let zc = conj(zneg);
-    let fa = (zk + zc) * 0.5;
-    let d = zk - zc;
-    let fb = vec2<f32>(d.y * 0.5, -d.x * 0.5);
-    return cmul(conj(fa), fb);
-}
 
 @compute @workgroup_size(256)
 fn main(

@@ -7,27 +7,8 @@
 // One workgroup per window: the sums are reduced in workgroup memory, first for the means, then
 // for the variances about them (two passes, so f32 keeps its precision).
 //
-// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
-
-struct ExtractParams {
-    image_width: u32,
-    band_row0: u32,
-    window_x: u32,
-    window_y: u32,
-    step_x: u32,
-    step_y: u32,
-    origin_x: u32,
-    origin_y: u32,
-    grid_nx: u32,
-    first_window: u32,
-    n_windows: u32,
-    use_offsets: u32,
-    // 0: the window size.
-    plane_x: u32,
-    plane_y: u32,
-    _pad0: u32,
-    _pad1: u32,
-}
+// Compiled after shaders/prelude/correlation.wgsl (ExtractParams, WindowStats, conj, cmul, status
+// codes).
 
 @group(0) @binding(0) var<uniform> params: ExtractParams;
 @group(0) @binding(1) var<storage, read> image_a: array<f32>;
@@ -64,16 +45,12 @@ fn main(
     if (local >= params.n_windows) {
         return;
     }
-    let k = params.first_window + local;
-    let c0 = params.origin_x + (k % params.grid_nx) * params.step_x;
-    let r0 = params.origin_y + (k / params.grid_nx) * params.step_y;
     let wx = params.window_x;
     let size = wx * params.window_y;
-    let top = (r0 - params.band_row0) * params.image_width + c0;
+    let top = window_top(params, local);
     var shift = 0i;
     if (params.use_offsets == 1u) {
-        let o = offsets[local];
-        shift = o.y * i32(params.image_width) + o.x;
+        shift = band_shift(params, offsets[local]);
     }
 
     var sum = vec2<f32>(0.0, 0.0);

@@ -127,6 +127,9 @@ pub struct VectorField {
     /// Time between the two frames (time units), when known.
     pub delta_t: Option<f64>,
     pub provenance: Provenance,
+    /// Where each stage that made the field ran ([`crate::stages::describe`]), written with
+    /// the provenance as the `stages` attribute; empty where not recorded.
+    pub stages: String,
     /// Units and axes of positions and displacements.
     pub space: Space,
 }
@@ -146,6 +149,7 @@ impl VectorField {
             extra: Vec::new(),
             delta_t: None,
             provenance: Provenance::default(),
+            stages: String::new(),
             space: Space::Pixels,
         }
     }

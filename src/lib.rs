@@ -61,6 +61,7 @@ pub mod render;
 pub mod replace;
 pub mod roi;
 pub mod smooth;
+pub mod stages;
 pub mod synth;
 pub mod validate;
 

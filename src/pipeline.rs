@@ -12,6 +12,7 @@ use crate::grid::{Grid, GridSpec};
 use crate::image::Image;
 use crate::limits;
 use crate::postprocess::{PostReport, PostSettings};
+use crate::stages;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -210,6 +211,8 @@ impl Pipeline {
         };
         let (mut field, report) = process_pixels(engine, (a, b), &self.pixel_settings)?;
         field.provenance.settings = toml::to_string(settings).unwrap_or_default();
+        field.stages =
+            stages::describe(settings, engine.placement(a.width, a.height), using.rectify);
         Ok((field, report))
     }
 
@@ -269,5 +272,6 @@ fn process_pixels(
     let report = settings.post.apply(&mut field)?;
     field.delta_t = settings.dt;
     field.provenance.settings = toml::to_string(settings).unwrap_or_default();
+    field.stages = stages::describe(settings, engine.placement(a.width, a.height), false);
     Ok((field, report))
 }

@@ -7,6 +7,8 @@
 //! whole grid rows when a grid row fits (the band then covers exactly those rows), otherwise
 //! equal pieces of one grid row.
 
+pub mod traffic;
+
 use crate::error::{Error, Result};
 use crate::grid::Grid;
 use std::mem::size_of;

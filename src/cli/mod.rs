@@ -10,6 +10,7 @@ pub mod import;
 pub mod init;
 mod parse;
 pub mod piv;
+pub mod plan;
 pub mod post;
 pub mod pre;
 mod quality;
@@ -57,6 +58,9 @@ pub enum Command {
     Cumulate(run::CumulateArgs),
     /// Write a frame after the pre-processing chain: what the correlation sees.
     Pre(Box<pre::PreArgs>),
+    /// Print the traffic model of a GPU run: per stage the dispatches, device-memory bytes,
+    /// host transfers and flops, and the time bound by a memory bandwidth.
+    Plan(Box<plan::PlanArgs>),
 }
 
 /// Exit code for success.
@@ -127,6 +131,7 @@ where
         Command::Init(args) => init::run(args),
         Command::Cumulate(args) => run::run_cumulate(args),
         Command::Pre(args) => pre::run(args),
+        Command::Plan(args) => plan::run(args),
     })
 }
 

@@ -141,6 +141,12 @@ pub trait Engine: Send + Sync {
     ) -> Result<Vec<f32>> {
         crate::kernels_cpu::deform::run_checked(p, image, grid_u, grid_v)
     }
+
+    /// Where [`Engine::enhance`], [`Engine::deform`] and the correlation run for frames of
+    /// `width × height` (the provenance's `stages`). The default: all on the CPU.
+    fn placement(&self, _width: usize, _height: usize) -> crate::stages::Placement {
+        crate::stages::Placement::CPU
+    }
 }
 
 /// One PIV pass as the settings ask: a single correlation, or with `window_offset` a first

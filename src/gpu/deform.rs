@@ -30,7 +30,12 @@ impl GpuDeformer {
 
     /// Whether a frame of `p`'s size fits the device's binding limit.
     pub fn fits(&self, p: &DeformParams) -> bool {
-        p.width as u64 * p.height as u64 * 4 <= self.frame_limit()
+        self.fits_frame(p.width as usize, p.height as usize)
+    }
+
+    /// Whether a `width × height` frame fits the device's binding limit.
+    pub fn fits_frame(&self, width: usize, height: usize) -> bool {
+        width as u64 * height as u64 * 4 <= self.frame_limit()
     }
 
     /// `image` (or its B-spline coefficients) resampled as `p` says; the same values as

@@ -3,12 +3,15 @@
 //! per-window results travel back, once per pair.
 
 use super::buffers;
+use super::chunks::ChunkBuffers;
 use super::context::{AdapterRequest, AdapterSummary, GpuContext};
 use super::deform::GpuDeformer;
 use super::enhance::GpuEnhancer;
 use super::fft::{Fft2dPasses, Twiddles};
+use super::fused::{self, FusedPipelines, FusedResources, KernelChoice};
 use super::kernels::Pipelines;
-use crate::correlate::params::{extract_params_for, field_from_peaks, peak_params, plane_size};
+use super::BoundBuffer;
+use crate::correlate::params::{field_from_peaks, peak_params, plane_size};
 use crate::correlate::{CorrelationSettings, Engine, EngineInfo, Job};
 use crate::enhance::EnhanceSettings;
 use crate::error::{Error, Result};
@@ -20,7 +23,9 @@ use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::kernels_cpu::extract_windows::ExtractParams;
 use crate::kernels_cpu::fft;
 use crate::kernels_cpu::peak_fit::{PeakParams, PeakResult};
+use crate::plan::traffic::Kernels;
 use crate::plan::{ChunkPlan, DeviceLimits, DEFAULT_WINDOW_BUDGET};
+use crate::stages::{Place, Placement};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -40,8 +45,12 @@ pub struct GpuEngine {
     binding_limit: Option<u64>,
     /// Caps the window buffer (`None`: the plan's default budget).
     window_budget: Option<u64>,
-    /// Buffers of the last plan, reused while the next pair needs no larger ones.
+    /// Fused or chained kernels.
+    kernels: KernelChoice,
+    fused: FusedPipelines,
+    /// Buffers of the last plan of each path, reused while the next pair needs no larger ones.
     resources: Mutex<Option<Resources>>,
+    fused_resources: Mutex<Option<FusedResources>>,
 }
 
 impl GpuEngine {
@@ -64,7 +73,10 @@ impl GpuEngine {
             enhanced_on_device: AtomicUsize::new(0),
             binding_limit: None,
             window_budget: None,
+            kernels: KernelChoice::Auto,
+            fused: FusedPipelines::default(),
             resources: Mutex::new(None),
+            fused_resources: Mutex::new(None),
         })
     }
 
@@ -78,6 +90,52 @@ impl GpuEngine {
     pub fn with_window_budget(mut self, bytes: u64) -> Self {
         self.window_budget = Some(bytes);
         self
+    }
+
+    /// Forces the fused kernel or the chain of five (for tests and benchmarks).
+    pub fn with_kernels(mut self, kernels: KernelChoice) -> Self {
+        self.kernels = kernels;
+        self
+    }
+
+    /// The kernels this engine runs for `grid` with `settings`: the fused kernel for circular
+    /// correlation of planes up to 64 × 64 where the device has the workgroup memory, unless
+    /// forced either way.
+    pub fn kernels_for(&self, grid: &Grid, settings: &CorrelationSettings) -> Result<Kernels> {
+        let (px, py) = plane_size(grid, settings);
+        let possible = !settings.linear && fused::fits_device(&self.ctx.limits, px, py);
+        match (self.kernels, possible) {
+            (KernelChoice::Unfused, _) | (KernelChoice::Auto, false) => Ok(Kernels::Unfused),
+            (_, true) => Ok(Kernels::Fused),
+            (KernelChoice::Fused, false) => Err(Error::Settings(format!(
+                "the fused kernel cannot correlate {px}×{py} planes{} on {} (it needs \
+                 circular correlation, planes of at most {} values and {} bytes of workgroup \
+                 memory; the device has {})",
+                if settings.linear {
+                    " (linear correlation)"
+                } else {
+                    ""
+                },
+                self.ctx.adapter,
+                crate::kernels_cpu::correlate_fused::MAX_PLANE_VALUES,
+                crate::kernels_cpu::correlate_fused::workgroup_bytes(px, py),
+                self.ctx.limits.max_compute_workgroup_storage_size
+            ))),
+        }
+    }
+
+    /// The buffers the last correlation bound, kernel by kernel (for the traffic model's test).
+    pub fn bound_buffers(&self, kernels: Kernels) -> Vec<BoundBuffer> {
+        let mut out = match kernels {
+            Kernels::Unfused => lock(&self.resources).as_ref().map(|r| r.bound.clone()),
+            Kernels::Fused => lock(&self.fused_resources)
+                .as_ref()
+                .map(|r| r.bound.clone()),
+        }
+        .unwrap_or_default();
+        out.sort();
+        out.dedup();
+        out
     }
 
     pub fn context(&self) -> &Arc<GpuContext> {
@@ -149,6 +207,38 @@ impl GpuEngine {
     }
 }
 
+impl GpuEngine {
+    /// Runs `f` on the buffers in `slot` inside validation and out-of-memory scopes; an error
+    /// of either drops the buffers, so the next pair starts afresh.
+    fn scoped<R, T>(
+        &self,
+        slot: &Mutex<Option<R>>,
+        f: impl FnOnce(&mut Option<R>) -> Result<T>,
+    ) -> Result<T> {
+        let mut guard = slot
+            .lock()
+            .map_err(|_| Error::Gpu("an earlier GPU run panicked".into()))?;
+        let device = &self.ctx.device;
+        let invalid = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let run = f(&mut guard);
+        let oom = pollster::block_on(oom.pop());
+        let invalid = pollster::block_on(invalid.pop());
+        if let Some(e) = oom.or(invalid) {
+            *guard = None;
+            return Err(Error::Gpu(format!(
+                "correlation on {}: {e}",
+                self.ctx.adapter
+            )));
+        }
+        run
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn check_plane(grid: &Grid, px: usize, py: usize) -> Result<()> {
     if fft::supported(px) && fft::supported(py) {
         Ok(())
@@ -182,38 +272,48 @@ impl Engine for GpuEngine {
         let plan = self
             .plan_for(grid, settings)?
             .shifted(grid, job.offsets, &self.limits())?;
-        let (px, py) = plane_size(grid, settings);
-        let mut guard = self
-            .resources
-            .lock()
-            .map_err(|_| Error::Gpu("an earlier GPU run panicked".into()))?;
-        let fits = guard.as_ref().is_some_and(|r| r.fits(&plan, px, py));
-        if !fits {
-            // Free the old buffers before allocating new ones.
-            *guard = None;
-            *guard = Some(Resources::new(&self.ctx, &self.pipelines, &plan, (px, py))?);
-        }
-        let res = guard.as_mut().expect("resources were just created");
-        let scope = self
-            .ctx
-            .device
-            .push_error_scope(wgpu::ErrorFilter::Validation);
-        let oom = self
-            .ctx
-            .device
-            .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let run = res.run(&self.ctx, &self.pipelines, &plan, job);
-        let oom = pollster::block_on(oom.pop());
-        let invalid = pollster::block_on(scope.pop());
-        if let Some(e) = oom.or(invalid) {
-            *guard = None;
-            return Err(Error::Gpu(format!(
-                "correlation on {}: {e}",
-                self.ctx.adapter
-            )));
-        }
-        let peaks = run?;
+        let plane = plane_size(grid, settings);
+        let peaks = match self.kernels_for(grid, settings)? {
+            Kernels::Unfused => self.scoped(&self.resources, |slot| {
+                if !slot
+                    .as_ref()
+                    .is_some_and(|r| r.fits(&plan, plane.0, plane.1))
+                {
+                    // Free the old buffers before allocating new ones.
+                    *slot = None;
+                    *slot = Some(Resources::new(&self.ctx, &self.pipelines, &plan, plane)?);
+                }
+                let res = slot.as_mut().expect("resources were just created");
+                res.run(&self.ctx, &self.pipelines, &plan, job)
+            })?,
+            Kernels::Fused => self.scoped(&self.fused_resources, |slot| {
+                if !slot
+                    .as_ref()
+                    .is_some_and(|r| r.fits(&plan, plane.0, plane.1))
+                {
+                    *slot = None;
+                    let pipeline = self.fused.get(&self.ctx, plane.0 * plane.1)?;
+                    *slot = Some(FusedResources::new(&self.ctx, pipeline, &plan, plane)?);
+                }
+                let res = slot.as_ref().expect("resources were just created");
+                res.run(&self.ctx, &plan, job)
+            })?,
+        };
         Ok(field_from_peaks(grid, &peaks, job.offsets, &self.info()))
+    }
+
+    /// Where frames of `width × height` are pre-processed, deformed and correlated.
+    fn placement(&self, width: usize, height: usize) -> Placement {
+        let deform = if self.deformer.fits_frame(width, height) {
+            Place::Gpu
+        } else {
+            Place::Cpu
+        };
+        Placement {
+            pre: Place::Gpu,
+            deform,
+            correlate: Place::Gpu,
+        }
     }
 
     /// The whole chain on the device, band by band. The enhanced frame comes back to the host
@@ -247,18 +347,12 @@ impl Engine for GpuEngine {
     }
 }
 
-/// Device buffers and bind groups of one plan's largest chunk.
+/// Device buffers and bind groups of the chain of five kernels for one plan's largest chunk.
 struct Resources {
     /// Correlation plane (the window, or twice it for linear correlation).
     plane: (usize, usize),
     max_windows: usize,
-    band_bytes: u64,
-    readback_bytes: u64,
-    band_a: wgpu::Buffer,
-    band_b: wgpu::Buffer,
-    results: wgpu::Buffer,
-    offsets: wgpu::Buffer,
-    readback: wgpu::Buffer,
+    chunk: ChunkBuffers,
     extract_params: wgpu::Buffer,
     spectrum_params: wgpu::Buffer,
     peak_params: wgpu::Buffer,
@@ -267,6 +361,7 @@ struct Resources {
     peak_bind: wgpu::BindGroup,
     forward: Fft2dPasses,
     inverse: Fft2dPasses,
+    bound: Vec<BoundBuffer>,
 }
 
 impl Resources {
@@ -277,46 +372,41 @@ impl Resources {
         (nx, ny): (usize, usize),
     ) -> Result<Self> {
         let twiddles = Twiddles::new(ctx, nx, ny)?;
-        let band_a = buffers::storage(ctx, "band a", plan.band_bytes);
-        let band_b = buffers::storage(ctx, "band b", plan.band_bytes);
+        let chunk = ChunkBuffers::new(ctx, plan);
         let windows = buffers::storage(ctx, "windows", plan.windows_bytes);
         let packed = buffers::storage(ctx, "packed planes", plan.packed_bytes);
         let stats = buffers::storage(ctx, "window stats", plan.stats_bytes);
-        let results = buffers::storage(ctx, "peak results", plan.results_bytes);
-        let offsets = buffers::storage(ctx, "window offsets", plan.offsets_bytes);
-        let readback = buffers::readback(ctx, "results read-back", plan.readback_bytes);
         let extract_params = buffers::uniform(ctx, "extract params", &ExtractParams::default());
         let spectrum_params = buffers::uniform(ctx, "spectrum params", &SpectrumParams::default());
         let peak_params = buffers::uniform(ctx, "peak params", &PeakParams::default());
-        let extract_bind = p.extract_windows.bind(
+        let mut bound = Vec::new();
+        let extract_bind = p.extract_windows.bind_recorded(
             ctx,
             &[
                 &extract_params,
-                &band_a,
-                &band_b,
+                &chunk.band_a,
+                &chunk.band_b,
                 &windows,
                 &stats,
-                &offsets,
+                &chunk.offsets,
             ],
+            &mut bound,
         );
-        let spectrum_bind = p
-            .cross_spectrum
-            .bind(ctx, &[&spectrum_params, &windows, &packed]);
-        let peak_bind = p
-            .peak_fit
-            .bind(ctx, &[&peak_params, &packed, &stats, &results]);
+        let spectrum_bind =
+            p.cross_spectrum
+                .bind_recorded(ctx, &[&spectrum_params, &windows, &packed], &mut bound);
+        let peak_bind = p.peak_fit.bind_recorded(
+            ctx,
+            &[&peak_params, &packed, &stats, &chunk.results],
+            &mut bound,
+        );
         let forward = Fft2dPasses::new(ctx, &p.fft, &twiddles, &windows, false);
         let inverse = Fft2dPasses::new(ctx, &p.fft, &twiddles, &packed, true);
+        bound.extend(forward.bound.iter().chain(&inverse.bound));
         Ok(Resources {
             plane: (nx, ny),
             max_windows: plan.max_windows,
-            band_bytes: plan.band_bytes,
-            readback_bytes: plan.readback_bytes,
-            band_a,
-            band_b,
-            results,
-            offsets,
-            readback,
+            chunk,
             extract_params,
             spectrum_params,
             peak_params,
@@ -325,14 +415,12 @@ impl Resources {
             peak_bind,
             forward,
             inverse,
+            bound,
         })
     }
 
     fn fits(&self, plan: &ChunkPlan, nx: usize, ny: usize) -> bool {
-        self.plane == (nx, ny)
-            && self.max_windows >= plan.max_windows
-            && self.band_bytes >= plan.band_bytes
-            && self.readback_bytes >= plan.readback_bytes
+        self.plane == (nx, ny) && self.max_windows >= plan.max_windows && self.chunk.fit(plan)
     }
 
     fn run(
@@ -342,28 +430,12 @@ impl Resources {
         plan: &ChunkPlan,
         job: &Job<'_>,
     ) -> Result<Vec<PeakResult>> {
-        let Job {
-            a,
-            b,
-            grid,
-            settings,
-            offsets,
-        } = *job;
+        let (grid, settings) = (job.grid, job.settings);
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
         let (nx, ny) = self.plane;
-        let width = grid.image_width;
-        let mut previous: Option<wgpu::SubmissionIndex> = None;
-        for chunk in &plan.chunks {
-            let n = chunk.count;
-            let rows = chunk.band_row0 * width..(chunk.band_row0 + chunk.band_rows) * width;
-            buffers::write(ctx, &self.band_a, &a.data[rows.clone()]);
-            buffers::write(ctx, &self.band_b, &b.data[rows]);
-            let mut ep = extract_params_for(grid, settings, chunk.first, n, chunk.band_row0);
-            if !offsets.is_empty() {
-                ep.use_offsets = 1;
-                buffers::write(ctx, &self.offsets, &offsets[chunk.first..chunk.first + n]);
-            }
-            buffers::write(ctx, &self.extract_params, &[ep]);
+        self.chunk.run(ctx, plan, job, |ep, pass| {
+            let n = ep.n_windows as usize;
+            buffers::write(ctx, &self.extract_params, &[*ep]);
             let sp = SpectrumParams {
                 nx: nx as u32,
                 ny: ny as u32,
@@ -374,50 +446,18 @@ impl Resources {
             buffers::write(ctx, &self.peak_params, &[peak_params(grid, settings, n)]);
             self.forward.set_windows(ctx, n);
             self.inverse.set_windows(ctx, n.div_ceil(2));
-
-            let mut enc = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("correlate chunk"),
-                });
-            {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("correlate chunk"),
-                    timestamp_writes: None,
-                });
-                p.extract_windows
-                    .dispatch(&mut pass, &self.extract_bind, n, max_dim);
-                self.forward.record(&mut pass, &p.fft, max_dim);
-                let pairs = n.div_ceil(2);
-                p.cross_spectrum.dispatch(
-                    &mut pass,
-                    &self.spectrum_bind,
-                    (pairs * nx * ny).div_ceil(256),
-                    max_dim,
-                );
-                self.inverse.record(&mut pass, &p.fft, max_dim);
-                p.peak_fit.dispatch(&mut pass, &self.peak_bind, n, max_dim);
-            }
-            let size = std::mem::size_of::<PeakResult>() as u64;
-            enc.copy_buffer_to_buffer(
-                &self.results,
-                0,
-                &self.readback,
-                chunk.first as u64 * size,
-                n as u64 * size,
+            p.extract_windows
+                .dispatch(pass, &self.extract_bind, n, max_dim);
+            self.forward.record(pass, &p.fft, max_dim);
+            let pairs = n.div_ceil(2);
+            p.cross_spectrum.dispatch(
+                pass,
+                &self.spectrum_bind,
+                (pairs * nx * ny).div_ceil(256),
+                max_dim,
             );
-            let index = ctx.queue.submit([enc.finish()]);
-            // At most two chunks in flight: the next chunk's uploads are staged while this one
-            // runs, without queuing the bands of the whole pair.
-            if let Some(prev) = previous.replace(index) {
-                ctx.device
-                    .poll(wgpu::PollType::Wait {
-                        submission_index: Some(prev),
-                        timeout: None,
-                    })
-                    .map_err(|e| Error::Gpu(format!("waiting for {}: {e}", ctx.adapter)))?;
-            }
-        }
-        buffers::read(ctx, &self.readback, grid.len())
+            self.inverse.record(pass, &p.fft, max_dim);
+            p.peak_fit.dispatch(pass, &self.peak_bind, n, max_dim);
+        })
     }
 }

@@ -4,6 +4,7 @@
 use super::buffers;
 use super::context::GpuContext;
 use super::kernels::Pipeline;
+use super::BoundBuffer;
 use crate::error::{Error, Result};
 use crate::kernels_cpu::fft::{self, FftParams};
 use crate::kernels_cpu::Complex32;
@@ -32,6 +33,16 @@ impl Twiddles {
             y: buffers::storage_init(ctx, "twiddles y", &fft::twiddles(ny)),
         })
     }
+
+    /// The table of the x axis (rows).
+    pub fn x(&self) -> &wgpu::Buffer {
+        &self.x
+    }
+
+    /// The table of the y axis (columns).
+    pub fn y(&self) -> &wgpu::Buffer {
+        &self.y
+    }
 }
 
 struct Pass {
@@ -44,6 +55,8 @@ struct Pass {
 pub struct Fft2dPasses {
     rows: Pass,
     columns: Pass,
+    /// The buffers both passes bind.
+    pub bound: Vec<BoundBuffer>,
 }
 
 impl Fft2dPasses {
@@ -55,18 +68,22 @@ impl Fft2dPasses {
         inverse: bool,
     ) -> Self {
         let (nx, ny) = (twiddles.nx, twiddles.ny);
-        let make = |params: FftParams, tw: &wgpu::Buffer| {
+        let mut bound = Vec::new();
+        let mut make = |params: FftParams, tw: &wgpu::Buffer| {
             let uniform = buffers::uniform(ctx, "fft params", &params);
-            let bind = pipeline.bind(ctx, &[&uniform, data, tw]);
+            let bind = pipeline.bind_recorded(ctx, &[&uniform, data, tw], &mut bound);
             Pass {
                 params,
                 uniform,
                 bind,
             }
         };
+        let rows = make(FftParams::rows(nx, ny, 0, inverse), &twiddles.x);
+        let columns = make(FftParams::columns(nx, ny, 0, inverse), &twiddles.y);
         Fft2dPasses {
-            rows: make(FftParams::rows(nx, ny, 0, inverse), &twiddles.x),
-            columns: make(FftParams::columns(nx, ny, 0, inverse), &twiddles.y),
+            rows,
+            columns,
+            bound,
         }
     }
 

@@ -5,13 +5,11 @@ use super::context::GpuContext;
 use crate::error::{Error, Result};
 
 /// One table of the kernels: variant and file stem (in `shaders/` and, for the twin, in
-/// `src/kernels_cpu/`), in pipeline order, and the prelude a kernel opts into (a file of
-/// `shaders/prelude/` compiled before the kernel's own, for what kernels share). The enum, its
-/// list, its names and its sources are all made from it.
+/// `src/kernels_cpu/`), in pipeline order, and the preludes a kernel opts into (files of
+/// `shaders/prelude/` compiled before the kernel's own, in order, for what kernels share). The
+/// enum, its list, its names and its sources are all made from it.
 macro_rules! kernels {
-    (@some) => { None };
-    (@some $prelude:literal) => { Some($prelude) };
-    ($($variant:ident => $stem:literal $(after $prelude:literal)?,)+) => {
+    ($($variant:ident => $stem:literal $(after $($prelude:literal)+)?,)+) => {
         /// Every kernel of `shaders/`, in pipeline order.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub enum Kernel {
@@ -28,18 +26,18 @@ macro_rules! kernels {
                 }
             }
 
-            /// File stem in `shaders/prelude/` of the prelude compiled before the kernel.
-            pub fn prelude(self) -> Option<&'static str> {
+            /// File stems in `shaders/prelude/` of the preludes compiled before the kernel.
+            pub fn preludes(self) -> &'static [&'static str] {
                 match self {
-                    $(Kernel::$variant => kernels!(@some $($prelude)?),)+
+                    $(Kernel::$variant => &[$($($prelude),+)?],)+
                 }
             }
 
-            /// WGSL source (the prelude, then the kernel's file), compiled into the binary.
+            /// WGSL source (the preludes, then the kernel's file), compiled into the binary.
             pub fn source(self) -> &'static str {
                 match self {
                     $(Kernel::$variant => concat!(
-                        $(include_str!(concat!("../../shaders/prelude/", $prelude, ".wgsl")),)?
+                        $($(include_str!(concat!("../../shaders/prelude/", $prelude, ".wgsl")),)+)?
                         include_str!(concat!("../../shaders/", $stem, ".wgsl"))
                     ),)+
                 }
@@ -52,7 +50,8 @@ kernels! {
     ExtractWindows => "extract_windows" after "correlation",
     Fft => "fft" after "correlation",
     CrossSpectrum => "cross_spectrum" after "correlation",
-    PeakFit => "peak_fit" after "correlation",
+    PeakFit => "peak_fit" after "correlation" "peak",
+    CorrelateFused => "correlate_fused" after "correlation" "peak",
     EnhanceMinMax => "enhance_minmax" after "enhance",
     EnhanceAffine => "enhance_affine" after "enhance",
     EnhanceBlur => "enhance_blur" after "enhance",
@@ -74,6 +73,15 @@ pub struct Pipeline {
 impl Pipeline {
     /// Compiles `kernel` on the context's device; shader errors become `Error::Gpu`.
     pub fn new(ctx: &GpuContext, kernel: Kernel) -> Result<Self> {
+        Pipeline::with_constants(ctx, kernel, &[])
+    }
+
+    /// Compiles `kernel` with values for its pipeline-overridable constants.
+    pub fn with_constants(
+        ctx: &GpuContext,
+        kernel: Kernel,
+        constants: &[(&str, f64)],
+    ) -> Result<Self> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = ctx
             .device
@@ -89,7 +97,7 @@ impl Pipeline {
                 module: &module,
                 entry_point: Some("main"),
                 compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[],
+                    constants,
                     // Every kernel writes its workgroup memory before reading it.
                     zero_initialize_workgroup_memory: false,
                 },
@@ -125,6 +133,26 @@ impl Pipeline {
             layout: &self.layout,
             entries: &entries,
         })
+    }
+
+    /// As [`Pipeline::bind`], noting each buffer's binding and size in `record`.
+    pub fn bind_recorded(
+        &self,
+        ctx: &GpuContext,
+        buffers: &[&wgpu::Buffer],
+        record: &mut Vec<crate::plan::traffic::BoundBuffer>,
+    ) -> wgpu::BindGroup {
+        record.extend(
+            buffers
+                .iter()
+                .enumerate()
+                .map(|(i, b)| crate::plan::traffic::BoundBuffer {
+                    kernel: self.kernel.name(),
+                    binding: i as u32,
+                    bytes: b.size(),
+                }),
+        );
+        self.bind(ctx, buffers)
     }
 
     /// Records one dispatch of `groups` workgroups (split over x and y when needed).

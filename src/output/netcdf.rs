@@ -374,7 +374,11 @@ fn define(path: &Path, field: &VectorField, series: Option<(usize, &str)>) -> Re
         ("input_files", inputs.as_str()),
         ("settings", p.settings.as_str()),
         ("status_legend", Status::legend().as_str()),
+        ("stages", field.stages.as_str()),
     ] {
+        if name == "stages" && value.is_empty() {
+            continue;
+        }
         d.add_global_attr_string(name, value).map_err(err)?;
     }
     let grid_values = [

@@ -8,7 +8,7 @@ use tecpiv::correlate::{CorrelationSettings, Engine};
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image_io::read_image;
 
-fn tecpiv(args: &[&str]) -> Output {
+pub fn tecpiv(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tecpiv"))
         .args(args)
         .output()

@@ -15,7 +15,7 @@ use tecpiv::image::Image;
 use tecpiv::pipeline::{PairSettings, Pipeline};
 use tecpiv::postprocess::PostSettings;
 
-fn crop(img: &Image, x0: usize, y0: usize, w: usize, h: usize) -> Image {
+pub fn crop(img: &Image, x0: usize, y0: usize, w: usize, h: usize) -> Image {
     let data = (y0..y0 + h)
         .flat_map(|y| img.row(y)[x0..x0 + w].to_vec())
         .collect();

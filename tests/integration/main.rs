@@ -25,6 +25,8 @@ mod gpu_enhance;
 #[cfg(feature = "gpu")]
 mod gpu_fft;
 #[cfg(feature = "gpu")]
+mod gpu_fused;
+#[cfg(feature = "gpu")]
 mod gpu_kernels;
 #[cfg(feature = "gpu")]
 mod gpu_multipass;
@@ -35,6 +37,7 @@ mod guard_rails;
 mod image_io;
 mod multipass;
 mod output;
+mod plan_cli;
 mod postprocess;
 mod preprocess;
 mod preprocess_texture;

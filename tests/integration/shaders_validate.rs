@@ -8,9 +8,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tecpiv::gpu::kernels::Kernel;
 use tecpiv::kernels_cpu::{
-    cross_spectrum, deform, enhance_affine, enhance_blur, enhance_clahe, enhance_histogram,
-    enhance_minmax, enhance_moments, enhance_pointwise, enhance_wiener, extract_windows, fft,
-    peak_fit,
+    correlate_fused, cross_spectrum, deform, enhance_affine, enhance_blur, enhance_clahe,
+    enhance_histogram, enhance_minmax, enhance_moments, enhance_pointwise, enhance_wiener,
+    extract_windows, fft, peak_fit,
 };
 
 /// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
@@ -49,6 +49,18 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (1, c32),
                 (2, size_of::<extract_windows::WindowStats>()),
                 (3, size_of::<peak_fit::PeakResult>()),
+            ],
+        ),
+        (
+            "correlate_fused",
+            vec![
+                (0, size_of::<correlate_fused::FusedParams>()),
+                (1, 4),
+                (2, 4),
+                (3, size_of::<[i32; 2]>()),
+                (4, c32),
+                (5, c32),
+                (6, size_of::<peak_fit::PeakResult>()),
             ],
         ),
         (
@@ -190,10 +202,21 @@ fn every_shader_validates_and_matches_its_twin() {
             .filter(|(_, g)| g.space == naga::AddressSpace::WorkGroup)
             .map(|(_, g)| layouter[g.ty].size)
             .sum();
-        assert!(
-            workgroup_bytes <= 8 * 1024,
-            "{stem}: {workgroup_bytes} B of workgroup memory"
-        );
+        if stem == "correlate_fused" {
+            // The plane at its largest (the override's default) and the reductions: what the
+            // host compares with the device's limit before it picks this kernel.
+            let n = (correlate_fused::MAX_PLANE_VALUES as f64).sqrt() as usize;
+            assert_eq!(
+                workgroup_bytes as u64,
+                correlate_fused::workgroup_bytes(n, n),
+                "{stem}: workgroup memory vs its twin's"
+            );
+        } else {
+            assert!(
+                workgroup_bytes <= 8 * 1024,
+                "{stem}: {workgroup_bytes} B of workgroup memory"
+            );
+        }
 
         let want = expected
             .get(stem)
@@ -304,6 +327,13 @@ fn shader_constants_equal_their_twins() {
         ),
         ("fft", vec![("GROUP_VALUES", fft::GROUP_VALUES as f64)]),
         (
+            "correlate_fused",
+            vec![
+                ("MAX_PLANE_VALUES", correlate_fused::MAX_PLANE_VALUES as f64),
+                ("PER_THREAD", correlate_fused::PER_THREAD as f64),
+            ],
+        ),
+        (
             "peak_fit",
             vec![
                 ("SUBPIXEL_GAUSS2D", peak_fit::SUBPIXEL_GAUSS2D as f64),
@@ -326,18 +356,28 @@ fn shader_constants_equal_their_twins() {
             ],
         ),
         ("enhance", vec![("THREADS", enhance_minmax::THREADS as f64)]),
+        (
+            "peak",
+            vec![
+                ("SUBPIXEL_GAUSS2D", peak_fit::SUBPIXEL_GAUSS2D as f64),
+                ("MAX_SUBPIXEL", peak_fit::MAX_SUBPIXEL as f64),
+                ("LOWEST", f32::MIN as f64),
+                ("F32_MIN_POSITIVE", f32::MIN_POSITIVE as f64),
+            ],
+        ),
     ]);
     let own: BTreeMap<&str, Vec<&str>> = BTreeMap::from([
         ("enhance_minmax", vec!["PER_THREAD"]),
         ("enhance_moments", vec!["PER_THREAD"]),
         ("extract_windows", vec!["THREADS"]),
         ("peak_fit", vec!["THREADS"]),
+        ("correlate_fused", vec!["THREADS"]),
     ]);
     for path in shaders() {
         let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
         let consts = shader_constants(&stem);
         let mut pairs = twin.get(stem.as_str()).cloned().unwrap_or_default();
-        if let Some(p) = kernel(&stem).prelude() {
+        for p in kernel(&stem).preludes() {
             pairs.extend(prelude[p].iter().cloned());
         }
         for (name, value) in &pairs {
@@ -363,6 +403,12 @@ fn shader_constants_equal_their_twins() {
     assert_eq!(
         (mm["THREADS"] * mm["PER_THREAD"]) as usize,
         enhance_minmax::GROUP_VALUES
+    );
+    // The fused kernel's invocations hold the largest plane between them.
+    let fu = shader_constants("correlate_fused");
+    assert_eq!(
+        (fu["THREADS"] * fu["PER_THREAD"]) as usize,
+        correlate_fused::MAX_PLANE_VALUES
     );
     let mo = shader_constants("enhance_moments");
     assert_eq!(
@@ -391,10 +437,11 @@ fn kernel_table_lists_every_shader() {
         .unwrap()
     };
     for k in Kernel::ALL {
-        let prelude = k
-            .prelude()
+        let prelude: String = k
+            .preludes()
+            .iter()
             .map(|p| read(format!("prelude/{p}.wgsl")))
-            .unwrap_or_default();
+            .collect();
         let file = read(format!("{}.wgsl", k.name()));
         assert_eq!(k.source(), prelude + &file, "{k:?}");
     }

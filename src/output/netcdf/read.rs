@@ -44,11 +44,16 @@ pub fn read_series(path: &Path) -> Result<Series> {
         .get_global_attr_f64("delta_t")
         .and_then(|v| v.first().copied());
     let provenance = provenance_from(&file.set);
+    let stages = file
+        .set
+        .get_global_attr_as_string("stages")
+        .unwrap_or_default();
     let mut fields = Vec::with_capacity(shape.frames);
     for i in 0..shape.frames {
         let mut field = file.frame(grid, shape.series.then_some(i), &extras)?;
         field.delta_t = delta_t;
         field.provenance = provenance.clone();
+        field.stages = stages.clone();
         field.space = space.clone();
         fields.push(field);
     }
