@@ -169,8 +169,9 @@ fn device_limits(l: &wgpu::Limits) -> DeviceLimits {
     }
 }
 
-/// Every kernel uses 256 invocations and at most 8 KiB of workgroup memory, and binds at most
-/// this many storage buffers; an adapter below these values cannot run them.
+/// Every kernel uses 256 invocations and at most 8 KiB of workgroup memory (the fused kernel
+/// more, where the device has it: `gpu::fused::fits_device`), and binds at most this many
+/// storage buffers; an adapter below these values cannot run them.
 pub const REQUIRED_INVOCATIONS: u32 = 256;
 pub const REQUIRED_WORKGROUP_STORAGE: u32 = 8 * 1024;
 pub const REQUIRED_STORAGE_BUFFERS: u32 = 6;
