@@ -12,6 +12,7 @@ pub mod import;
 pub mod init;
 mod parse;
 pub mod piv;
+pub mod plan;
 pub mod post;
 pub mod pre;
 pub mod preview;
@@ -68,6 +69,9 @@ pub enum Command {
     /// Draw frame A after pre-processing with the interrogation grid, ROI, static mask and
     /// followed region, and count the vectors: the check before a long run.
     Preview(Box<preview::PreviewArgs>),
+    /// Print the traffic model of a GPU run: per stage the dispatches, device-memory bytes,
+    /// host transfers and flops, and the time bound by a memory bandwidth.
+    Plan(Box<plan::PlanArgs>),
 }
 
 /// Exit code for success.
@@ -141,6 +145,7 @@ where
         Command::BenchCase(args) => bench_case::run(args),
         Command::Advise(args) => advise::run(args),
         Command::Preview(args) => preview::run(args),
+        Command::Plan(args) => plan::run(args),
     })
 }
 
