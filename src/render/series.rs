@@ -148,6 +148,7 @@ pub fn arrow_field(field: &VectorField, of: VectorsOf) -> Result<Cow<'_, VectorF
         delta_t: field.delta_t,
         provenance: field.provenance.clone(),
         space: field.space.clone(),
+        stages: field.stages.clone(),
     }))
 }
 
