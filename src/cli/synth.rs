@@ -13,7 +13,8 @@ use crate::image_io::atomic::write_atomically;
 use crate::image_io::{write_image_described, BitDepth};
 use crate::output::write_field;
 use crate::synth::{
-    exact_cumulative_field, exact_field, render_series, Axis, Flow, ParticleSettings,
+    exact_cumulative_field, exact_field, render_series, Axis, Flow, Jitter, ParticleSettings,
+    DEFAULT_JITTER_LENGTH,
 };
 use serde::Serialize;
 use std::io::Write;
@@ -96,6 +97,11 @@ pub struct SynthArgs {
     /// Bit depth of the frames: 8 or 16.
     #[arg(long, default_value_t = 8, value_parser = parse::bits)]
     pub bits: u32,
+    /// Own motion of every particle on top of the flow (grain-scale decorrelation): a random
+    /// field, new every pair, with standard deviation SIGMA px per component and Gaussian
+    /// correlation of length LENGTH px [default length 3]; the exact field stays the flow's.
+    #[arg(long, value_name = "SIGMA[,LENGTH]", value_parser = parse_jitter)]
+    pub jitter: Option<Jitter>,
 
     /// Uniform flow: displacement along x (right), pixels per pair.
     #[arg(long, default_value_t = 2.37, allow_negative_numbers = true)]
@@ -178,6 +184,7 @@ impl SynthArgs {
             background: self.background,
             noise: self.noise,
             bits: self.bits,
+            jitter: self.jitter,
         }
     }
 
@@ -229,6 +236,28 @@ impl SynthArgs {
             },
         }
     }
+}
+
+/// `SIGMA` or `SIGMA,LENGTH` in pixels.
+fn parse_jitter(text: &str) -> std::result::Result<Jitter, String> {
+    let (sigma, length) = match text.split_once(',') {
+        Some((s, l)) => (s, Some(l)),
+        None => (text, None),
+    };
+    let number = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("'{text}': expected SIGMA or SIGMA,LENGTH in pixels"))
+    };
+    let jitter = Jitter {
+        sigma: number(sigma)?,
+        length: length
+            .map(number)
+            .transpose()?
+            .unwrap_or(DEFAULT_JITTER_LENGTH),
+    };
+    jitter.validate().map_err(|e| e.to_string())?;
+    Ok(jitter)
 }
 
 /// Everything that defines a run, written as `synth.toml`.

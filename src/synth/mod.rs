@@ -7,7 +7,9 @@
 //!
 //! A pair satisfies the project convention B(x + d(x)) ≈ A(x): frame A shows particles at p,
 //! frame B at p + d(p). A series applies the same map frame after frame and injects nothing,
-//! so a particle-free gap grows behind the margin (as in the TecPIV paper).
+//! so a particle-free gap grows behind the margin (as in the TecPIV paper). With a
+//! [`Jitter`] each particle also moves on its own by a random grain-scale field, new every
+//! pair, and the exact field stays the flow's.
 //!
 //! Everything is a function of the seed: particles and noise come from fixed, addressable random
 //! streams and each pixel sums its particles in a fixed order, so the thread count never changes
@@ -23,12 +25,14 @@
 mod erf;
 mod exact;
 mod flow;
+mod jitter;
 mod particles;
 mod render;
 mod rng;
 
 pub use exact::{exact_cumulative_field, exact_field};
 pub use flow::{Axis, Flow, Gradient};
+pub use jitter::{Jitter, JitterField, DEFAULT_JITTER_LENGTH, JITTER_MODES};
 pub use particles::{seed_particles, Particle, ParticleSettings, SeedRegion, SPOT_EXTENT_SIGMA};
 pub use render::splat_particles;
 
@@ -154,10 +158,15 @@ impl Iterator for Series {
         }
         if self.rendered > 0 {
             let flow = &self.flow;
+            let jitter = self
+                .settings
+                .jitter
+                .map(|j| JitterField::new(&j, self.seed, self.rendered as u64 - 1));
             self.particles.par_iter_mut().for_each(|p| {
                 let (u, v) = flow.displacement(p.x, p.y);
-                p.x += u;
-                p.y += v;
+                let (ju, jv) = jitter.as_ref().map_or((0.0, 0.0), |j| j.at(p.x, p.y));
+                p.x += u + ju;
+                p.y += v + jv;
             });
         }
         let frame = render::render_frame(
@@ -181,7 +190,8 @@ impl Iterator for Series {
 impl ExactSizeIterator for Series {}
 
 /// How far outside the image particles are seeded: one step of the largest displacement that
-/// can carry a particle into view, plus the largest spot's half-width and a pixel.
+/// can carry a particle into view (with the jitter's largest own motion), plus the largest
+/// spot's half-width and a pixel.
 pub fn seeding_margin(
     width: usize,
     height: usize,
@@ -200,5 +210,6 @@ pub fn seeding_margin(
         }
         margin = next;
     }
-    margin.ceil() + settings.max_spot_radius() + 1.0
+    let own = settings.jitter.map_or(0.0, |j| j.max_component().min(cap));
+    (margin + own).ceil() + settings.max_spot_radius() + 1.0
 }

@@ -31,6 +31,10 @@ pub struct ParticleSettings {
     pub noise: f64,
     /// 8 or 16: grey values are whole numbers in 0..=255 or 0..=65535.
     pub bits: u32,
+    /// Each particle's own motion on top of the flow, a new realisation every pair
+    /// ([`super::Jitter`]); the exact field stays the flow's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jitter: Option<super::Jitter>,
 }
 
 impl Default for ParticleSettings {
@@ -44,6 +48,7 @@ impl Default for ParticleSettings {
             background: 0.0,
             noise: 0.0,
             bits: 8,
+            jitter: None,
         }
     }
 }
@@ -116,6 +121,9 @@ impl ParticleSettings {
         }
         if self.bits != 8 && self.bits != 16 {
             return bad(format!("bit depth {} must be 8 or 16", self.bits));
+        }
+        if let Some(j) = &self.jitter {
+            j.validate()?;
         }
         Ok(())
     }

@@ -18,6 +18,7 @@ pub fn mix64(mut z: u64) -> u64 {
 pub enum Purpose {
     Particles = 1,
     Noise = 2,
+    Jitter = 3,
 }
 
 /// xoshiro256++ (Blackman & Vigna), seeded through SplitMix64.
