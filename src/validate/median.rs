@@ -4,6 +4,12 @@
 //! median of their absolute deviations from D̃, the normalised residual is
 //! r = |D − D̃| / (r̃ + ε). The residual is normalised by the local spread, so one threshold
 //! works in calm and in strongly deforming regions alike.
+//!
+//! ε is the acceptable fluctuation level, the field's noise (Westerweel & Scarano): the value
+//! given is a floor, raised to the residual noise measured on the field itself
+//! ([`noise_level`]). A field whose every vector carries the noise of decorrelated texture then
+//! keeps its vectors, while an outlier, far outside that noise, is still rejected; a clean
+//! field's noise stays below the floor and the test is the literature's.
 
 use crate::field::{Status, VectorField};
 use serde::{Deserialize, Serialize};
@@ -25,11 +31,24 @@ pub enum MedianCombine {
 const MIN_NEIGHBOURS: usize = 3;
 const MAX_GROWTH: usize = 2;
 
+#[derive(Clone, Copy)]
 pub(super) struct MedianTest {
     pub radius: usize,
     pub epsilon: f64,
     pub threshold: f64,
     pub combine: MedianCombine,
+}
+
+/// [`apply`] with ε raised to the field's [`noise_level`]; returns (vectors rejected, passes
+/// run, ε used).
+pub(super) fn apply_above_noise(
+    field: &mut VectorField,
+    test: &MedianTest,
+    iterations: usize,
+) -> (usize, usize, f64) {
+    let epsilon = test.epsilon.max(noise_level(field));
+    let (rejected, passes) = apply(field, &MedianTest { epsilon, ..*test }, iterations);
+    (rejected, passes, epsilon)
 }
 
 /// Runs up to `iterations` passes; returns (vectors rejected, passes run).
@@ -52,6 +71,41 @@ pub(super) fn apply(
         }
     }
     (total, passes)
+}
+
+/// The residual noise of a field (px): 1.4826 × the median, over the valid vectors with at
+/// least [`MIN_NEIGHBOURS`] valid 3 × 3 neighbours and over both components, of the distance
+/// to the neighbours' median — a standard deviation that outliers (a minority) do not move.
+pub fn noise_level(field: &VectorField) -> f64 {
+    let (nx, ny) = (field.grid.nx, field.grid.ny);
+    let mut residuals = Vec::with_capacity(2 * field.len());
+    let mut nu = Vec::with_capacity(8);
+    let mut nv = Vec::with_capacity(8);
+    for k in 0..field.len() {
+        if field.status[k] != Status::Valid {
+            continue;
+        }
+        let (ix, iy) = (k % nx, k / nx);
+        nu.clear();
+        nv.clear();
+        for jy in iy.saturating_sub(1)..(iy + 2).min(ny) {
+            for jx in ix.saturating_sub(1)..(ix + 2).min(nx) {
+                let j = jy * nx + jx;
+                if j != k && field.status[j] == Status::Valid {
+                    nu.push(f64::from(field.u[j]));
+                    nv.push(f64::from(field.v[j]));
+                }
+            }
+        }
+        if nu.len() >= MIN_NEIGHBOURS {
+            residuals.push((f64::from(field.u[k]) - median_in_place(&mut nu)).abs());
+            residuals.push((f64::from(field.v[k]) - median_in_place(&mut nv)).abs());
+        }
+    }
+    if residuals.is_empty() {
+        return 0.0;
+    }
+    1.4826 * median_in_place(&mut residuals)
 }
 
 /// Tests every valid vector against the state at the start of the pass, so the result does

@@ -12,7 +12,7 @@ mod minmax;
 mod snr;
 
 pub(crate) use median::median_in_place;
-pub use median::MedianCombine;
+pub use median::{noise_level, MedianCombine};
 
 use crate::error::{Error, Result};
 use crate::field::{Status, VectorField};
@@ -41,7 +41,8 @@ pub enum Filter {
         #[serde(default = "default_radius")]
         radius: usize,
         /// Acceptable fluctuation level in pixels (ε), which keeps the test from rejecting
-        /// vectors in perfectly uniform regions where the median residual is zero.
+        /// vectors in perfectly uniform regions where the median residual is zero; a floor,
+        /// raised to the field's measured residual noise ([`noise_level`]) where that is higher.
         #[serde(default = "default_epsilon")]
         epsilon: f64,
         #[serde(default = "default_threshold")]
@@ -185,6 +186,9 @@ pub struct FilterOutcome {
     pub rejected: usize,
     /// Passes run (1 except for the iterated median test).
     pub passes: usize,
+    /// The median test's ε (px): the one given, or the field's residual noise where higher.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub epsilon: Option<f64>,
 }
 
 /// What validation did to a field.
@@ -213,6 +217,9 @@ impl fmt::Display for ValidationReport {
             if o.passes > 1 {
                 write!(f, " in {} passes", o.passes)?;
             }
+            if let Some(eps) = o.epsilon {
+                write!(f, " (ε {eps:.3} px)")?;
+            }
         }
         Ok(())
     }
@@ -229,6 +236,7 @@ pub fn validate(
     let non_finite = demote_non_finite(field);
     let mut outcomes = Vec::with_capacity(settings.filters.len());
     for filter in &settings.filters {
+        let mut epsilon_used = None;
         let (rejected, passes) = match *filter {
             Filter::MinMax {
                 umin,
@@ -243,16 +251,17 @@ pub fn validate(
                 threshold,
                 iterations,
                 combine,
-            } => median::apply(
-                field,
-                &median::MedianTest {
+            } => {
+                let test = median::MedianTest {
                     radius,
                     epsilon,
                     threshold,
                     combine,
-                },
-                iterations,
-            ),
+                };
+                let (rejected, passes, used) = median::apply_above_noise(field, &test, iterations);
+                epsilon_used = Some(used);
+                (rejected, passes)
+            }
             Filter::Snr { min } => (snr::apply(field, |f, k| f.snr[k], min), 1),
             Filter::PeakRatio { min } => (snr::apply(field, |f, k| f.peak_ratio[k], min), 1),
         };
@@ -260,6 +269,7 @@ pub fn validate(
             filter: filter.name(),
             rejected,
             passes,
+            epsilon: epsilon_used,
         });
     }
     Ok(ValidationReport {
