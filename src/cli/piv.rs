@@ -3,6 +3,7 @@
 use super::backend::{runtime, BackendArgs};
 use super::post::PostArgs;
 use super::{parse, ExitCode};
+use crate::correlate::hart::HartCorrection;
 use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
@@ -127,6 +128,15 @@ pub struct PassArgs {
     /// (0: never).
     #[arg(long, value_name = "PX", default_value_t = multipass::DEFAULT_JUMP_THRESHOLD)]
     pub jump_threshold: f64,
+    /// Correlation-based correction of the last pass (Hart 2000): each window's correlation
+    /// plane multiplied by its overlapping neighbours' before the peak fit, which suppresses
+    /// the noise peaks of grains that moved on their own (docs/noise.md).
+    #[arg(long, value_name = "MODE", value_enum, default_value_t = HartCorrection::default())]
+    pub hart: HartCorrection,
+    /// Noise-adaptive low-pass of each predictor, σ as a fraction of its window (0: none):
+    /// blended in by the field's measured noise, kept off jumps (docs/noise.md).
+    #[arg(long, value_name = "FRACTION", default_value_t = multipass::DEFAULT_PREDICTOR_DENOISE)]
+    pub predictor_denoise: f64,
 }
 
 /// Passes as given on the command line: (window, explicit step).
@@ -179,6 +189,8 @@ impl PassArgs {
             predictor_lowpass: self.predictor_lowpass,
             predictor_interpolation: self.predictor_interp,
             jump_threshold: self.jump_threshold,
+            hart: self.hart,
+            predictor_denoise: self.predictor_denoise,
             ..MultipassSettings::default()
         };
         settings.check()?;

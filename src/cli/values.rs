@@ -2,6 +2,7 @@
 //! choice a flag offers is named here, with the help line `--help` shows beside it.
 
 use crate::calibration::{Extent, ImageFormat, Interpolation as RectifyInterpolation};
+use crate::correlate::hart::HartCorrection;
 use crate::correlate::multipass::{Deformation, Interpolation as DeformInterpolation, Predictors};
 use crate::correlate::SubPixel;
 use crate::output::Format;
@@ -55,6 +56,12 @@ value_enums! {
         Gauss3 => "gauss3": "Separable three-point Gaussian in x and y",
         Gauss2d => "gauss2d":
             "2-D Gaussian regression over the 3×3 neighbourhood (Nobach & Honkanen 2005)",
+    }
+    HartCorrection {
+        Off => "off": "Each window's own correlation plane",
+        Cross => "cross": "Times the planes of the four neighbours sharing a grid edge",
+        Square => "square": "Times the planes of the eight neighbours of the 3 × 3 block",
+        Wide => "wide": "Times the planes of the 24 neighbours of the 5 × 5 block",
     }
     Deformation {
         None => "none":

@@ -9,7 +9,7 @@ use crate::engine::Threads;
 use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::kernels_cpu::cross_spectrum::{self, SpectrumParams};
-use crate::kernels_cpu::extract_windows::{self, ExtractParams};
+use crate::kernels_cpu::extract_windows::{self, ExtractParams, WindowStats};
 use crate::kernels_cpu::peak_fit::{self, PeakParams, PeakResult};
 use crate::kernels_cpu::Complex32;
 use rayon::prelude::*;
@@ -130,15 +130,63 @@ fn correlate_pair(
     plan: &Fft2dPlan,
     ep: &ExtractParams,
     pp: &PeakParams,
-    (image_a, image_b): (&[f32], &[f32]),
+    images: (&[f32], &[f32]),
     offsets: &[[i32; 2]],
     pair: usize,
     s: &mut Scratch,
 ) -> [PeakResult; 2] {
+    let (stats, count) = planes_of_pair(plan, ep, images, offsets, pair, s);
+    let mut out = [PeakResult::default(); 2];
+    for j in 0..count {
+        out[j] = peak_fit::fit_window(pp, &s.plane, &stats[j], j);
+    }
+    out
+}
+
+/// The correlation planes of every window of `job` (plane size [`plane_size`], unnormalised,
+/// row-major) with the windows' statistics, computed as the engine computes them: for the
+/// corrections that combine the planes of neighbouring windows before the peak fit
+/// ([`super::hart`]).
+pub(super) fn window_planes(job: &Job<'_>) -> Vec<(Vec<f32>, WindowStats)> {
+    let n = job.grid.len();
+    let (px, py) = plane_size(job.grid, job.settings);
+    let plan = Fft2dPlan::new(px, py);
+    let mut ep = extract_params_for(job.grid, job.settings, 0, n, 0);
+    ep.use_offsets = u32::from(!job.offsets.is_empty());
+    let images = (&job.a.data[..], &job.b.data[..]);
+    let mut planes: Vec<(Vec<f32>, WindowStats)> = (0..n.div_ceil(2))
+        .into_par_iter()
+        .with_min_len(4)
+        .map_init(
+            || Scratch::new(&plan),
+            |s, pair| {
+                let (stats, count) = planes_of_pair(&plan, &ep, images, job.offsets, pair, s);
+                let re = s.plane.iter().map(|c| c.re).collect();
+                let im = (count == 2).then(|| (s.plane.iter().map(|c| c.im).collect(), stats[1]));
+                std::iter::once((re, stats[0])).chain(im)
+            },
+        )
+        .flat_map_iter(|w| w)
+        .collect();
+    planes.truncate(n);
+    planes
+}
+
+/// Extraction, transforms and cross spectrum of windows 2·pair and 2·pair + 1: their planes
+/// are left packed in `s.plane` (the first real, the second imaginary); returns their
+/// statistics and how many of the two exist.
+fn planes_of_pair(
+    plan: &Fft2dPlan,
+    ep: &ExtractParams,
+    (image_a, image_b): (&[f32], &[f32]),
+    offsets: &[[i32; 2]],
+    pair: usize,
+    s: &mut Scratch,
+) -> ([WindowStats; 2], usize) {
     let n = plan.nx * plan.ny;
     let first = 2 * pair;
     let count = (ep.n_windows as usize - first).min(2);
-    let mut stats = [extract_windows::WindowStats::default(); 2];
+    let mut stats = [WindowStats::default(); 2];
     for (j, st) in stats.iter_mut().enumerate().take(count) {
         let offset = extract_windows::offset_of(ep, offsets, first + j);
         *st = extract_windows::extract_window(ep, image_a, image_b, first + j, offset, &mut s.z[j]);
@@ -154,11 +202,7 @@ fn correlate_pair(
     let (s0, s1) = s.spectra.split_at(n);
     cross_spectrum::pack_pair(&sp, s0, (count == 2).then_some(&s1[..n]), &mut s.packed);
     plan.inverse_from_transposed(&mut s.packed, &mut s.plane, &mut s.fft);
-    let mut out = [PeakResult::default(); 2];
-    for j in 0..count {
-        out[j] = peak_fit::fit_window(pp, &s.plane, &stats[j], j);
-    }
-    out
+    (stats, count)
 }
 
 /// Circular cross-correlation plane of one window pair (row-major, zero shift at index 0) as the

@@ -169,6 +169,7 @@ pub fn run(
 
 pub mod cpu;
 pub mod fft2d;
+pub mod hart;
 pub mod multipass;
 pub mod offset;
 pub mod params;

@@ -4,8 +4,9 @@
 //! resampled along that predictor, so that only a small residual is left to measure. The last
 //! pass is repeated until the mean change falls below a tolerance.
 
+use super::hart::{self, HartCorrection};
 use super::predictor::{self as conditioning, PredictorInterpolation};
-use super::{CorrelationSettings, Engine};
+use super::{CorrelationSettings, Engine, Job};
 use crate::cumulative::{Interpolation as SampleInterpolation, Sample, Sampler};
 use crate::error::{Error, Result};
 use crate::field::{Status, VectorField};
@@ -13,7 +14,7 @@ use crate::grid::{Grid, GridSpec, Roi};
 use crate::image::Image;
 use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::replace::{replace, Replacement};
-use crate::validate::{validate, Filter, ValidationSettings};
+use crate::validate::{noise_level, validate, Filter, ValidationSettings};
 use serde::{Deserialize, Serialize};
 
 /// Window size and step of one pass.
@@ -138,7 +139,33 @@ pub struct MultipassSettings {
     /// frame B's windows offset by the rounded predictor (0: never).
     #[serde(default = "default_jump_threshold")]
     pub jump_threshold: f64,
+    /// Correlation-based correction ([`hart`]) of the last pass and its repeats: each
+    /// window's plane multiplied by its overlapping neighbours' before the peak fit.
+    #[serde(default)]
+    pub hart: HartCorrection,
+    /// Noise-adaptive Gaussian low-pass of each predictor, σ as a fraction of the window of
+    /// the pass that measured it (0: none), blended in by the predictor's measured noise
+    /// ([`denoise`]) and kept off its jumps.
+    #[serde(default = "default_denoise")]
+    pub predictor_denoise: f64,
 }
+
+/// No predictor denoising by default (docs/noise.md: 1.0 is the best measured under
+/// grain-scale decorrelation, but not yet checked against every accuracy test).
+pub const DEFAULT_PREDICTOR_DENOISE: f64 = 0.0;
+
+fn default_denoise() -> f64 {
+    DEFAULT_PREDICTOR_DENOISE
+}
+
+/// Residual noise (px, [`noise_level`]) at which the denoised predictor counts half: a clean
+/// field's predictors (noise of a few hundredths of a pixel) stay as measured, those of
+/// decorrelated texture (a tenth of a pixel and more) are low-passed almost fully.
+pub const DENOISE_NOISE_SCALE: f64 = 0.05;
+
+/// In a noisy field, jumps are sought above this many times its residual noise: a field
+/// whose vectors scatter by σ departs from a plane over 3 × 3 vectors by about 0.8 σ.
+pub const JUMP_NOISE_FACTOR: f64 = 2.5;
 
 /// The jump threshold chosen by measurement (docs/sharp-features.md).
 pub const DEFAULT_JUMP_THRESHOLD: f64 = 0.2;
@@ -173,6 +200,8 @@ impl Default for MultipassSettings {
             predictor_lowpass: DEFAULT_PREDICTOR_LOWPASS,
             predictor_interpolation: PredictorInterpolation::default(),
             jump_threshold: DEFAULT_JUMP_THRESHOLD,
+            hart: HartCorrection::default(),
+            predictor_denoise: DEFAULT_PREDICTOR_DENOISE,
         }
     }
 }
@@ -209,6 +238,12 @@ impl MultipassSettings {
             return Err(Error::Settings(format!(
                 "jump threshold {} must be ≥ 0 px",
                 self.jump_threshold
+            )));
+        }
+        if !(self.predictor_denoise.is_finite() && self.predictor_denoise >= 0.0) {
+            return Err(Error::Settings(format!(
+                "predictor denoising {} must be a fraction of the window ≥ 0",
+                self.predictor_denoise
             )));
         }
         if !(self.predictor_lowpass.is_finite() && self.predictor_lowpass >= 0.0) {
@@ -278,6 +313,7 @@ pub fn run(
             &grid_of(pass)?,
             settings,
             &refine,
+            i == last,
         )?;
         change = Some(c);
         reports.push(report(pass, &field, change));
@@ -295,7 +331,8 @@ pub fn run(
         }
         let predictor = predictor(&field, settings)?;
         let c;
-        (field, c) = refine_pass(engine, &frames, &predictor, &field.grid, settings, &refine)?;
+        let grid = field.grid;
+        (field, c) = refine_pass(engine, &frames, &predictor, &grid, settings, &refine, true)?;
         change = Some(c);
         reports.push(report(last_pass, &field, change));
     }
@@ -319,7 +356,7 @@ fn remeasure_jumps(
     correlation: &CorrelationSettings,
 ) -> Result<()> {
     let p = predictor(field, settings)?;
-    let jumps = conditioning::near_jumps(&p, settings.jump_threshold);
+    let jumps = jumps_of(&p, settings);
     let g = field.grid;
     // Bands of rows, each correlated over the columns its jumps span: a fault costs a few
     // narrow strips, not another pass over the whole grid.
@@ -471,11 +508,50 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
     if settings.smooth_predictor && p.len() > 1 {
         crate::smooth::smoothn(&mut p, None)?;
     }
+    let window = p.grid.window_x.min(p.grid.window_y) as f64;
+    if settings.predictor_denoise > 0.0 {
+        denoise(&mut p, settings.predictor_denoise * window, settings);
+    }
     if settings.predictor_lowpass > 0.0 {
-        let window = p.grid.window_x.min(p.grid.window_y) as f64;
         conditioning::lowpass(&mut p, settings.predictor_lowpass * window);
     }
     Ok(p)
+}
+
+/// The vectors of `p` at jumps ([`conditioning::near_jumps`]): above the settings' threshold,
+/// or, with a noise method on (correction or denoising), in a noisy field above
+/// [`JUMP_NOISE_FACTOR`] × its residual noise, so that the scatter of decorrelated texture is
+/// not taken for faults.
+fn jumps_of(p: &VectorField, settings: &MultipassSettings) -> Vec<bool> {
+    let noise_methods = settings.hart != HartCorrection::Off || settings.predictor_denoise > 0.0;
+    let noise = if noise_methods { noise_level(p) } else { 0.0 };
+    let threshold = settings.jump_threshold.max(JUMP_NOISE_FACTOR * noise);
+    conditioning::near_jumps(p, threshold)
+}
+
+/// Noise-adaptive low-pass of a filled predictor: the Gaussian low-pass (σ `sigma_px`) blended
+/// in with weight n² / (n² + [`DENOISE_NOISE_SCALE`]²), n the predictor's residual noise (a
+/// Wiener-like weight: the noisier the field, the more the smoothed estimate is trusted), and
+/// the measured values kept at jumps. A deformation along a noisy predictor feeds its scatter
+/// back into the next pass, which a top-hat window only partly removes (Schrijer & Scarano
+/// 2008), so noise grows from pass to pass instead of averaging out.
+fn denoise(p: &mut VectorField, sigma_px: f64, settings: &MultipassSettings) {
+    let n = noise_level(p);
+    let weight = (n * n / (n * n + DENOISE_NOISE_SCALE * DENOISE_NOISE_SCALE)) as f32;
+    if !(weight > 1e-3) {
+        return;
+    }
+    let keep = if settings.jump_threshold > 0.0 {
+        jumps_of(p, settings)
+    } else {
+        vec![false; p.len()]
+    };
+    let mut smooth = p.clone();
+    conditioning::lowpass(&mut smooth, sigma_px);
+    for k in (0..p.len()).filter(|&k| !keep[k]) {
+        p.u[k] += weight * (smooth.u[k] - p.u[k]);
+        p.v[k] += weight * (smooth.v[k] - p.v[k]);
+    }
 }
 
 /// The predictor (every vector usable) at the vectors of `grid`: Keys' bicubic interpolation
@@ -499,8 +575,7 @@ fn on_grid(
         1.0,
         Interpolation::Bilinear,
     );
-    let jumps = (settings.jump_threshold > 0.0)
-        .then(|| conditioning::near_jumps(predictor, settings.jump_threshold));
+    let jumps = (settings.jump_threshold > 0.0).then(|| jumps_of(predictor, settings));
     let mut out = VectorField::zeros(*grid);
     for k in 0..grid.len() {
         let (x, y) = (grid.x(k % grid.nx), grid.y(k / grid.nx));
@@ -550,8 +625,46 @@ pub fn deform_params(
     }
 }
 
+/// The correlation of one pass, with the correlation-based correction where `combine` asks for
+/// it (excluding the vectors at jumps of `predictor`, given on `grid`).
+#[allow(clippy::too_many_arguments)]
+fn correlate_pass(
+    engine: &dyn Engine,
+    (a, b): (&Image, &Image),
+    grid: &Grid,
+    correlation: &CorrelationSettings,
+    offsets: &[[i32; 2]],
+    settings: &MultipassSettings,
+    predictor: &VectorField,
+    combine: bool,
+) -> Result<VectorField> {
+    if !combine || settings.hart == HartCorrection::Off {
+        return engine.correlate_shifted(a, b, grid, correlation, offsets);
+    }
+    super::check_pair(a, b, grid)?;
+    super::check_offsets(grid, offsets)?;
+    let excluded = if settings.jump_threshold > 0.0 {
+        jumps_of(predictor, settings)
+    } else {
+        vec![]
+    };
+    let mut info = engine.info();
+    if info.engine != "cpu" {
+        info.adapter += "; correlation-based correction on the CPU";
+    }
+    let job = Job {
+        a,
+        b,
+        grid,
+        settings: correlation,
+        offsets,
+    };
+    Ok(hart::correlate(&job, settings.hart, &excluded, &info))
+}
+
 /// One refinement pass on `grid`: predictor + the residual measured between deformed frames,
-/// and the mean change it made to the predictor.
+/// and the mean change it made to the predictor; `combine`: with the correlation-based
+/// correction of the settings.
 fn refine_pass(
     engine: &dyn Engine,
     frames: &Frames,
@@ -559,6 +672,7 @@ fn refine_pass(
     grid: &Grid,
     settings: &MultipassSettings,
     correlation: &CorrelationSettings,
+    combine: bool,
 ) -> Result<(VectorField, f64)> {
     let (w, h) = (frames.a.width, frames.a.height);
     // A repeat on the same grid uses the predictor as it is.
@@ -584,15 +698,33 @@ fn refine_pass(
                     .iter()
                     .map(|&(u, v)| [u.round() as i32, v.round() as i32]),
             );
-            let field =
-                engine.correlate_shifted(frames.a, frames.b, grid, correlation, &offsets)?;
+            let field = correlate_pass(
+                engine,
+                (frames.a, frames.b),
+                grid,
+                correlation,
+                &offsets,
+                settings,
+                predictor,
+                combine,
+            )?;
             let change = mean_change(&field, &at_vectors);
             return Ok((field, change));
         }
         Deformation::SecondFrame => {
             let (_, sb) = frames.samples();
             let b2 = Image::from_vec(w, h, engine.deform(&base, sb, &predictor.u, &predictor.v)?)?;
-            engine.correlate(frames.a, &b2, grid, correlation)?
+            let frames = (frames.a, &b2);
+            correlate_pass(
+                engine,
+                frames,
+                grid,
+                correlation,
+                &[],
+                settings,
+                predictor,
+                combine,
+            )?
         }
         Deformation::Symmetric => {
             let (sa, sb) = frames.samples();
@@ -609,7 +741,16 @@ fn refine_pass(
                 || engine.deform(&pb, sb, &predictor.u, &predictor.v),
             );
             let (a2, b2) = (Image::from_vec(w, h, a2?)?, Image::from_vec(w, h, b2?)?);
-            engine.correlate(&a2, &b2, grid, correlation)?
+            correlate_pass(
+                engine,
+                (&a2, &b2),
+                grid,
+                correlation,
+                &[],
+                settings,
+                predictor,
+                combine,
+            )?
         }
     };
     for (k, &(pu, pv)) in at_vectors.iter().enumerate() {

@@ -140,6 +140,14 @@ pub struct PivSection {
     pub jump_threshold: f64,
     #[serde(default)]
     pub predictor_lowpass: f64,
+    #[serde(default)]
+    pub hart: crate::correlate::hart::HartCorrection,
+    #[serde(default = "default_predictor_denoise")]
+    pub predictor_denoise: f64,
+}
+
+fn default_predictor_denoise() -> f64 {
+    crate::correlate::multipass::DEFAULT_PREDICTOR_DENOISE
 }
 
 fn default_jump_threshold() -> f64 {

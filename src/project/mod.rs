@@ -426,6 +426,8 @@ fn piv_settings(
                 roi,
                 jump_threshold: piv.jump_threshold,
                 predictor_lowpass: piv.predictor_lowpass,
+                hart: piv.hart,
+                predictor_denoise: piv.predictor_denoise,
                 ..MultipassSettings::default()
             };
             Ok((grid, Some(m)))
