@@ -5,6 +5,7 @@
 mod board_common;
 #[cfg(feature = "gpu")]
 mod gpu_common;
+mod texture_common;
 
 mod batch;
 mod calibration;
@@ -34,6 +35,7 @@ mod grey_modes;
 mod guard_rails;
 mod image_io;
 mod multipass;
+mod noise;
 mod output;
 mod postprocess;
 mod preprocess;

@@ -3,7 +3,7 @@
 //! interpolation, and the two frames are lit differently (a lamp that moves, 12 % less
 //! exposure, a soft shadow) before 8-bit quantisation.
 
-use std::path::Path;
+use crate::texture_common::{self, photo, smooth_field as exact};
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
 use tecpiv::correlate::{self, CorrelationSettings};
@@ -11,72 +11,10 @@ use tecpiv::enhance::{self, EnhanceSettings};
 use tecpiv::field::{Status, VectorField};
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image::Image;
-use tecpiv::image_io::read_image;
-
-fn photo() -> Image {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/Fuerteventura_000000.jpeg");
-    read_image(&path).unwrap()
-}
-
-/// The exact displacement at frame-A position (x, y): smooth, non-integer, u ≠ v.
-fn exact(x: f64, y: f64) -> (f64, f64) {
-    use std::f64::consts::TAU;
-    (
-        1.35 + 0.3 * (TAU * (x + 0.5 * y) / 500.0).sin(),
-        -0.85 + 0.25 * (TAU * y / 400.0 + 0.3).cos(),
-    )
-}
-
-/// Lanczos kernel of order 4.
-fn lanczos(t: f64) -> f64 {
-    const A: f64 = 4.0;
-    if t == 0.0 {
-        return 1.0;
-    }
-    if t.abs() >= A {
-        return 0.0;
-    }
-    let p = std::f64::consts::PI * t;
-    A * p.sin() * (p / A).sin() / (p * p)
-}
-
-/// `img` at (x, y) by Lanczos-4 interpolation, edges replicated.
-fn sample(img: &Image, x: f64, y: f64) -> f64 {
-    let (x0, y0) = (x.floor() as i64, y.floor() as i64);
-    let taps = |c: f64, c0: i64| -> Vec<(i64, f64)> {
-        let t: Vec<(i64, f64)> = (c0 - 3..=c0 + 4)
-            .map(|k| (k, lanczos(c - k as f64)))
-            .collect();
-        let sum: f64 = t.iter().map(|p| p.1).sum();
-        t.into_iter().map(|(k, w)| (k, w / sum)).collect()
-    };
-    let (tx, ty) = (taps(x, x0), taps(y, y0));
-    let mut s = 0.0;
-    for &(ky, wy) in &ty {
-        let yy = ky.clamp(0, img.height as i64 - 1) as usize;
-        for &(kx, wx) in &tx {
-            let xx = kx.clamp(0, img.width as i64 - 1) as usize;
-            s += wy * wx * img.get(xx, yy) as f64;
-        }
-    }
-    s
-}
 
 /// Frame B: at each pixel p, the A position x with x + d(x) = p by fixed-point iteration.
 fn warp(a: &Image) -> Vec<f64> {
-    let mut out = Vec::with_capacity(a.data.len());
-    for py in 0..a.height {
-        for px in 0..a.width {
-            let (p, q) = (px as f64, py as f64);
-            let (mut x, mut y) = (p, q);
-            for _ in 0..30 {
-                let (u, v) = exact(x, y);
-                (x, y) = (p - u, q - v);
-            }
-            out.push(sample(a, x, y));
-        }
-    }
-    out
+    texture_common::warp(a, exact, None)
 }
 
 /// The light of the uneven pair: a lamp over a dim ambient light, moved between the frames,
