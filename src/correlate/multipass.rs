@@ -538,7 +538,7 @@ fn jumps_of(p: &VectorField, settings: &MultipassSettings) -> Vec<bool> {
 fn denoise(p: &mut VectorField, sigma_px: f64, settings: &MultipassSettings) {
     let n = noise_level(p);
     let weight = (n * n / (n * n + DENOISE_NOISE_SCALE * DENOISE_NOISE_SCALE)) as f32;
-    if !(weight > 1e-3) {
+    if weight.is_nan() || weight <= 1e-3 {
         return;
     }
     let keep = if settings.jump_threshold > 0.0 {
