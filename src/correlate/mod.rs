@@ -175,6 +175,7 @@ pub fn run(
 
 pub mod cpu;
 pub mod fft2d;
+pub mod hart;
 pub mod multipass;
 pub mod offset;
 pub mod params;

@@ -5,6 +5,7 @@
 mod board_common;
 #[cfg(feature = "gpu")]
 mod gpu_common;
+mod texture_common;
 
 mod advise;
 mod batch;
@@ -39,6 +40,7 @@ mod grey_modes;
 mod guard_rails;
 mod image_io;
 mod multipass;
+mod noise;
 mod output;
 mod plan_cli;
 mod postprocess;

@@ -3,7 +3,7 @@
 //! interpolation (`synth::warp`), and the two frames are lit differently (a lamp that moves, 12 % less
 //! exposure, a soft shadow) before 8-bit quantisation.
 
-use std::path::Path;
+use crate::texture_common::{photo, smooth_field as exact};
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
 use tecpiv::correlate::{self, CorrelationSettings};
@@ -11,21 +11,6 @@ use tecpiv::enhance::{self, EnhanceSettings};
 use tecpiv::field::{Status, VectorField};
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image::Image;
-use tecpiv::image_io::read_image;
-
-fn photo() -> Image {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/Fuerteventura_000000.jpeg");
-    read_image(&path).unwrap()
-}
-
-/// The exact displacement at frame-A position (x, y): smooth, non-integer, u ≠ v.
-fn exact(x: f64, y: f64) -> (f64, f64) {
-    use std::f64::consts::TAU;
-    (
-        1.35 + 0.3 * (TAU * (x + 0.5 * y) / 500.0).sin(),
-        -0.85 + 0.25 * (TAU * y / 400.0 + 0.3).cos(),
-    )
-}
 
 /// The light of the uneven pair: a lamp over a dim ambient light, moved between the frames,
 /// less exposure and a soft shadow in frame B.
