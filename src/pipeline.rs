@@ -34,6 +34,10 @@ pub struct PairSettings {
     /// Calibration to physical units (mm, y up), when one is used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<CalibrationUse>,
+    /// Pixels per mm of a uniform scale without a calibration file (`piv --scale`): the field
+    /// comes out in mm on the image's axes turned y up, as with a `calibrate --distance` file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uniform_px_per_mm: Option<f64>,
 }
 
 /// A calibration file and how a pair uses it.
@@ -71,6 +75,20 @@ impl PairSettings {
                 }
             }
             None => limits::check_window("window", self.grid.window_x, self.grid.window_y)?,
+        }
+        if let Some(s) = self
+            .uniform_px_per_mm
+            .filter(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(Error::Settings(format!(
+                "--scale {s}: pixels per mm must be a positive number"
+            )));
+        }
+        if let (Some(s), Some(using)) = (self.uniform_px_per_mm, &self.calibration) {
+            return Err(Error::Settings(format!(
+                "--scale {s} px/mm and the calibration {} both set the units: give one",
+                using.file.display()
+            )));
         }
         if let Some(dt) = self.dt.filter(|dt| !(dt.is_finite() && *dt > 0.0)) {
             return Err(Error::Settings(format!(
@@ -132,7 +150,7 @@ impl Pipeline {
             None => None,
         };
         let mut pixel_settings = settings.clone();
-        if calibration.is_some() {
+        if calibration.is_some() || settings.uniform_px_per_mm.is_some() {
             pixel_settings.post.derivatives = None;
         }
         Ok(Pipeline {
@@ -198,7 +216,9 @@ impl Pipeline {
     ) -> Result<(VectorField, PostReport)> {
         let settings = &self.settings;
         let (Some(cal), Some(using)) = (&self.calibration, &settings.calibration) else {
-            return process_pixels(engine, (a, b), settings);
+            let (mut field, report) = process_pixels(engine, (a, b), &self.pixel_settings)?;
+            field.provenance.settings = toml::to_string(settings).unwrap_or_default();
+            return Ok((field, report));
         };
         let (ra, rb);
         let (a, b) = if using.rectify {
@@ -216,15 +236,23 @@ impl Pipeline {
     /// Converts a pixel field from [`Pipeline::process_pixels`] to mm on the board and adds
     /// the derivatives in board axes; nothing to do without a calibration.
     pub fn to_physical(&self, field: &mut VectorField, report: &mut PostReport) -> Result<()> {
-        let (Some(cal), Some(using)) = (&self.calibration, &self.settings.calibration) else {
-            return Ok(());
-        };
-        let space = if using.rectify {
-            PixelSpace::Rectified
-        } else {
-            PixelSpace::Source
-        };
-        cal.to_physical_in(field, space)?;
+        match (&self.calibration, &self.settings.calibration) {
+            (Some(cal), Some(using)) => {
+                let space = if using.rectify {
+                    PixelSpace::Rectified
+                } else {
+                    PixelSpace::Source
+                };
+                cal.to_physical_in(field, space)?;
+            }
+            _ => match self.settings.uniform_px_per_mm {
+                Some(s) => {
+                    let (w, h) = (field.grid.image_width, field.grid.image_height);
+                    Calibration::from_scale(s, w, h)?.to_physical_in(field, PixelSpace::Source)?;
+                }
+                None => return Ok(()),
+            },
+        }
         if let Some(d) = &self.settings.post.derivatives {
             physical::physical_derivatives_with(field, d.dt, d.scheme)?;
             report.derivatives = crate::derivatives::NAMES.to_vec();

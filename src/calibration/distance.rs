@@ -132,6 +132,29 @@ impl Calibration {
         cal.validate().map_err(Error::Settings)?;
         Ok(cal)
     }
+
+    /// The uniform scale of `px_per_mm` for images of `width × height` px, as
+    /// [`Calibration::from_distance`] with the image's width as the reference (`piv --scale`).
+    pub fn from_scale(px_per_mm: f64, width: usize, height: usize) -> Result<Calibration> {
+        let span = width.saturating_sub(1) as f64;
+        let distance = ReferenceDistance {
+            from_px: [0.0, 0.0],
+            to_px: [span, 0.0],
+            mm: span / px_per_mm,
+        };
+        if !(px_per_mm.is_finite() && px_per_mm > 0.0) || distance.pixels() < 1.0 {
+            return Err(Error::Settings(format!(
+                "--scale {px_per_mm}: needs a positive number of pixels per mm and an image \
+                 at least 2 px wide"
+            )));
+        }
+        Calibration::from_distance(
+            distance,
+            width,
+            height,
+            &format!("--scale {px_per_mm} px/mm"),
+        )
+    }
 }
 
 #[cfg(test)]

@@ -122,6 +122,7 @@ fn pair_settings(args: &BenchCaseArgs) -> Result<PairSettings> {
         },
         dt: None,
         calibration: None,
+        uniform_px_per_mm: None,
     })
 }
 

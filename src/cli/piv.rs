@@ -1,7 +1,7 @@
 //! `tecpiv piv A B -o OUT`: one pair, from files to a written field.
 
 use super::backend::{runtime, BackendArgs};
-use super::post::PostArgs;
+use super::post::{PostArgs, Scale};
 use super::{parse, ExitCode};
 use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
@@ -321,14 +321,35 @@ impl PivArgs {
         let mut correlation = self.correlation.settings();
         // The passes deform the frames instead; the provenance says what was done.
         correlation.window_offset_where_large &= multipass.is_none();
+        let mut post = self.post.settings()?;
+        // The scale converts the whole field; derivatives then follow in mm.
+        if let Some(d) = &mut post.derivatives {
+            d.scale_px_per_mm = None;
+        }
+        let mut calibration = self.calibration.settings();
+        if let Some(Scale::File(file)) = &self.post.scale {
+            if let Some(using) = &calibration {
+                return Err(crate::error::Error::Settings(format!(
+                    "--scale {} and --calib {} both set the units: give one",
+                    file.display(),
+                    using.file.display()
+                )));
+            }
+            calibration = Some(CalibrationUse {
+                file: file.clone(),
+                rectify: false,
+                interpolation: crate::calibration::Interpolation::Bicubic,
+            });
+        }
         let settings = PairSettings {
             grid: self.window.spec()?,
             multipass,
             correlation,
             enhance: self.enhance.settings(),
-            post: self.post.settings()?,
+            post,
             dt: self.post.dt,
-            calibration: self.calibration.settings(),
+            uniform_px_per_mm: self.post.scale.as_ref().and_then(Scale::px_per_mm),
+            calibration,
         };
         settings.check()?;
         Ok(settings)
@@ -357,6 +378,9 @@ pub fn run(args: &PivArgs) -> Result<ExitCode> {
     };
     let mut inputs = vec![args.frame_a.as_path(), args.frame_b.as_path()];
     inputs.extend(args.calibration.calib.as_deref());
+    if let Some(Scale::File(file)) = &args.post.scale {
+        inputs.push(file);
+    }
     output::check_field_target(&args.output, format, &inputs)?;
     let pipeline = Pipeline::new(args.pair_settings()?)?;
     let rt = runtime(&args.backend, args.threads)?;

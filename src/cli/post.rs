@@ -134,9 +134,37 @@ pub struct PostArgs {
     /// Time between the two frames of a pair in seconds: strains become rates per second.
     #[arg(long, value_name = "SECONDS")]
     pub dt: Option<f64>,
-    /// Pixels per millimetre: displacement magnitude in mm (until calibration provides it).
-    #[arg(long, value_name = "PX_PER_MM")]
-    pub scale: Option<f64>,
+    /// Pixels per millimetre, or a calibration file from `tecpiv calibrate --distance`: u, v,
+    /// the positions and every derivative in mm, on the image's axes turned y up (origin at the
+    /// bottom-left pixel), as with `--calib`.
+    #[arg(long, value_name = "PX_PER_MM|FILE", value_parser = Scale::parse)]
+    pub scale: Option<Scale>,
+}
+
+/// The value of `--scale`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Scale {
+    PxPerMm(f64),
+    File(std::path::PathBuf),
+}
+
+impl Scale {
+    /// A number is pixels per mm; anything else names a calibration file.
+    fn parse(text: &str) -> std::result::Result<Scale, String> {
+        Ok(match text.trim().parse::<f64>() {
+            Ok(s) if s.is_finite() && s > 0.0 => Scale::PxPerMm(s),
+            Ok(_) => return Err(format!("'{text}': pixels per mm must be a positive number")),
+            Err(_) => Scale::File(text.into()),
+        })
+    }
+
+    /// Pixels per mm, when given as a number.
+    pub fn px_per_mm(&self) -> Option<f64> {
+        match self {
+            Scale::PxPerMm(s) => Some(*s),
+            Scale::File(_) => None,
+        }
+    }
 }
 
 impl PostArgs {
@@ -162,7 +190,7 @@ impl PostArgs {
                 },
             }),
             derivatives: self.derivatives.then_some(DerivativeSettings {
-                scale_px_per_mm: self.scale,
+                scale_px_per_mm: self.scale.as_ref().and_then(Scale::px_per_mm),
                 dt: self.dt,
                 scheme: self.derivative_scheme.unwrap_or_default(),
             }),

@@ -93,6 +93,7 @@ pub fn run(args: &PreviewArgs) -> Result<ExitCode> {
                 post: Default::default(),
                 dt: None,
                 calibration: None,
+                uniform_px_per_mm: None,
             };
             settings.check()?;
             (settings, None)

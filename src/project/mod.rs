@@ -194,6 +194,7 @@ impl Project {
                 file: images::resolve(base, &c.file),
                 ..c
             }),
+            uniform_px_per_mm: None,
         };
         settings
             .check()

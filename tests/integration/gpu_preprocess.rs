@@ -45,6 +45,7 @@ fn gpu_equals_cpu(test: &str, chain: &str) {
         post: PostSettings::default(),
         dt: None,
         calibration: None,
+        uniform_px_per_mm: None,
     };
     let pipeline = Pipeline::new(settings).unwrap();
     let (fg, _) = pipeline.process(&gpu, (&a, &b)).unwrap();
