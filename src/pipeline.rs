@@ -244,6 +244,19 @@ impl Pipeline {
                     PixelSpace::Source
                 };
                 cal.to_physical_in(field, space)?;
+                if let Some(n) = cal.vectors_outside_board(field).filter(|&n| n > 0) {
+                    let file = using.file.display();
+                    eprintln!(
+                        "warning: {n} of {} vectors lie outside the board area of the \
+                         calibration {file}, where its map is extrapolated",
+                        field.len()
+                    );
+                    let note = format!(
+                        "\n[board_area]\ncalibration = {:?}\nvectors_outside = {n}\n",
+                        file.to_string()
+                    );
+                    field.provenance.settings.push_str(&note);
+                }
             }
             _ => match self.settings.uniform_px_per_mm {
                 Some(s) => {

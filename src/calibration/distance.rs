@@ -104,6 +104,7 @@ impl Calibration {
             corners_expected: 0,
             px_per_mm: 1.0 / s,
             extent: Extent::Image,
+            board_area_px: None,
             board: None,
             reference: Some(distance),
             errors: FitErrors {

@@ -13,6 +13,7 @@
 //!    [`load`]).
 
 pub mod board;
+pub mod board_area;
 pub mod camera;
 pub mod detection;
 pub mod distance;
@@ -116,6 +117,10 @@ pub struct Calibration {
     /// Image scale at the board centre (mean of x and y), px/mm.
     pub px_per_mm: f64,
     pub extent: Extent,
+    /// Convex hull (image px) of the corners detected in the first image: where the maps were
+    /// fitted. Absent for a reference distance and in files written before it was stored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board_area_px: Option<Vec<[f64; 2]>>,
     /// The board photographed; none for a scale from a reference distance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub board: Option<Board>,
@@ -253,6 +258,7 @@ pub fn calibrate_images(
         corners_expected: reference.expected,
         px_per_mm,
         extent,
+        board_area_px: Some(board_area::convex_hull(&reference.pixels())),
         board: Some(opts.board.clone()),
         reference: None,
         errors,

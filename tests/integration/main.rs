@@ -2,6 +2,7 @@
 //! each binary links the whole crate with wgpu and naga, and one instead of two dozen keeps the
 //! build's disk use and link time small. `cargo test --release <module>::` runs one part.
 
+mod board_area;
 mod board_common;
 #[cfg(feature = "gpu")]
 mod gpu_common;
