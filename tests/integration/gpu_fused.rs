@@ -246,6 +246,7 @@ fn fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_r
         post: PostSettings::default(),
         dt: None,
         calibration: None,
+        uniform_px_per_mm: None,
     };
     let pipeline = PairPipeline::new(settings).unwrap();
     let (fa, _) = pipeline.process(&auto, (&a, &b)).unwrap();
