@@ -21,7 +21,6 @@ rejects.
 """
 
 import argparse
-import csv
 import json
 import pathlib
 import shlex
@@ -30,6 +29,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from windef_common import read_csv, run_windef
 
 BORDER = 24.0
 MODES = 256
@@ -77,11 +78,6 @@ def warp(a, sigma, length, seed):
     return np.clip(np.round(b), 0, 255)
 
 
-def read_csv(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
-    return col("x"), col("y"), col("u"), col("v")
 
 
 def keyed(x, y, u, v, w, h):
@@ -117,27 +113,6 @@ def roughness(field):
     return float(np.nanmean(d))
 
 
-def run_windef(fa, fb):
-    from openpiv import filters, validation, windef
-    from openpiv.settings import PIVSettings
-
-    s = PIVSettings()
-    s.windowsizes = (64, 32, 16)
-    s.overlap = (32, 16, 8)
-    s.num_iterations = 3
-    start = time.perf_counter()
-    x, y, u, v, s2n = windef.first_pass(fa, fb, s)
-    u = np.ma.masked_array(u, mask=np.zeros_like(u, dtype=bool))
-    v = np.ma.masked_array(v, mask=np.zeros_like(v, dtype=bool))
-    flags = validation.typical_validation(u, v, s2n, s)
-    u, v = filters.replace_outliers(u, v, flags, method=s.filter_method,
-                                    max_iter=s.max_filter_iteration,
-                                    kernel_size=s.filter_kernel_size)
-    for i in range(1, s.num_iterations):
-        x, y, u, v, _, flags = windef.multipass_img_deform(fa, fb, i, x, y, u, v, s)
-    seconds = time.perf_counter() - start
-    u, v = np.ma.filled(u, np.nan), np.ma.filled(v, np.nan)
-    return x.ravel(), y.ravel(), u.ravel(), v.ravel(), seconds
 
 
 def luma(path):
@@ -169,15 +144,15 @@ def series(args, runs):
             fa, fb = tmp / "a.png", tmp / "b.png"
             Image.fromarray(a.astype(np.uint8)).save(fa)
             Image.fromarray(b.astype(np.uint8)).save(fb)
-            wx, wy, wu, wv, _ = run_windef(a, b)
+            wx, wy, wu, wv, _ = run_windef(a, b, (64, 32, 16), (32, 16, 8))
             row = dict(pair=i, windef_rough=round(roughness(keyed(wx - 0.5, wy - 0.5, wu, wv, w, h)), 4))
             for j, flags in enumerate(runs):
                 out = tmp / f"t{j}.csv"
                 tecpiv_piv(args.tecpiv, fa, fb, out, flags)
-                row[f"t{j}_rough"] = round(roughness(keyed(*read_csv(out), w, h)), 4)
+                field = keyed(*read_csv(out, "x", "y", "u", "v"), w, h)
+                row[f"t{j}_rough"] = round(roughness(field), 4)
                 tecpiv_piv(args.tecpiv, fa, fb, out, flags + " --validate median")
-                with open(out) as f:
-                    status = np.array([float(r["status"]) for r in csv.DictReader(f)])
+                (status,) = read_csv(out, "status")
                 row[f"t{j}_rejected_pct"] = round(100 * float(np.mean(status != 0)), 2)
             rows.append(row)
             print(json.dumps(row), flush=True)
@@ -216,7 +191,7 @@ def main():
                 fa_path, fb_path = tmp / "a.png", tmp / "b.png"
                 Image.fromarray(a.astype(np.uint8)).save(fa_path)
                 Image.fromarray(b.astype(np.uint8)).save(fb_path)
-                wx, wy, wu, wv, ws = run_windef(a, b)
+                wx, wy, wu, wv, ws = run_windef(a, b, (64, 32, 16), (32, 16, 8))
                 # windef places the vector of pixels 0..15 at 8, their centre is 7.5.
                 wf = keyed(wx - 0.5, wy - 0.5, wu, wv, w, h)
                 row = dict(sigma=sigma, length=length, seed=seed, windef_s=round(ws, 2))
@@ -224,7 +199,7 @@ def main():
                 for i, flags in enumerate(runs):
                     out = tmp / f"t{i}.csv"
                     row[f"t{i}_s"] = round(tecpiv_piv(args.tecpiv, fa_path, fb_path, out, flags), 2)
-                    tf[i] = keyed(*read_csv(out), w, h)
+                    tf[i] = keyed(*read_csv(out, "x", "y", "u", "v"), w, h)
                 common = set(wf)
                 for f in tf.values():
                     common &= set(f)

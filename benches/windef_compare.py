@@ -17,7 +17,6 @@ predictors: 128 and 64 without overlap, 32 once without overlap, then 32 at 50 %
 """
 
 import argparse
-import csv
 import json
 import pathlib
 import subprocess
@@ -26,6 +25,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from windef_common import read_csv, run_windef
 
 BORDER = 47.0
 TECPIV_RUNS = (("b", "coarse"), ("b", "overlapped"), ("symmetric", "coarse"),
@@ -42,11 +43,6 @@ def rankine(x, y, size):
     return speed * dy / safe, -speed * dx / safe
 
 
-def read_csv(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
-    return col("x"), col("y"), col("u"), col("v"), col("status")
 
 
 def rms(x, y, u, v, size):
@@ -61,33 +57,6 @@ def rms(x, y, u, v, size):
     return float(err), int(keep.sum())
 
 
-def run_windef(frame_a, frame_b):
-    from openpiv import filters, validation, windef
-    from openpiv.settings import PIVSettings
-
-    s = PIVSettings()
-    s.windowsizes = (128, 64, 32)
-    s.overlap = (64, 32, 16)
-    s.num_iterations = 3
-    start = time.perf_counter()
-    # The steps of windef.process_image_pair, in memory and without its file output.
-    x, y, u, v, s2n = windef.first_pass(frame_a, frame_b, s)
-    u = np.ma.masked_array(u, mask=np.zeros_like(u, dtype=bool))
-    v = np.ma.masked_array(v, mask=np.zeros_like(v, dtype=bool))
-    flags = validation.typical_validation(u, v, s2n, s)
-    u, v = filters.replace_outliers(
-        u,
-        v,
-        flags,
-        method=s.filter_method,
-        max_iter=s.max_filter_iteration,
-        kernel_size=s.filter_kernel_size,
-    )
-    for i in range(1, s.num_iterations):
-        x, y, u, v, _, flags = windef.multipass_img_deform(frame_a, frame_b, i, x, y, u, v, s)
-    seconds = time.perf_counter() - start
-    u, v = np.ma.filled(u, np.nan), np.ma.filled(v, np.nan)
-    return x.ravel(), y.ravel(), u.ravel(), v.ravel(), seconds
 
 
 def main():
@@ -113,7 +82,7 @@ def main():
                 check=True, capture_output=True,
             )
             # The analytic vortex is the one tecpiv rendered.
-            ex, ey, eu, ev, _ = read_csv(d / "exact.csv")
+            ex, ey, eu, ev, _ = read_csv(d / "exact.csv", "x", "y", "u", "v", "status")
             au, av = rankine(ex, ey, size)
             worst = max(np.abs(au - eu).max(), np.abs(av - ev).max())
             if worst > 1e-4:
@@ -132,12 +101,12 @@ def main():
                     check=True, capture_output=True,
                 )
                 row[f"{name}_s"] = time.perf_counter() - start
-                tx, ty, tu, tv, _ = read_csv(out)
+                tx, ty, tu, tv, _ = read_csv(out, "x", "y", "u", "v", "status")
                 row[f"{name}_rms"], row["tecpiv_vectors"] = rms(tx, ty, tu, tv, size)
 
             fa = np.asarray(Image.open(a), dtype=np.float64)
             fb = np.asarray(Image.open(b), dtype=np.float64)
-            wx, wy, wu, wv, w_seconds = run_windef(fa, fb)
+            wx, wy, wu, wv, w_seconds = run_windef(fa, fb, (128, 64, 32), (64, 32, 16))
             w_rms, w_n = rms(wx, wy, wu, wv, size)
             row.update(windef_rms=w_rms, windef_vectors=w_n, windef_s=w_seconds)
             results.append(row)

@@ -15,7 +15,6 @@ order 3, validation and replacement between passes); tecpiv `tecpiv piv --passes
 """
 
 import argparse
-import csv
 import math
 import pathlib
 import subprocess
@@ -23,16 +22,13 @@ import tempfile
 
 import numpy as np
 
+from windef_common import read_csv, run_windef
+
 BORDER = 47.0
 JUMP = 3.0
 ERFINV_095 = 1.3859038243496777
 
 
-def read_csv(path):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
-    return col("x"), col("y"), col("v")
 
 
 def profile(x, y, v, size):
@@ -65,24 +61,6 @@ def peak_strain(xs, p):
     return max((p[i + 2] - p[i]) / (xs[i + 2] - xs[i]) for i in range(len(xs) - 2))
 
 
-def run_windef(frame_a, frame_b):
-    from openpiv import filters, validation, windef
-    from openpiv.settings import PIVSettings
-
-    s = PIVSettings()
-    s.windowsizes = (64, 32, 32)
-    s.overlap = (48, 24, 24)
-    s.num_iterations = 3
-    x, y, u, v, s2n = windef.first_pass(frame_a, frame_b, s)
-    u = np.ma.masked_array(u, mask=np.zeros_like(u, dtype=bool))
-    v = np.ma.masked_array(v, mask=np.zeros_like(v, dtype=bool))
-    flags = validation.typical_validation(u, v, s2n, s)
-    u, v = filters.replace_outliers(u, v, flags, method=s.filter_method,
-                                    max_iter=s.max_filter_iteration,
-                                    kernel_size=s.filter_kernel_size)
-    for i in range(1, s.num_iterations):
-        x, y, u, v, _, flags = windef.multipass_img_deform(frame_a, frame_b, i, x, y, u, v, s)
-    return x.ravel(), y.ravel(), np.ma.filled(v, np.nan).ravel()
 
 
 def main():
@@ -112,10 +90,11 @@ def main():
             subprocess.run([args.tecpiv, "piv", str(a), str(b), "--passes", "64,32,32",
                             "--overlap", "75", "--backend", "cpu", "-o", str(out)],
                            check=True, capture_output=True)
-            tecpiv = profile(*read_csv(out), size)
+            tecpiv = profile(*read_csv(out, "x", "y", "v"), size)
             fa = np.asarray(Image.open(a), dtype=np.float64)
             fb = np.asarray(Image.open(b), dtype=np.float64)
-            windef = profile(*run_windef(fa, fb), size)
+            wx, wy, _, wv, _ = run_windef(fa, fb, (64, 32, 32), (48, 24, 24))
+            windef = profile(wx, wy, wv, size)
             if width is None:
                 for name, (xs, p) in (("tecpiv", tecpiv), ("windef", windef)):
                     lo, hi, rise = step_response(xs, p, centre)
