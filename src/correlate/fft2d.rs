@@ -122,22 +122,12 @@ pub fn transpose(src: &[Complex32], dst: &mut [Complex32], cols: usize, rows: us
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn seeded(len: usize) -> Vec<Complex32> {
-        let mut s = 12345u64;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32) - 0.5
-        };
-        (0..len).map(|_| Complex32::new(next(), next())).collect()
-    }
+    use crate::kernels_cpu::fft::tests::seeded;
 
     #[test]
     fn square_transpose_in_place_matches_the_copying_one() {
         for n in [1usize, 15, 16, 37, 128] {
-            let m = seeded(n * n);
+            let m = seeded(n * n, 12345);
             let mut copy = vec![Complex32::new(0.0, 0.0); n * n];
             transpose(&m, &mut copy, n, n);
             let mut inplace = m.clone();
@@ -151,7 +141,7 @@ mod tests {
         let n = 64;
         let plan = Fft2dPlan::new(n, n);
         let mut scratch = vec![Complex32::new(0.0, 0.0); plan.scratch_len()];
-        let x = seeded(n * n);
+        let x = seeded(n * n, 12345);
         let (mut a, mut b) = (x.clone(), x);
         let mut spec = vec![Complex32::new(0.0, 0.0); n * n];
         plan.forward_transposed(&mut a, &mut spec, &mut scratch);

@@ -137,7 +137,7 @@ pub fn fft2d(data: &mut [Complex32], nx: usize, ny: usize, n_windows: usize, inv
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Direct 2-D DFT in f64 of one window.
@@ -164,7 +164,8 @@ mod tests {
         out
     }
 
-    fn seeded(len: usize, seed: u64) -> Vec<Complex32> {
+    /// Reproducible complex test data in [-0.5, 0.5).
+    pub(crate) fn seeded(len: usize, seed: u64) -> Vec<Complex32> {
         let mut s = seed;
         let mut next = || {
             s = s

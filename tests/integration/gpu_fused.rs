@@ -4,14 +4,11 @@
 //! attribute against what ran.
 
 use crate::gpu_common;
-use crate::gpu_preprocess::crop;
-use crate::preprocess_texture::{pairs, UNEVEN};
+use crate::gpu_preprocess::uneven_multipass_case;
 
 use tecpiv::correlate::cpu::CpuEngine;
-use tecpiv::correlate::multipass::{MultipassSettings, Predictors};
 use tecpiv::correlate::params::{extract_params_for, peak_params};
 use tecpiv::correlate::{CorrelationSettings, Engine};
-use tecpiv::enhance::{self, EnhanceSettings};
 use tecpiv::field::VectorField;
 use tecpiv::gpu::kernels::{Kernel, Pipeline};
 use tecpiv::gpu::{buffers, GpuEngine, KernelChoice};
@@ -20,9 +17,8 @@ use tecpiv::image::Image;
 use tecpiv::kernels_cpu::correlate_fused::{self, FusedParams, PLANE_VALUES_OVERRIDE};
 use tecpiv::kernels_cpu::fft;
 use tecpiv::kernels_cpu::peak_fit::PeakResult;
-use tecpiv::pipeline::{PairSettings, Pipeline as PairPipeline};
+use tecpiv::pipeline::Pipeline as PairPipeline;
 use tecpiv::plan::traffic::{self, Kernels};
-use tecpiv::postprocess::PostSettings;
 use tecpiv::synth::{render_pair, Flow, ParticleSettings};
 
 fn rankine(width: usize, height: usize, seed: u64) -> (Image, Image) {
@@ -231,23 +227,7 @@ fn fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_r
         .unwrap()
         .with_kernels(KernelChoice::Unfused);
     let cpu = CpuEngine::new();
-    let (a, b) = pairs(&UNEVEN).uneven;
-    let (a, b) = (crop(&a, 320, 120, 192, 160), crop(&b, 320, 120, 192, 160));
-    let settings = PairSettings {
-        grid: GridSpec::square(32, 16),
-        multipass: Some(
-            MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap(),
-        ),
-        correlation: CorrelationSettings::default(),
-        enhance: EnhanceSettings {
-            steps: enhance::parse_chain("localnorm").unwrap(),
-            ..Default::default()
-        },
-        post: PostSettings::default(),
-        dt: None,
-        calibration: None,
-        uniform_px_per_mm: None,
-    };
+    let (a, b, settings) = uneven_multipass_case("localnorm");
     let pipeline = PairPipeline::new(settings).unwrap();
     let (fa, _) = pipeline.process(&auto, (&a, &b)).unwrap();
     let (fu, _) = pipeline.process(&unfused, (&a, &b)).unwrap();

@@ -22,15 +22,10 @@ pub fn crop(img: &Image, x0: usize, y0: usize, w: usize, h: usize) -> Image {
     Image::from_vec(w, h, data).unwrap()
 }
 
-/// `--pre chain --passes 64,32` on the GPU and the CPU engine.
-fn gpu_equals_cpu(test: &str, chain: &str) {
-    let Some(ctx) = gpu_common::context(test) else {
-        return;
-    };
-    let gpu = GpuEngine::from_context(ctx).unwrap();
-    let cpu = CpuEngine::new();
+/// The unevenly lit real-texture pair cropped to 192 × 160 px around the shadow and the lamp's
+/// edge (99 windows in the last pass), with `--pre chain --passes 64,32` settings.
+pub fn uneven_multipass_case(chain: &str) -> (Image, Image, PairSettings) {
     let (a, b) = pairs(&UNEVEN).uneven;
-    // 192 × 160 px around the shadow and the lamp's edge: 99 windows in the last pass.
     let (a, b) = (crop(&a, 320, 120, 192, 160), crop(&b, 320, 120, 192, 160));
     let settings = PairSettings {
         grid: GridSpec::square(32, 16),
@@ -47,6 +42,17 @@ fn gpu_equals_cpu(test: &str, chain: &str) {
         calibration: None,
         uniform_px_per_mm: None,
     };
+    (a, b, settings)
+}
+
+/// `--pre chain --passes 64,32` on the GPU and the CPU engine.
+fn gpu_equals_cpu(test: &str, chain: &str) {
+    let Some(ctx) = gpu_common::context(test) else {
+        return;
+    };
+    let gpu = GpuEngine::from_context(ctx).unwrap();
+    let cpu = CpuEngine::new();
+    let (a, b, settings) = uneven_multipass_case(chain);
     let pipeline = Pipeline::new(settings).unwrap();
     let (fg, _) = pipeline.process(&gpu, (&a, &b)).unwrap();
     let (fc, _) = pipeline.process(&cpu, (&a, &b)).unwrap();
