@@ -2,7 +2,9 @@
 //! GPU adapter opens (lavapipe included), on the GPU enhancer, side by side in one run.
 //! `cargo bench --bench preprocess` (`-- --quick` for a 4-Mpixel frame, `-- --size WxH` for
 //! another); prints seconds per frame and Mpixel/s, one run per step after a warm-up of the
-//! first. The GPU time is the whole `GpuEnhancer::apply`: upload, every sweep, download.
+//! first, and for the CPU also the processor time the step took (user + system, all threads),
+//! which a machine loaded by other work inflates much less than the wall time. The GPU time
+//! is the whole `GpuEnhancer::apply`: upload, every sweep, download.
 
 use std::time::Instant;
 use tecpiv::enhance::{EnhanceSettings, Step};
@@ -55,20 +57,25 @@ fn main() {
         "{w}×{h} ({mpix:.1} Mpixel) 16-bit frame, {} threads",
         rayon::current_num_threads()
     );
+    let mut processor = Vec::new();
     let cpu = timings(&img, |img, step| {
         let mut frame = img.clone();
-        let start = Instant::now();
+        let (start, used) = (Instant::now(), processor_seconds());
         step.apply(&mut frame);
+        processor.push(processor_seconds() - used);
         start.elapsed().as_secs_f64()
     });
+    // The warm-up run of the first step is not reported.
+    processor.remove(0);
     let gpu = gpu_timings(&img);
     for (i, name) in STEPS.iter().enumerate() {
         let step = Step::parse(name).unwrap();
         let mut line = format!(
-            "{:<22} cpu {:>7.3} s/frame {:>8.1} Mpixel/s",
+            "{:<22} cpu {:>7.3} s/frame {:>8.1} Mpixel/s {:>7.3} processor-s",
             step.to_string(),
             cpu[i],
-            mpix / cpu[i]
+            mpix / cpu[i],
+            processor[i]
         );
         if let Some((_, g)) = &gpu {
             line += &format!("   gpu {:>7.3} s/frame {:>8.1} Mpixel/s", g[i], mpix / g[i]);
@@ -78,6 +85,18 @@ fn main() {
     if let Some((adapter, _)) = gpu {
         println!("gpu: {adapter}");
     }
+}
+
+/// Processor time of this process so far (user + system, every thread), seconds.
+fn processor_seconds() -> f64 {
+    // SAFETY: `getrusage` fills the zeroed struct it is given.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut usage);
+        usage
+    };
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    seconds(usage.ru_utime) + seconds(usage.ru_stime)
 }
 
 #[cfg(feature = "gpu")]

@@ -6,6 +6,7 @@
 mod blur;
 mod cap;
 pub(crate) mod clahe;
+mod convolve;
 mod highpass;
 pub(crate) mod localnorm;
 mod quantile;
