@@ -292,24 +292,18 @@ fn process_pixels(
     (a, b): (&Image, &Image),
     settings: &PairSettings,
 ) -> Result<(VectorField, PostReport)> {
-    let (ea, eb);
-    let (a, b) = if settings.enhance.is_identity() {
-        (a, b)
-    } else {
-        ea = engine.enhance(a, &settings.enhance)?;
-        eb = engine.enhance(b, &settings.enhance)?;
-        (&ea, &eb)
-    };
-    let mut field = match &settings.multipass {
-        Some(m) => multipass::run(engine, a, b, m, &settings.correlation)?.0,
+    let mut field = engine.with_enhanced((a, b), &settings.enhance, &mut |a, b| match &settings
+        .multipass
+    {
+        Some(m) => Ok(multipass::run(engine, a, b, m, &settings.correlation)?.0),
         None => correlate::run(
             engine,
             a,
             b,
             &Grid::new(&settings.grid, a.width, a.height)?,
             &settings.correlation,
-        )?,
-    };
+        ),
+    })?;
     let report = settings.post.apply(&mut field)?;
     field.delta_t = settings.dt;
     field.provenance.settings = toml::to_string(settings).unwrap_or_default();

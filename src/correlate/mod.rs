@@ -129,6 +129,21 @@ pub trait Engine: Send + Sync {
         crate::enhance::apply(image, settings)
     }
 
+    /// Both frames pre-processed by `settings` ([`Engine::enhance`]), then `f` on them. An
+    /// engine that pre-processes on a device keeps the results there while `f` runs, so that
+    /// correlating and deforming them sends neither frame to the device again.
+    fn with_enhanced(
+        &self,
+        (a, b): (&Image, &Image),
+        settings: &EnhanceSettings,
+        f: &mut dyn FnMut(&Image, &Image) -> Result<VectorField>,
+    ) -> Result<VectorField> {
+        if settings.is_identity() {
+            return f(a, b);
+        }
+        f(&self.enhance(a, settings)?, &self.enhance(b, settings)?)
+    }
+
     /// `image` (or its B-spline coefficients) resampled along the predictor `grid_u`/`grid_v`
     /// as `p` says: the window deformation of multi-pass correlation, done where the engine
     /// correlates. The default runs the CPU twin ([`crate::kernels_cpu::deform::run`]).

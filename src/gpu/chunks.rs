@@ -1,5 +1,5 @@
 //! The chunk loop both correlation paths share: per chunk of a plan the bands of both frames
-//! (and frame B's window offsets) go up, the path records its dispatches, and the chunk's
+//! (and frame B's window offsets) go up, or are copied on the device from frames already there, the path records its dispatches, and the chunk's
 //! results are copied into one read-back buffer of the pair, with at most two chunks in flight.
 
 use super::buffers;
@@ -40,12 +40,15 @@ impl ChunkBuffers {
     }
 
     /// Runs every chunk of `plan` for `job`: `record` writes the chunk's parameters (given its
-    /// extraction parameters) and records its dispatches; returns the results of the pair.
+    /// extraction parameters) and records its dispatches; returns the results of the pair. A
+    /// frame whose device copy is in `frames` (A, B) has its bands copied from there on the
+    /// device instead of uploaded.
     pub fn run(
         &self,
         ctx: &GpuContext,
         plan: &ChunkPlan,
         job: &Job<'_>,
+        frames: [Option<&wgpu::Buffer>; 2],
         mut record: impl FnMut(&ExtractParams, &mut wgpu::ComputePass<'_>),
     ) -> Result<Vec<PeakResult>> {
         let Job {
@@ -60,18 +63,35 @@ impl ChunkBuffers {
         for chunk in &plan.chunks {
             let n = chunk.count;
             let rows = chunk.band_row0 * width..(chunk.band_row0 + chunk.band_rows) * width;
-            buffers::write(ctx, &self.band_a, &a.data[rows.clone()]);
-            buffers::write(ctx, &self.band_b, &b.data[rows]);
-            let mut ep = extract_params_for(grid, settings, chunk.first, n, chunk.band_row0);
-            if !offsets.is_empty() {
-                ep.use_offsets = 1;
-                buffers::write(ctx, &self.offsets, &offsets[chunk.first..chunk.first + n]);
-            }
             let mut enc = ctx
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("correlate chunk"),
                 });
+            for ((band, frame), host) in [&self.band_a, &self.band_b]
+                .into_iter()
+                .zip(frames)
+                .zip([a, b])
+            {
+                match frame {
+                    Some(frame) => {
+                        let bytes = |i: usize| (i * std::mem::size_of::<f32>()) as u64;
+                        enc.copy_buffer_to_buffer(
+                            frame,
+                            bytes(rows.start),
+                            band,
+                            0,
+                            bytes(rows.len()),
+                        );
+                    }
+                    None => buffers::write(ctx, band, &host.data[rows.clone()]),
+                }
+            }
+            let mut ep = extract_params_for(grid, settings, chunk.first, n, chunk.band_row0);
+            if !offsets.is_empty() {
+                ep.use_offsets = 1;
+                buffers::write(ctx, &self.offsets, &offsets[chunk.first..chunk.first + n]);
+            }
             {
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("correlate chunk"),

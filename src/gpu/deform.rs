@@ -48,6 +48,19 @@ impl GpuDeformer {
         grid_u: &[f32],
         grid_v: &[f32],
     ) -> Result<Vec<f32>> {
+        self.deform_from(p, image, None, grid_u, grid_v)
+    }
+
+    /// As [`GpuDeformer::deform`]; with `on_device`, a device buffer that already holds
+    /// `image`, nothing of the frame goes up.
+    pub fn deform_from(
+        &self,
+        p: &DeformParams,
+        image: &[f32],
+        on_device: Option<&wgpu::Buffer>,
+        grid_u: &[f32],
+        grid_v: &[f32],
+    ) -> Result<Vec<f32>> {
         let ctx = &*self.ctx;
         let n = p.width as usize * p.height as usize;
         deform::check_sizes(p, image, grid_u, grid_v)?;
@@ -62,12 +75,19 @@ impl GpuDeformer {
         }
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let params = buffers::uniform(ctx, "deform params", p);
-        let img = buffers::storage_init(ctx, "deform image", image);
+        let uploaded;
+        let img = match on_device {
+            Some(buffer) => buffer,
+            None => {
+                uploaded = buffers::storage_init(ctx, "deform image", image);
+                &uploaded
+            }
+        };
         let u = buffers::storage_init(ctx, "predictor u", grid_u);
         let v = buffers::storage_init(ctx, "predictor v", grid_v);
         let out = buffers::storage(ctx, "deformed", bytes);
         self.pipeline
-            .run_once(ctx, &[&params, &img, &u, &v, &out], n.div_ceil(256))?;
+            .run_once(ctx, &[&params, img, &u, &v, &out], n.div_ceil(256))?;
         let result = buffers::download(ctx, &out, n)?;
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("deformation on {}: {e}", ctx.adapter)));

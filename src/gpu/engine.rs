@@ -10,6 +10,7 @@ use super::enhance::GpuEnhancer;
 use super::fft::{Fft2dPasses, Twiddles};
 use super::fused::{self, FusedPipelines, FusedResources, KernelChoice};
 use super::kernels::Pipelines;
+use super::resident::ResidentFrames;
 use super::BoundBuffer;
 use crate::correlate::params::{field_from_peaks, peak_params, plane_size};
 use crate::correlate::{CorrelationSettings, Engine, EngineInfo, Job};
@@ -41,6 +42,8 @@ pub struct GpuEngine {
     /// The pre-processing chain on the same device, compiled at the first frame that needs it.
     enhancer: Mutex<Option<Arc<GpuEnhancer>>>,
     enhanced_on_device: AtomicUsize,
+    /// The pre-processed frames of the pairs being correlated, left on the device.
+    resident: ResidentFrames,
     /// Caps the storage binding size the plan may use (to force chunking in tests).
     binding_limit: Option<u64>,
     /// Caps the window buffer (`None`: the plan's default budget).
@@ -71,6 +74,7 @@ impl GpuEngine {
             deformed_on_host: AtomicUsize::new(0),
             enhancer: Mutex::new(None),
             enhanced_on_device: AtomicUsize::new(0),
+            resident: ResidentFrames::default(),
             binding_limit: None,
             window_budget: None,
             kernels: KernelChoice::Auto,
@@ -157,6 +161,12 @@ impl GpuEngine {
     /// Frames pre-processed so far on the device.
     pub fn enhancements(&self) -> usize {
         self.enhanced_on_device.load(Ordering::Relaxed)
+    }
+
+    /// Frames the correlation and deformation read so far: (from the device, where the
+    /// pre-processing left them; uploaded from the host).
+    pub fn frame_reads(&self) -> (usize, usize) {
+        self.resident.reads()
     }
 
     fn enhancer(&self) -> Result<Arc<GpuEnhancer>> {
@@ -273,6 +283,11 @@ impl Engine for GpuEngine {
             .plan_for(grid, settings)?
             .shifted(grid, job.offsets, &self.limits())?;
         let plane = plane_size(grid, settings);
+        let frames = [
+            self.resident.buffer_of(&job.a.data),
+            self.resident.buffer_of(&job.b.data),
+        ];
+        let frames = [frames[0].as_ref(), frames[1].as_ref()];
         let peaks = match self.kernels_for(grid, settings)? {
             Kernels::Unfused => self.scoped(&self.resources, |slot| {
                 if !slot
@@ -284,7 +299,7 @@ impl Engine for GpuEngine {
                     *slot = Some(Resources::new(&self.ctx, &self.pipelines, &plan, plane)?);
                 }
                 let res = slot.as_mut().expect("resources were just created");
-                res.run(&self.ctx, &self.pipelines, &plan, job)
+                res.run(&self.ctx, &self.pipelines, &plan, job, frames)
             })?,
             Kernels::Fused => self.scoped(&self.fused_resources, |slot| {
                 if !slot
@@ -296,7 +311,7 @@ impl Engine for GpuEngine {
                     *slot = Some(FusedResources::new(&self.ctx, pipeline, &plan, plane)?);
                 }
                 let res = slot.as_ref().expect("resources were just created");
-                res.run(&self.ctx, &plan, job)
+                res.run(&self.ctx, &plan, job, frames)
             })?,
         };
         Ok(field_from_peaks(grid, &peaks, job.offsets, &self.info()))
@@ -316,8 +331,7 @@ impl Engine for GpuEngine {
         }
     }
 
-    /// The whole chain on the device, band by band. The enhanced frame comes back to the host
-    /// and goes up again for correlation (the engine's frames are host images).
+    /// The whole chain on the device, band by band; the enhanced frame comes back to the host.
     fn enhance(&self, image: &Image, settings: &EnhanceSettings) -> Result<Image> {
         if settings.is_identity() {
             return Ok(image.clone());
@@ -325,6 +339,30 @@ impl Engine for GpuEngine {
         let out = self.enhancer()?.apply(image, settings)?;
         self.enhanced_on_device.fetch_add(1, Ordering::Relaxed);
         Ok(out)
+    }
+
+    /// Both frames pre-processed on the device and, where each fitted one band, left there
+    /// while `f` correlates them; their host copies still come back for the stages that run
+    /// on the host (the B-spline prefilter, deformation of frames too large to bind).
+    fn with_enhanced(
+        &self,
+        (a, b): (&Image, &Image),
+        settings: &EnhanceSettings,
+        f: &mut dyn FnMut(&Image, &Image) -> Result<VectorField>,
+    ) -> Result<VectorField> {
+        if settings.is_identity() {
+            return f(a, b);
+        }
+        let enhancer = self.enhancer()?;
+        let (ea, da) = enhancer.apply_on_device(a, settings)?;
+        let (eb, db) = enhancer.apply_on_device(b, settings)?;
+        self.enhanced_on_device.fetch_add(2, Ordering::Relaxed);
+        let on_device: Vec<(&Image, wgpu::Buffer)> = [(&ea, da), (&eb, db)]
+            .into_iter()
+            .filter_map(|(img, buffer)| Some((img, buffer?)))
+            .collect();
+        let _held = self.resident.hold(&on_device);
+        f(&ea, &eb)
     }
 
     /// On the device; a frame larger than the device can bind whole falls back to the twin.
@@ -336,7 +374,10 @@ impl Engine for GpuEngine {
         grid_v: &[f32],
     ) -> Result<Vec<f32>> {
         if self.deformer.fits(p) {
-            let out = self.deformer.deform(p, image, grid_u, grid_v)?;
+            let on_device = self.resident.buffer_of(image);
+            let out = self
+                .deformer
+                .deform_from(p, image, on_device.as_ref(), grid_u, grid_v)?;
             self.deformed_on_device.fetch_add(1, Ordering::Relaxed);
             Ok(out)
         } else {
@@ -429,11 +470,12 @@ impl Resources {
         p: &Pipelines,
         plan: &ChunkPlan,
         job: &Job<'_>,
+        frames: [Option<&wgpu::Buffer>; 2],
     ) -> Result<Vec<PeakResult>> {
         let (grid, settings) = (job.grid, job.settings);
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
         let (nx, ny) = self.plane;
-        self.chunk.run(ctx, plan, job, |ep, pass| {
+        self.chunk.run(ctx, plan, job, frames, |ep, pass| {
             let n = ep.n_windows as usize;
             buffers::write(ctx, &self.extract_params, &[*ep]);
             let sp = SpectrumParams {

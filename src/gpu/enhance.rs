@@ -7,7 +7,8 @@
 //! tile histograms) first sweep to accumulate their statistics (on the device where they
 //! combine with atomics, otherwise as small per-workgroup partial sums added on the host in
 //! f64), then sweep to apply them. A frame that fits one band goes up once and stays on the
-//! device for the whole chain; a larger one returns to the host between steps.
+//! device for the whole chain (and, through [`GpuEnhancer::apply_on_device`], for the
+//! correlation after it); a larger one returns to the host between steps.
 
 use super::buffers;
 use super::context::GpuContext;
@@ -267,11 +268,13 @@ impl<'a> Frame<'a> {
         Ok(())
     }
 
-    fn finish(mut self) -> Result<Image> {
-        if self.resident {
-            self.img.data = buffers::download(self.ctx, &self.bufs.src, self.pixels())?;
+    /// The enhanced frame and, when it stayed on the device, the buffer holding it.
+    fn finish(mut self) -> Result<(Image, Option<wgpu::Buffer>)> {
+        if !self.resident {
+            return Ok((self.img, None));
         }
-        Ok(self.img)
+        self.img.data = buffers::download(self.ctx, &self.bufs.src, self.pixels())?;
+        Ok((self.img, Some(self.bufs.src)))
     }
 }
 
@@ -306,9 +309,20 @@ impl GpuEnhancer {
 
     /// The enhanced copy of `img`; equals [`crate::enhance::apply`] up to f32 rounding.
     pub fn apply(&self, img: &Image, settings: &EnhanceSettings) -> Result<Image> {
+        Ok(self.apply_on_device(img, settings)?.0)
+    }
+
+    /// As [`GpuEnhancer::apply`], with the device buffer that holds the enhanced frame whole
+    /// (row-major, `width × height` f32) when the frame fitted one band; `None` when it went
+    /// through the host band by band, or when there was nothing to do.
+    pub fn apply_on_device(
+        &self,
+        img: &Image,
+        settings: &EnhanceSettings,
+    ) -> Result<(Image, Option<wgpu::Buffer>)> {
         settings.check()?;
         if settings.is_identity() || img.data.is_empty() {
-            return Ok(img.clone());
+            return Ok((img.clone(), None));
         }
         let ctx = &*self.ctx;
         let mut limit = ctx

@@ -111,9 +111,10 @@ impl FusedResources {
         ctx: &GpuContext,
         plan: &ChunkPlan,
         job: &Job<'_>,
+        frames: [Option<&wgpu::Buffer>; 2],
     ) -> Result<Vec<PeakResult>> {
         let max_dim = ctx.limits.max_compute_workgroups_per_dimension;
-        self.chunk.run(ctx, plan, job, |ep, pass| {
+        self.chunk.run(ctx, plan, job, frames, |ep, pass| {
             let n = ep.n_windows as usize;
             let p = FusedParams {
                 extract: *ep,

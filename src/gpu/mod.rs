@@ -12,6 +12,7 @@
 //!   deformation of multi-pass correlation).
 //! - [`enhance`]: [`GpuEnhancer`], the whole pre-processing chain band by band, equal to
 //!   [`crate::enhance::apply`]; `enhance_steps` holds each step's sweeps of kernels.
+//! - `resident`: the pre-processed frames left on the device for their pair's correlation.
 //!
 //! Every kernel has a Rust twin of the same file stem in [`crate::kernels_cpu`].
 
@@ -25,6 +26,7 @@ mod enhance_steps;
 pub mod fft;
 pub mod fused;
 pub mod kernels;
+mod resident;
 
 pub use crate::plan::traffic::BoundBuffer;
 pub use context::{list_adapters, AdapterRequest, AdapterSummary, GpuContext};

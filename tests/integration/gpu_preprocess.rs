@@ -9,8 +9,9 @@ use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{MultipassSettings, Predictors};
 use tecpiv::correlate::CorrelationSettings;
 use tecpiv::enhance::{self, EnhanceSettings};
+use tecpiv::field::VectorField;
 use tecpiv::gpu::GpuEngine;
-use tecpiv::grid::GridSpec;
+use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image::Image;
 use tecpiv::pipeline::{PairSettings, Pipeline};
 use tecpiv::postprocess::PostSettings;
@@ -58,6 +59,16 @@ fn gpu_equals_cpu(test: &str, chain: &str) {
     let (fc, _) = pipeline.process(&cpu, (&a, &b)).unwrap();
     assert_eq!(fg.provenance.engine, "gpu");
     assert_eq!(gpu.enhancements(), 2, "both frames enhanced on the device");
+    let (on_device, _) = gpu.frame_reads();
+    assert!(
+        on_device >= 2,
+        "the first pass read both frames where the chain left them"
+    );
+    assert_fields_agree(chain, &fg, &fc);
+}
+
+/// The same vectors, each with the same status and within 1e-3 px.
+fn assert_fields_agree(chain: &str, fg: &VectorField, fc: &VectorField) {
     assert_eq!(fg.grid, fc.grid);
     let same = (0..fg.len())
         .filter(|&k| fg.status[k] == fc.status[k])
@@ -72,6 +83,35 @@ fn gpu_equals_cpu(test: &str, chain: &str) {
     );
     assert_eq!(same, fg.len());
     assert!(worst <= 1e-3, "max difference {worst} px");
+}
+
+/// A single pass after `--pre localnorm`: the correlation reads both frames on the device,
+/// where the chain left them, and uploads no frame; also when a small window budget splits
+/// the pair into chunks whose bands start at other rows.
+#[test]
+fn a_single_pass_after_the_chain_uploads_no_frame() {
+    let Some(ctx) = gpu_common::context("a_single_pass_after_the_chain_uploads_no_frame") else {
+        return;
+    };
+    let (a, b, mut settings) = uneven_multipass_case("localnorm");
+    settings.multipass = None;
+    let grid = Grid::new(&settings.grid, a.width, a.height).unwrap();
+    let correlation = settings.correlation;
+    let pipeline = Pipeline::new(settings).unwrap();
+    let (fc, _) = pipeline.process(&CpuEngine::new(), (&a, &b)).unwrap();
+    for budget in [None, Some(1u64 << 16)] {
+        let mut gpu = GpuEngine::from_context(ctx.clone()).unwrap();
+        if let Some(bytes) = budget {
+            gpu = gpu.with_window_budget(bytes);
+        }
+        let chunks = gpu.plan_for(&grid, &correlation).unwrap().chunks.len();
+        assert!(budget.is_none() || chunks >= 4, "{chunks} chunks");
+        let (fg, _) = pipeline.process(&gpu, (&a, &b)).unwrap();
+        let (on_device, uploaded) = gpu.frame_reads();
+        assert!(on_device >= 2, "{on_device} frames read on the device");
+        assert_eq!(uploaded, 0, "no frame went up after the chain");
+        assert_fields_agree(&format!("localnorm, one pass, {chunks} chunks"), &fg, &fc);
+    }
 }
 
 #[test]
