@@ -65,6 +65,7 @@ pub mod smooth;
 pub mod stages;
 pub mod synth;
 pub mod validate;
+pub mod view;
 
 pub use error::{Error, Result};
 

@@ -155,7 +155,7 @@ fn print_table(advice: &Advice, args: &AdviseArgs) {
 
 /// The advice as `{"candidates": [...], "recommended": {...}}` (usable candidates only: a
 /// candidate that lost vectors has no RMS error to compare).
-fn json(advice: &Advice) -> String {
+pub fn json(advice: &Advice) -> String {
     let candidates: Vec<serde_json::Value> = advice
         .measured
         .iter()

@@ -21,6 +21,7 @@ pub mod render;
 pub mod run;
 pub mod synth;
 mod values;
+pub mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -72,6 +73,9 @@ pub enum Command {
     /// Print the traffic model of a GPU run: per stage the dispatches, device-memory bytes,
     /// host transfers and flops, and the time bound by a memory bandwidth.
     Plan(Box<plan::PlanArgs>),
+    /// Serve a page on 127.0.0.1 to set up a project's series (frames, masks, region, grid,
+    /// advice, a trial pair, run) and to look at its results.
+    View(Box<view::ViewArgs>),
 }
 
 /// Exit code for success.
@@ -146,6 +150,7 @@ where
         Command::Advise(args) => advise::run(args),
         Command::Preview(args) => preview::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::View(args) => view::run(args),
     })
 }
 

@@ -10,7 +10,8 @@ use crate::image_io::read_image_as;
 use crate::pipeline::PairSettings;
 use crate::project::{FollowRegion, Project};
 use crate::render::preview::{preview, Layers};
-use std::path::PathBuf;
+use crate::image::Image;
+use std::path::{Path, PathBuf};
 
 /// Draw frame A as the correlation sees it, with the interrogation grid, the region of
 /// interest, the static mask and the followed region, and count the vectors.
@@ -52,6 +53,27 @@ pub fn final_grid(settings: &PairSettings, width: usize, height: usize) -> Resul
         None => settings.grid,
     };
     Grid::new(&spec, width, height)
+}
+
+/// `path` as the correlation sees it with `settings`: rectified when the calibration says so,
+/// then through the pre-processing chain (without the temporal background, which only a run
+/// over the series makes).
+pub fn seen_frame(path: &Path, settings: &PairSettings) -> Result<Image> {
+    let mut frame = read_image_as(path, settings.enhance.grey)?;
+    if let Some(using) = settings.calibration.as_ref().filter(|c| c.rectify) {
+        frame = crate::calibration::load(&using.file)?.rectify(&frame, using.interpolation)?;
+    }
+    let mut enhance = settings.enhance.clone();
+    if enhance.temporal_background.take().is_some() {
+        eprintln!("preview: the temporal background is made by `tecpiv run`; not subtracted here");
+        enhance.temporal_frames = None;
+        enhance.temporal_memory_mib = None;
+    }
+    if enhance.is_identity() {
+        Ok(frame)
+    } else {
+        crate::enhance::apply(&frame, &enhance)
+    }
 }
 
 impl PreviewArgs {
@@ -99,21 +121,7 @@ pub fn run(args: &PreviewArgs) -> Result<ExitCode> {
             (settings, None)
         }
     };
-    let mut frame = read_image_as(&args.frame, settings.enhance.grey)?;
-    if let Some(using) = settings.calibration.as_ref().filter(|c| c.rectify) {
-        frame = crate::calibration::load(&using.file)?.rectify(&frame, using.interpolation)?;
-    }
-    let mut enhance = settings.enhance.clone();
-    if enhance.temporal_background.take().is_some() {
-        eprintln!("preview: the temporal background is made by `tecpiv run`; not subtracted here");
-        enhance.temporal_frames = None;
-        enhance.temporal_memory_mib = None;
-    }
-    let seen = if enhance.is_identity() {
-        frame
-    } else {
-        crate::enhance::apply(&frame, &enhance)?
-    };
+    let seen = seen_frame(&args.frame, &settings)?;
     let grid = final_grid(&settings, seen.width, seen.height)
         .map_err(|e| Error::Settings(format!("{}: {e}", args.frame.display())))?;
     let mut masker = project

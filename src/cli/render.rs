@@ -160,7 +160,7 @@ pub struct AnimateArgs {
 }
 
 /// Computes the derivative fields when a wanted one is missing (from the stored field).
-fn ensure_derivatives(
+pub(crate) fn ensure_derivatives(
     field: &mut VectorField,
     wanted: &[String],
     px_per_mm: Option<f64>,
@@ -195,7 +195,9 @@ fn check_png_target(path: &Path, inputs: &[&Path], animated: bool) -> Result<()>
     crate::output::check_target(path, inputs)
 }
 
-pub fn run_render(args: &RenderArgs) -> Result<ExitCode> {
+/// Draws and writes the figure `args` asks for; `tecpiv render` and `tecpiv view` both draw
+/// through this, so that the page shows the command's figure.
+pub fn render_figure(args: &RenderArgs) -> Result<render::Figure> {
     let mut inputs = vec![args.field.as_path()];
     inputs.extend(args.image.as_deref());
     check_png_target(&args.output, &inputs, false)?;
@@ -219,7 +221,11 @@ pub fn run_render(args: &RenderArgs) -> Result<ExitCode> {
         Some(img) if !enhance.is_identity() => Some(crate::enhance::apply(&img, &enhance)?),
         other => other,
     };
-    let fig = render::render_to_png(&field, image.as_ref(), &settings, &args.output)?;
+    render::render_to_png(&field, image.as_ref(), &settings, &args.output)
+}
+
+pub fn run_render(args: &RenderArgs) -> Result<ExitCode> {
+    let fig = render_figure(args)?;
     eprintln!(
         "tecpiv render: {} ({}×{} px), {} {}…{}, α {}",
         args.output.display(),
