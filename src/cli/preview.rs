@@ -6,11 +6,11 @@ use super::ExitCode;
 use crate::batch::masks::Masker;
 use crate::error::{Error, Result};
 use crate::grid::{Grid, GridSpec};
+use crate::image::Image;
 use crate::image_io::read_image_as;
 use crate::pipeline::PairSettings;
 use crate::project::{FollowRegion, Project};
 use crate::render::preview::{preview, Layers};
-use crate::image::Image;
 use std::path::{Path, PathBuf};
 
 /// Draw frame A as the correlation sees it, with the interrogation grid, the region of

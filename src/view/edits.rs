@@ -121,7 +121,9 @@ fn polygon_text(value: &Json, what: &str) -> Result<String> {
         .iter()
         .map(|p| match p.as_array().map(Vec::as_slice) {
             Some([x, y]) => Ok(format!("{},{}", number(x, what)?, number(y, what)?)),
-            _ => Err(Error::Settings(format!("{what}: {p} is not an [x, y] point"))),
+            _ => Err(Error::Settings(format!(
+                "{what}: {p} is not an [x, y] point"
+            ))),
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(pairs.join(";"))
@@ -171,7 +173,11 @@ fn roi(doc: &mut DocumentMut, value: &Json) -> Result<()> {
             }
         };
         set(roi, "follow", Value::from("rectangle"));
-        set(roi, "rectangle", Value::Array(corners.into_iter().collect()));
+        set(
+            roi,
+            "rectangle",
+            Value::Array(corners.into_iter().collect()),
+        );
         roi.remove("polygon");
         roi.remove("max_edge");
     } else if let Some(p) = value.get("polygon") {
@@ -193,7 +199,8 @@ mod tests {
     use crate::project::{FollowRegion, Project};
     use serde_json::json;
 
-    const TEXT: &str = "# my series\ndt = 2.0 # seconds\n\n[images]\nlist = [\"a.png\", \"b.png\"]\n\n\
+    const TEXT: &str =
+        "# my series\ndt = 2.0 # seconds\n\n[images]\nlist = [\"a.png\", \"b.png\"]\n\n\
                         [piv]\nwindow = 32 # px\noverlap = 50\n\n# kept\n[[filters]]\n\
                         filter = \"normalised_median\"\nthreshold = 3.0\n";
 
@@ -210,8 +217,13 @@ mod tests {
             "steps": ["localnorm", "clahe:32"]
         }))
         .unwrap();
-        for kept in ["# my series", "dt = 2.0 # seconds", "window = 48 # px", "# kept",
-                     "threshold = 3.0"] {
+        for kept in [
+            "# my series",
+            "dt = 2.0 # seconds",
+            "window = 48 # px",
+            "# kept",
+            "threshold = 3.0",
+        ] {
             assert!(text.contains(kept), "{kept} lost:\n{text}");
         }
         assert!(!text.contains("overlap"), "{text}");
@@ -235,7 +247,10 @@ mod tests {
         )
         .unwrap();
         assert!(project.mask.is_none() && project.roi.is_none());
-        assert!(!again.contains("[mask]") && !again.contains("[roi]"), "{again}");
+        assert!(
+            !again.contains("[mask]") && !again.contains("[roi]"),
+            "{again}"
+        );
     }
 
     #[test]

@@ -40,7 +40,11 @@ impl Jobs {
     ) -> Result<u64> {
         let mut jobs = self.jobs.lock().unwrap_or_else(|p| p.into_inner());
         let busy = jobs.values().any(|j| {
-            j.kind == kind && matches!(*j.state.lock().unwrap_or_else(|p| p.into_inner()), State::Running)
+            j.kind == kind
+                && matches!(
+                    *j.state.lock().unwrap_or_else(|p| p.into_inner()),
+                    State::Running
+                )
         });
         if busy {
             return Err(Error::Settings(format!(
@@ -125,7 +129,10 @@ mod tests {
         assert_eq!(wait(&jobs, other)["error"], "invalid setting: no frames");
         tx.send(()).unwrap();
         let s = wait(&jobs, slow);
-        assert_eq!((s["state"].as_str(), s["result"].as_i64()), (Some("done"), Some(42)));
+        assert_eq!(
+            (s["state"].as_str(), s["result"].as_i64()),
+            (Some("done"), Some(42))
+        );
         assert!(jobs.status(99).is_none());
     }
 }

@@ -104,7 +104,9 @@ pub fn random_token() -> Result<String> {
 /// gets the page's address, token included, once the socket listens.
 pub fn serve(view: View, port: u16, ready: impl FnOnce(&str)) -> Result<()> {
     let server = tiny_http::Server::http(("127.0.0.1", port)).map_err(|e| {
-        Error::Settings(format!("tecpiv view: cannot listen on 127.0.0.1:{port}: {e}"))
+        Error::Settings(format!(
+            "tecpiv view: cannot listen on 127.0.0.1:{port}: {e}"
+        ))
     })?;
     let port = server
         .server_addr()

@@ -21,17 +21,24 @@ pub fn writable_inside(root: &Path, path: &Path) -> Result<PathBuf> {
     let mut rest = Vec::new();
     while !existing.exists() {
         rest.push(existing.file_name().map(PathBuf::from));
-        existing = existing.parent().ok_or_else(|| outside(root, &path.display().to_string()))?;
+        existing = existing
+            .parent()
+            .ok_or_else(|| outside(root, &path.display().to_string()))?;
     }
     let real = std::fs::canonicalize(existing).map_err(|e| Error::io(existing, e))?;
-    let climbs = rest.iter().flatten().any(|p| {
-        p.components()
-            .any(|c| !matches!(c, Component::Normal(_)))
-    }) || rest.iter().any(Option::is_none);
+    let climbs = rest
+        .iter()
+        .flatten()
+        .any(|p| p.components().any(|c| !matches!(c, Component::Normal(_))))
+        || rest.iter().any(Option::is_none);
     if !real.starts_with(root) || climbs {
         return Err(outside(root, &path.display().to_string()));
     }
-    Ok(rest.into_iter().rev().flatten().fold(real, |p, n| p.join(n)))
+    Ok(rest
+        .into_iter()
+        .rev()
+        .flatten()
+        .fold(real, |p, n| p.join(n)))
 }
 
 fn outside(root: &Path, name: &str) -> Error {

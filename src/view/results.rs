@@ -4,7 +4,9 @@
 
 use super::{paths, Reply, Request, View};
 use crate::batch::Store;
-use crate::cli::render::{render_figure, run_animate, run_profile, AnimateArgs, ProfileArgs, RenderArgs};
+use crate::cli::render::{
+    render_figure, run_animate, run_profile, AnimateArgs, ProfileArgs, RenderArgs,
+};
 use crate::error::{Error, Result};
 use crate::output::Series;
 use crate::project::Project;
@@ -21,9 +23,11 @@ pub fn parse_args<A: clap::Args>(words: &[String]) -> Result<A> {
         #[command(flatten)]
         args: A,
     }
-    <Line<A> as clap::Parser>::try_parse_from(std::iter::once("tecpiv".to_string()).chain(words.iter().cloned()))
-        .map(|l| l.args)
-        .map_err(|e| Error::Settings(format!("tecpiv {}: {e}", words.join(" "))))
+    <Line<A> as clap::Parser>::try_parse_from(
+        std::iter::once("tecpiv".to_string()).chain(words.iter().cloned()),
+    )
+    .map(|l| l.args)
+    .map_err(|e| Error::Settings(format!("tecpiv {}: {e}", words.join(" "))))
 }
 
 fn series_path(project: &Project) -> PathBuf {
@@ -37,8 +41,7 @@ fn series(view: &View, project: &Project) -> Result<Arc<Series>> {
         .and_then(|m| m.modified())
         .map_err(|e| Error::io(&path, e))?;
     let mut slot = view.series.lock().unwrap_or_else(|p| p.into_inner());
-    if let Some((t, s)) = slot.as_ref().filter(|(t, _)| *t == modified) {
-        let _ = t;
+    if let Some((_, s)) = slot.as_ref().filter(|(t, _)| *t == modified) {
         return Ok(s.clone());
     }
     let mut s = crate::output::read_frames(&path)?;
@@ -117,7 +120,10 @@ fn render_words(
         Some("a") | None => 0,
         Some(o) => return Err(Reply::bad(format!("over={o}: a or b"))),
     };
-    let vectors_of = req.query.get("vectors_of").map_or("increment", String::as_str);
+    let vectors_of = req
+        .query
+        .get("vectors_of")
+        .map_or("increment", String::as_str);
     let image = step_image(project, s, k, which)?;
     Ok([
         "--frame".into(),
@@ -159,10 +165,15 @@ pub fn render(view: &View, req: &Request) -> Answer {
         "render_{}_{}_{}_{}.png",
         req.param("frame")?,
         quantity_name(req)?,
-        req.query.get("vectors_of").map_or("increment", String::as_str),
+        req.query
+            .get("vectors_of")
+            .map_or("increment", String::as_str),
         req.query.get("over").map_or("a", String::as_str)
     );
-    if !stem.chars().all(|c| c.is_ascii_alphanumeric() || "_.".contains(c)) {
+    if !stem
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "_.".contains(c))
+    {
         return Err(Reply::bad(format!("{stem}: unexpected characters")));
     }
     let out = scratch(view, &project, &stem)?;
@@ -186,20 +197,23 @@ pub fn value(view: &View, req: &Request) -> Answer {
     let s = series(view, &project)?;
     let k: usize = req.number("frame")?;
     let (x, y): (f64, f64) = (req.number("x")?, req.number("y")?);
-    let mut field = s
-        .fields
-        .get(k)
-        .cloned()
-        .ok_or_else(|| Reply::bad(format!("frame {k}: the series has {} steps", s.fields.len())))?;
+    let mut field = s.fields.get(k).cloned().ok_or_else(|| {
+        Reply::bad(format!(
+            "frame {k}: the series has {} steps",
+            s.fields.len()
+        ))
+    })?;
     let show = quantity_name(req)?;
     crate::cli::render::ensure_derivatives(&mut field, std::slice::from_ref(&show), None)?;
-    let at = |name: &str| -> Result<Option<f64>> {
+    let at = |name: &str| -> Result<(Option<f64>, String)> {
         let q = crate::render::sample::quantity(&field, name)?;
-        Ok(crate::render::sample::Sampler::new(&field.grid, &q.values).at(x, y))
+        let value = crate::render::sample::Sampler::new(&field.grid, &q.values).at(x, y);
+        Ok((value, q.units))
     };
+    let ((value, units), (u, _), (v, _)) = (at(&show)?, at("u")?, at("v")?);
     Ok(Reply::Json(json!({
-        "x": x, "y": y, "show": show, "value": at(&show)?,
-        "u": at("u")?, "v": at("v")?, "units": field.length_unit(),
+        "x": x, "y": y, "show": show, "value": value, "units": units,
+        "u": u, "v": v, "length_unit": field.length_unit(),
     })))
 }
 
@@ -242,7 +256,9 @@ pub fn export(view: &View, req: &Request) -> Answer {
     let dir = paths::writable_inside(&view.root, &project.output.directory.join("figures"))?;
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let figure = dir.join(format!("frame_{k}_{show}.png"));
-    render_figure(&parse_args::<RenderArgs>(&render_words(&project, &s, req, &figure)?)?)?;
+    render_figure(&parse_args::<RenderArgs>(&render_words(
+        &project, &s, req, &figure,
+    )?)?)?;
     let animation = dir.join(format!("{show}.png"));
     let which = usize::from(req.query.get("over").is_some_and(|o| o == "b"));
     let mut words = vec![
@@ -250,7 +266,10 @@ pub fn export(view: &View, req: &Request) -> Answer {
         "--show".into(),
         show,
         "--vectors-of".into(),
-        req.query.get("vectors_of").map_or("increment", String::as_str).to_string(),
+        req.query
+            .get("vectors_of")
+            .map_or("increment", String::as_str)
+            .to_string(),
         "-o".into(),
         animation.display().to_string(),
     ];

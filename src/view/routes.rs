@@ -6,8 +6,14 @@ use std::sync::Arc;
 pub fn route(view: &Arc<View>, req: &Request) -> Reply {
     let answer = match (req.method.as_str(), req.path.as_str()) {
         ("GET", "/") => Ok(assets::page(&view.token)),
-        ("GET", "/app.js") => Ok(Reply::Bytes(assets::SCRIPT.into(), "text/javascript; charset=utf-8")),
-        ("GET", "/app.css") => Ok(Reply::Bytes(assets::STYLE.into(), "text/css; charset=utf-8")),
+        ("GET", "/app.js") => Ok(Reply::Bytes(
+            assets::SCRIPT.into(),
+            "text/javascript; charset=utf-8",
+        )),
+        ("GET", "/app.css") => Ok(Reply::Bytes(
+            assets::STYLE.into(),
+            "text/css; charset=utf-8",
+        )),
         ("GET", "/api/project") => setup::project(view).map(Reply::Json).map_err(Reply::from),
         ("GET", "/api/frame") => setup::frame(view, req),
         ("POST", "/api/grid") => setup::grid(view, req),

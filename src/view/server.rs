@@ -169,7 +169,9 @@ fn answer(view: &Arc<View>, mut request: tiny_http::Request) {
         Reply::Bytes(b, kind) => (200, b, kind),
         Reply::Fail(status, message) => (
             status,
-            serde_json::json!({ "error": message }).to_string().into_bytes(),
+            serde_json::json!({ "error": message })
+                .to_string()
+                .into_bytes(),
             "application/json",
         ),
     };

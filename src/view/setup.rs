@@ -35,7 +35,13 @@ pub fn project(view: &View) -> Result<Value> {
         .map_err(|e| Error::Settings(format!("{}: {e}", view.project_path.display())))?;
     let piv = doc.get("piv").and_then(|v| v.as_table());
     let int = |key: &str| piv.and_then(|t| t.get(key)).and_then(|v| v.as_integer());
-    let steps: Vec<String> = p.settings.enhance.steps.iter().map(|s| s.to_string()).collect();
+    let steps: Vec<String> = p
+        .settings
+        .enhance
+        .steps
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let mask = p.mask.as_ref().and_then(|m| {
         m.polygon
             .as_ref()
@@ -175,7 +181,11 @@ pub fn advise(view: &std::sync::Arc<View>, req: &Request) -> std::result::Result
     let (_, project) = edited(view, req)?;
     let path = frame_path(&project, req)?;
     let options = crate::advise::AdviseOptions {
-        roi: project.settings.multipass.as_ref().map_or(project.settings.grid.roi, |m| m.roi),
+        roi: project
+            .settings
+            .multipass
+            .as_ref()
+            .map_or(project.settings.grid.roi, |m| m.roi),
         max_displacement: match req.query.get("max_displacement") {
             Some(_) => req.number("max_displacement")?,
             None => 4.0,
@@ -187,9 +197,16 @@ pub fn advise(view: &std::sync::Arc<View>, req: &Request) -> std::result::Result
     let id = view.jobs.start("advise", None, move || {
         let rt = v.runtime()?;
         let grey = project.settings.enhance.grey;
-        let frame = rt.threads().install(|| crate::image_io::read_image_as(&path, grey))?;
+        let frame = rt
+            .threads()
+            .install(|| crate::image_io::read_image_as(&path, grey))?;
         let advice = rt.install(|engine| {
-            crate::advise::advise(engine, &frame, &options, &crate::cli::advise::candidate_settings)
+            crate::advise::advise(
+                engine,
+                &frame,
+                &options,
+                &crate::cli::advise::candidate_settings,
+            )
         })?;
         serde_json::from_str(&crate::cli::advise::json(&advice))
             .map_err(|e| Error::Settings(format!("advice: {e}")))
@@ -242,7 +259,12 @@ fn with_distance(view: &View, text: &str, d: &Value) -> Result<String> {
     let distance = ReferenceDistance::parse(&spec)?;
     let first = &project.frames[0];
     let img = crate::image_io::read_image(first)?;
-    let cal = Calibration::from_distance(distance, img.width, img.height, &first.display().to_string())?;
+    let cal = Calibration::from_distance(
+        distance,
+        img.width,
+        img.height,
+        &first.display().to_string(),
+    )?;
     let file = paths::writable_inside(&view.root, &view.root.join(DISTANCE_FILE))?;
     cal.save(&file)?;
     let mut doc: toml_edit::DocumentMut = text

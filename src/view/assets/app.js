@@ -421,7 +421,7 @@ async function hover(event) {
   try {
     const v = await call("GET", "/api/value", { frame: $("slider").value, show: $("show").value, x: p[0], y: p[1] });
     const num = (x) => (x === null ? "—" : x.toPrecision(4));
-    $("hover").textContent = `x ${p[0].toFixed(1)}, y ${p[1].toFixed(1)} px: ${v.show} ${num(v.value)}, u ${num(v.u)}, v ${num(v.v)} ${v.units}`;
+    $("hover").textContent = `x ${p[0].toFixed(1)}, y ${p[1].toFixed(1)} px: ${v.show} ${num(v.value)} ${v.units}; u ${num(v.u)}, v ${num(v.v)} ${v.length_unit}`;
   } finally {
     hoverBusy = false;
   }

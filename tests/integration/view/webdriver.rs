@@ -56,7 +56,9 @@ impl Browser {
             .expect("start chromedriver");
         let addr = format!("127.0.0.1:{port}");
         let deadline = Instant::now() + Duration::from_secs(20);
-        while request(&addr, "GET", "/status", b"").map_or(true, |r| !r.json()["value"]["ready"].as_bool().unwrap_or(false)) {
+        while request(&addr, "GET", "/status", b"").map_or(true, |r| {
+            !r.json()["value"]["ready"].as_bool().unwrap_or(false)
+        }) {
             assert!(Instant::now() < deadline, "chromedriver did not start");
             std::thread::sleep(Duration::from_millis(100));
         }
@@ -82,7 +84,11 @@ impl Browser {
     }
 
     fn send(&self, method: &str, path: &str, body: Value) -> Value {
-        let bytes = if method == "GET" { Vec::new() } else { body.to_string().into_bytes() };
+        let bytes = if method == "GET" {
+            Vec::new()
+        } else {
+            body.to_string().into_bytes()
+        };
         let r = request(&self.addr, method, path, &bytes).expect("chromedriver answers");
         let v = r.json();
         assert!(r.status < 300, "{method} {path}: {}", r.text());
@@ -99,8 +105,15 @@ impl Browser {
 
     /// The element `css` selects (the first).
     pub fn find(&self, css: &str) -> String {
-        let v = self.session("POST", "/element", json!({"using": "css selector", "value": css}));
-        v[ELEMENT].as_str().unwrap_or_else(|| panic!("{css}: {v}")).to_string()
+        let v = self.session(
+            "POST",
+            "/element",
+            json!({"using": "css selector", "value": css}),
+        );
+        v[ELEMENT]
+            .as_str()
+            .unwrap_or_else(|| panic!("{css}: {v}"))
+            .to_string()
     }
 
     pub fn click(&self, css: &str) {
@@ -108,42 +121,51 @@ impl Browser {
         self.session("POST", &format!("/element/{e}/click"), json!({}));
     }
 
-    /// Replaces the text of the input `css`.
-    pub fn type_into(&self, css: &str, text: &str) {
-        let e = self.find(css);
-        self.session("POST", &format!("/element/{e}/clear"), json!({}));
-        self.session("POST", &format!("/element/{e}/value"), json!({ "text": text }));
-    }
-
     /// Runs `script` (a function body; `arguments` as given) and returns its value.
     pub fn script(&self, script: &str, args: Value) -> Value {
-        self.session("POST", "/execute/sync", json!({"script": script, "args": args}))
+        self.session(
+            "POST",
+            "/execute/sync",
+            json!({"script": script, "args": args}),
+        )
     }
 
     /// Runs `script`, which calls `arguments[arguments.length - 1]` with its result.
     pub fn script_async(&self, script: &str, args: Value) -> Value {
-        self.session("POST", "/execute/async", json!({"script": script, "args": args}))
+        self.session(
+            "POST",
+            "/execute/async",
+            json!({"script": script, "args": args}),
+        )
     }
 
     /// A left click at the viewport point (x, y), as the mouse makes it.
     pub fn click_at(&self, x: i64, y: i64) {
-        self.session("POST", "/actions", json!({"actions": [{
-            "type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"},
-            "actions": [
-                {"type": "pointerMove", "duration": 0, "x": x, "y": y, "origin": "viewport"},
-                {"type": "pointerDown", "button": 0},
-                {"type": "pointerUp", "button": 0},
-            ],
-        }]}));
+        self.session(
+            "POST",
+            "/actions",
+            json!({"actions": [{
+                "type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"},
+                "actions": [
+                    {"type": "pointerMove", "duration": 0, "x": x, "y": y, "origin": "viewport"},
+                    {"type": "pointerDown", "button": 0},
+                    {"type": "pointerUp", "button": 0},
+                ],
+            }]}),
+        );
         self.session("DELETE", "/actions", json!({}));
     }
 
     /// Presses and releases `key` (a WebDriver key code such as "\u{E014}", arrow right).
     pub fn press(&self, key: &str) {
-        self.session("POST", "/actions", json!({"actions": [{
-            "type": "key", "id": "keyboard",
-            "actions": [{"type": "keyDown", "value": key}, {"type": "keyUp", "value": key}],
-        }]}));
+        self.session(
+            "POST",
+            "/actions",
+            json!({"actions": [{
+                "type": "key", "id": "keyboard",
+                "actions": [{"type": "keyDown", "value": key}, {"type": "keyUp", "value": key}],
+            }]}),
+        );
         self.session("DELETE", "/actions", json!({}));
     }
 
@@ -155,22 +177,37 @@ impl Browser {
             if !(v.is_null() || v == json!(false) || v == json!("") || v == json!(0)) {
                 return v;
             }
-            let status = self.script("return document.getElementById('status').textContent", json!([]));
-            assert!(Instant::now() < deadline, "{what}: not after {seconds} s (page status: {status})");
+            let status = self.script(
+                "return document.getElementById('status').textContent",
+                json!([]),
+            );
+            assert!(
+                Instant::now() < deadline,
+                "{what}: not after {seconds} s (page status: {status})"
+            );
             std::thread::sleep(Duration::from_millis(100));
         }
     }
 
     /// A PNG of the page as shown.
     pub fn screenshot(&self) -> Vec<u8> {
-        base64(self.session("GET", "/screenshot", json!({})).as_str().expect("base64"))
+        base64(
+            self.session("GET", "/screenshot", json!({}))
+                .as_str()
+                .expect("base64"),
+        )
     }
 }
 
 impl Drop for Browser {
     fn drop(&mut self) {
         if !self.session.is_empty() {
-            let _ = request(&self.addr, "DELETE", &format!("/session/{}", self.session), b"");
+            let _ = request(
+                &self.addr,
+                "DELETE",
+                &format!("/session/{}", self.session),
+                b"",
+            );
         }
         let _ = self.driver.kill();
         let _ = self.driver.wait();
