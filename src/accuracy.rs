@@ -122,21 +122,32 @@ pub fn step_response(profile: &[(f64, f64)], low: f64, high: f64, centre: f64) -
             r.overshoot_high = r.overshoot_high.max(t(v) - 1.0);
         }
     }
-    let crossing = |level: f64| {
-        profile
-            .windows(2)
-            .filter_map(|p| {
-                let ((x0, v0), (x1, v1)) = (p[0], p[1]);
-                let (a, b) = (t(v0) - level, t(v1) - level);
-                (a * b <= 0.0 && a != b).then(|| x0 + (x1 - x0) * a / (a - b))
-            })
-            .min_by(|a, b| (a - centre).abs().total_cmp(&(b - centre).abs()))
-    };
+    let crossing = |level: f64| crossing(profile, low, high, level, centre);
     r.rise_10_90 = match (crossing(0.1), crossing(0.9)) {
         (Some(a), Some(b)) => (b - a).abs(),
         _ => f64::INFINITY,
     };
     r
+}
+
+/// Where `profile` ((x, value), x increasing) crosses the fraction `level` of the way from
+/// `low` to `high`, linearly interpolated; of several crossings the one nearest `centre`.
+pub fn crossing(
+    profile: &[(f64, f64)],
+    low: f64,
+    high: f64,
+    level: f64,
+    centre: f64,
+) -> Option<f64> {
+    let t = |v: f64| (v - low) / (high - low);
+    profile
+        .windows(2)
+        .filter_map(|p| {
+            let ((x0, v0), (x1, v1)) = (p[0], p[1]);
+            let (a, b) = (t(v0) - level, t(v1) - level);
+            (a * b <= 0.0 && a != b).then(|| x0 + (x1 - x0) * a / (a - b))
+        })
+        .min_by(|a, b| (a - centre).abs().total_cmp(&(b - centre).abs()))
 }
 
 /// The relative error of the mean speed in rings of `width` px about (cx, cy): per ring whose

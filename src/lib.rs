@@ -60,6 +60,7 @@ pub mod postprocess;
 pub mod project;
 pub mod render;
 pub mod replace;
+pub mod report;
 pub mod roi;
 pub mod smooth;
 pub mod stages;

@@ -18,6 +18,7 @@ pub mod pre;
 pub mod preview;
 mod quality;
 pub mod render;
+pub mod report;
 pub mod run;
 pub mod synth;
 mod values;
@@ -72,6 +73,9 @@ pub enum Command {
     /// Print the traffic model of a GPU run: per stage the dispatches, device-memory bytes,
     /// host transfers and flops, and the time bound by a memory bandwidth.
     Plan(Box<plan::PlanArgs>),
+    /// Regenerate the validation report: the TecPIV paper's synthetic tests and cases beyond
+    /// them, against their analytic fields (DIR/index.md with figures and tables).
+    Validate(Box<report::ValidateArgs>),
 }
 
 /// Exit code for success.
@@ -146,6 +150,7 @@ where
         Command::Advise(args) => advise::run(args),
         Command::Preview(args) => preview::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Validate(args) => report::run(args),
     })
 }
 

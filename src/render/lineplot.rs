@@ -16,6 +16,31 @@ pub struct Series<'a> {
 /// Colour of the first solid curve of each panel; dashed curves are black.
 pub const MEASURED: Rgb = [31, 119, 180];
 
+/// Colours of the solid curves of a panel, in their order (then repeated).
+const SOLID: [Rgb; 5] = [
+    MEASURED,
+    [214, 39, 40],
+    [44, 160, 44],
+    [255, 127, 14],
+    [148, 103, 189],
+];
+
+/// The colour of each series of a panel: solid ones through [`SOLID`], dashed ones black.
+fn colours(series: &[Series]) -> Vec<Rgb> {
+    let mut solid = 0;
+    series
+        .iter()
+        .map(|s| {
+            if s.dashed {
+                BLACK
+            } else {
+                solid += 1;
+                SOLID[(solid - 1) % SOLID.len()]
+            }
+        })
+        .collect()
+}
+
 /// Lower and upper value of a panel, padded by 5 % (± 1 for a flat curve).
 fn value_range(series: &[Series]) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -124,8 +149,8 @@ pub fn plot(
             let py = y_axis.to_px(0.0);
             canvas.polyline(&[(l, py), (r, py)], line, [150, 150, 150]);
         }
-        for s in series {
-            let colour = if s.dashed { BLACK } else { MEASURED };
+        let colour_of = colours(series);
+        for (s, &colour) in series.iter().zip(&colour_of) {
             let width = if s.dashed { 1.2 * line } else { 1.8 * line };
             for run in runs(x, s.values, &x_axis, &y_axis) {
                 if s.dashed {
@@ -160,8 +185,7 @@ pub fn plot(
             WHITE,
         );
         let mut ly = t + 0.9 * font;
-        for s in series {
-            let colour = if s.dashed { BLACK } else { MEASURED };
+        for (s, &colour) in series.iter().zip(&colour_of) {
             let lx = r - 0.8 * font - text::width(&s.label, 0.9 * font);
             let seg = [(lx - 3.2 * font, ly), (lx - 0.6 * font, ly)];
             if s.dashed {

@@ -62,3 +62,4 @@ mod synth;
 mod temporal_background;
 mod threads;
 mod tutorial;
+mod validate_report;

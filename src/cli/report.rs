@@ -1,0 +1,49 @@
+//! `tecpiv validate`: the validation report (`crate::report`).
+
+use super::ExitCode;
+use crate::error::Result;
+use crate::report::{self, Options};
+use std::path::PathBuf;
+
+/// Regenerates the validation report: the TecPIV paper's synthetic tests and cases beyond
+/// them against their analytic fields, as DIR/index.md with figures.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ValidateArgs {
+    /// Reduced sizes (about a minute) instead of the paper's (about an hour on two cores).
+    #[arg(long)]
+    pub quick: bool,
+    /// A Python with `openpiv` (and Pillow): OpenPIV windef's numbers on the same images.
+    #[arg(long, value_name = "PYTHON")]
+    pub peers: Option<PathBuf>,
+    /// Directory of index.md and the figures.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Only the sections whose title contains TEXT (repeatable).
+    #[arg(long, value_name = "TEXT")]
+    pub only: Vec<String>,
+}
+
+pub fn run(args: &ValidateArgs) -> Result<ExitCode> {
+    let report = report::run(&Options {
+        quick: args.quick,
+        peers: args.peers.clone(),
+        dir: args.output.clone(),
+        threads: args.threads,
+        only: args.only.clone(),
+    })?;
+    let failed = report.failed();
+    for c in &failed {
+        eprintln!("validate: check {} = {} outside its bound", c.name, c.value);
+    }
+    println!(
+        "wrote {} ({} sections, {} checks, {} outside their bounds)",
+        args.output.join("index.md").display(),
+        report.sections.len(),
+        report.checks().count(),
+        failed.len()
+    );
+    Ok(ExitCode::partial_if(!failed.is_empty()))
+}
