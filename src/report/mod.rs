@@ -157,6 +157,9 @@ pub fn run(options: &Options) -> Result<Report> {
         report.header = machine::header(&ctx, started.elapsed().as_secs_f64());
         write_index(&options.dir.join("index.md"), &report.markdown())?;
     }
+    if let Some(p) = &ctx.peers {
+        p.clean()?;
+    }
     Ok(report)
 }
 

@@ -63,6 +63,11 @@ impl Peers {
         })
     }
 
+    /// Removes the scripts and scratch files from the report's directory.
+    pub fn clean(&self) -> Result<()> {
+        std::fs::remove_dir_all(&self.dir).map_err(|e| Error::io(&self.dir, e))
+    }
+
     /// windef with one pass per window of `windows` at `overlap` percent on the pair.
     pub fn windef(
         &self,

@@ -201,7 +201,11 @@ pub fn density_section(ctx: &Context) -> Result<Section> {
         num(threshold)
     ));
     s.check("density/threshold", threshold, Bound::Within(0.002, 0.008));
-    s.check("density/plateau_rms", plateau, Bound::Below(0.05));
+    s.check(
+        "density/plateau_rms",
+        plateau,
+        Bound::Below(ctx.pick(0.05, 0.1)),
+    );
     let x: Vec<f64> = densities.iter().map(|d| d.log10()).collect();
     let fig = lines(
         &x,
