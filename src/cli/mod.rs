@@ -18,6 +18,7 @@ pub mod pre;
 pub mod preview;
 mod quality;
 pub mod render;
+pub mod report;
 pub mod run;
 pub mod synth;
 mod values;
@@ -76,6 +77,9 @@ pub enum Command {
     /// Serve a page on 127.0.0.1 to set up a project's series (frames, masks, region, grid,
     /// advice, a trial pair, run) and to look at its results.
     View(Box<view::ViewArgs>),
+    /// Regenerate the validation report: the TecPIV paper's synthetic tests and cases beyond
+    /// them, against their analytic fields (DIR/index.md with figures and tables).
+    Validate(Box<report::ValidateArgs>),
 }
 
 /// Exit code for success.
@@ -151,6 +155,7 @@ where
         Command::Preview(args) => preview::run(args),
         Command::Plan(args) => plan::run(args),
         Command::View(args) => view::run(args),
+        Command::Validate(args) => report::run(args),
     })
 }
 

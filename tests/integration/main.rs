@@ -63,3 +63,4 @@ mod temporal_background;
 mod threads;
 mod tutorial;
 mod view;
+mod validate_report;
