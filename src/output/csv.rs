@@ -5,7 +5,7 @@
 //! Δt and the exact grid go to a JSON sidecar `<file>.csv.json`; [`read`] uses it when present
 //! and rebuilds the grid from the coordinates otherwise (pixels).
 
-use super::{grid_infer::infer_grid, numfmt::shortest, write_text};
+use super::{grid_infer::infer_grid, numfmt::shortest, rows, write_text, Row};
 use crate::error::{Error, Result};
 use crate::field::{
     ExtraField, PhysicalPositions, Provenance, Space, Status, VectorField, PIXEL_UNIT,
@@ -127,29 +127,24 @@ fn write_rows(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     let mut header: Vec<&str> = FIXED.to_vec();
     header.extend(field.extra.iter().map(|e| e.name.as_str()));
     writeln!(w, "{}", header.join(","))?;
-    let g = &field.grid;
-    for iy in 0..g.ny {
-        for ix in 0..g.nx {
-            let k = field.index(ix, iy);
-            let (x, y) = field.position(ix, iy);
-            write!(
-                w,
-                "{},{},{},{},{},{},{},{},{}",
-                x,
-                y,
-                shortest(field.u[k]),
-                shortest(field.v[k]),
-                field.status[k].code(),
-                shortest(field.snr[k]),
-                shortest(field.peak_ratio[k]),
-                u8::from(field.interpolated[k]),
-                field.chc(k)
-            )?;
-            for e in &field.extra {
-                write!(w, ",{}", shortest(e.values[k]))?;
-            }
-            writeln!(w)?;
+    for Row { k, x, y, .. } in rows(field) {
+        write!(
+            w,
+            "{},{},{},{},{},{},{},{},{}",
+            x,
+            y,
+            shortest(field.u[k]),
+            shortest(field.v[k]),
+            field.status[k].code(),
+            shortest(field.snr[k]),
+            shortest(field.peak_ratio[k]),
+            u8::from(field.interpolated[k]),
+            field.chc(k)
+        )?;
+        for e in &field.extra {
+            write!(w, ",{}", shortest(e.values[k]))?;
         }
+        writeln!(w)?;
     }
     Ok(())
 }

@@ -325,6 +325,30 @@ where
     write_atomically(path, |w| body(w).map_err(|e| Error::io(path, e)))
 }
 
+/// A vector as the text formats write it: index, row and position in the field's space.
+struct Row {
+    k: usize,
+    iy: usize,
+    x: f64,
+    y: f64,
+}
+
+/// The vectors in the row order of the text formats: x fastest, from the grid's first row.
+fn rows(field: &VectorField) -> impl Iterator<Item = Row> + '_ {
+    let g = field.grid;
+    (0..g.ny).flat_map(move |iy| {
+        (0..g.nx).map(move |ix| {
+            let (x, y) = field.position(ix, iy);
+            Row {
+                k: field.index(ix, iy),
+                iy,
+                x,
+                y,
+            }
+        })
+    })
+}
+
 /// Title line shared by the text formats that have one.
 fn title(field: &VectorField) -> String {
     let version = if field.provenance.tool_version.is_empty() {

@@ -3,27 +3,22 @@
 //! column 5 is a flag with 0 = valid. tecpiv's coordinates (pixels, y down; or mm on the board,
 //! y up, for a calibrated field), x varying fastest, numbers in their shortest exact form.
 
-use super::numfmt::shortest;
+use super::{numfmt::shortest, rows, Row};
 use crate::field::VectorField;
 use std::io::Write;
 
 pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
     writeln!(w, "# x\ty\tu\tv\tchc")?;
-    let g = &field.grid;
-    for iy in 0..g.ny {
-        for ix in 0..g.nx {
-            let k = field.index(ix, iy);
-            let (x, y) = field.position(ix, iy);
-            writeln!(
-                w,
-                "{}\t{}\t{}\t{}\t{}",
-                x,
-                y,
-                shortest(field.u[k]),
-                shortest(field.v[k]),
-                field.chc(k)
-            )?;
-        }
+    for Row { k, x, y, .. } in rows(field) {
+        writeln!(
+            w,
+            "{}\t{}\t{}\t{}\t{}",
+            x,
+            y,
+            shortest(field.u[k]),
+            shortest(field.v[k]),
+            field.chc(k)
+        )?;
     }
     Ok(())
 }

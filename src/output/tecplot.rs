@@ -5,7 +5,7 @@
 //! `chc`/`status` columns mark the vectors, as PIVlab's Tecplot export does. A calibrated field
 //! is written in its unit (`"x mm"`, board axes, y up), its positions per point.
 
-use super::numfmt::shortest;
+use super::{numfmt::shortest, rows, Row};
 use crate::field::VectorField;
 use std::io::Write;
 
@@ -48,28 +48,24 @@ pub fn write(w: &mut dyn Write, field: &VectorField) -> std::io::Result<()> {
         g.ny
     )?;
     let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
-    for iy in 0..g.ny {
-        for ix in 0..g.nx {
-            let k = field.index(ix, iy);
-            let (x, y) = field.position(ix, iy);
-            write!(
-                w,
-                "{}, {}, {}, {}, {}, {}, {}, {}, {}",
-                x,
-                y,
-                shortest(finite(field.u[k])),
-                shortest(finite(field.v[k])),
-                field.chc(k),
-                field.status[k].code(),
-                u8::from(field.interpolated[k]),
-                shortest(finite(field.snr[k])),
-                shortest(finite(field.peak_ratio[k]))
-            )?;
-            for e in &field.extra {
-                write!(w, ", {}", shortest(finite(e.values[k])))?;
-            }
-            writeln!(w)?;
+    for Row { k, x, y, .. } in rows(field) {
+        write!(
+            w,
+            "{}, {}, {}, {}, {}, {}, {}, {}, {}",
+            x,
+            y,
+            shortest(finite(field.u[k])),
+            shortest(finite(field.v[k])),
+            field.chc(k),
+            field.status[k].code(),
+            u8::from(field.interpolated[k]),
+            shortest(finite(field.snr[k])),
+            shortest(finite(field.peak_ratio[k]))
+        )?;
+        for e in &field.extra {
+            write!(w, ", {}", shortest(finite(e.values[k])))?;
         }
+        writeln!(w)?;
     }
     Ok(())
 }
