@@ -1,6 +1,7 @@
 //! A displacement field on a grid: what every engine returns and every writer, filter and
 //! figure consumes. Vectors are stored with x varying fastest (index `iy * nx + ix`).
 
+use crate::error::{Error, Result};
 use crate::grid::Grid;
 use serde::{Deserialize, Serialize};
 
@@ -111,6 +112,28 @@ pub struct PhysicalPositions {
     pub x: Vec<f64>,
     /// y of every vector (up).
     pub y: Vec<f64>,
+}
+
+impl PhysicalPositions {
+    /// The error of positions that do not belong to a field of `vectors` vectors.
+    pub fn count_error(&self, vectors: usize) -> Error {
+        Error::Mismatch(format!(
+            "{} positions ({}, {}) for {} vectors",
+            self.unit,
+            self.x.len(),
+            self.y.len(),
+            vectors
+        ))
+    }
+
+    /// Checks that there is one position per vector of a field of `vectors`.
+    pub fn check_count(&self, vectors: usize) -> Result<()> {
+        if self.x.len() == vectors && self.y.len() == vectors {
+            Ok(())
+        } else {
+            Err(self.count_error(vectors))
+        }
+    }
 }
 
 /// Displacement (pixels per pair, or mm once calibrated: see [`Space`]) with per-vector

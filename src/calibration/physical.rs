@@ -208,15 +208,7 @@ pub fn board_gradients(field: &VectorField, scheme: Scheme) -> Result<Vec<Gradie
             "board gradients need a field in physical units".into(),
         ));
     };
-    if pos.x.len() != field.len() || pos.y.len() != field.len() {
-        return Err(Error::Mismatch(format!(
-            "{} positions ({}, {}) for {} vectors",
-            pos.unit,
-            pos.x.len(),
-            pos.y.len(),
-            field.len()
-        )));
-    }
+    pos.check_count(field.len())?;
     Ok(gradients_in(field, pos, scheme).0)
 }
 

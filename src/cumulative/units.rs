@@ -40,15 +40,10 @@ impl LinearMap {
             return Ok(None);
         };
         let g = field.grid;
-        if field.is_empty() || p.x.len() != field.len() || p.y.len() != field.len() {
-            return Err(Error::Mismatch(format!(
-                "{} positions ({}, {}) for {} vectors",
-                p.unit,
-                p.x.len(),
-                p.y.len(),
-                field.len()
-            )));
+        if field.is_empty() {
+            return Err(p.count_error(0));
         }
+        p.check_count(field.len())?;
         let (xa, ya) = (g.x(0), g.y(0));
         let k_last = field.len() - 1;
         let (xb, yb) = (g.x(g.nx - 1), g.y(g.ny - 1));
@@ -171,15 +166,7 @@ impl SourceMap {
             ));
         };
         let g = field.grid;
-        if p.x.len() != field.len() || p.y.len() != field.len() {
-            return Err(Error::Mismatch(format!(
-                "{} positions ({}, {}) for {} vectors",
-                p.unit,
-                p.x.len(),
-                p.y.len(),
-                field.len()
-            )));
-        }
+        p.check_count(field.len())?;
         let mut at = Vec::with_capacity(field.len());
         for iy in 0..g.ny {
             for ix in 0..g.nx {
