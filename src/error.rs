@@ -53,3 +53,12 @@ impl Error {
 
 /// Shorthand used throughout the crate.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// `Ok` where `ok`, else the settings error that `rule` words: the form of a parameter check.
+pub fn require(ok: bool, rule: impl FnOnce() -> String) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::Settings(rule()))
+    }
+}

@@ -1,7 +1,7 @@
 //! What the board looks like: a plain chessboard given by its inner corners, or a ChArUco
 //! board given by its squares and markers. Sizes are in millimetres.
 
-use crate::error::{Error, Result};
+use crate::error::{require, Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// A calibration target.
@@ -158,13 +158,9 @@ impl Board {
 }
 
 fn check_size(what: &str, mm: f64) -> Result<()> {
-    if mm.is_finite() && mm > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Settings(format!(
-            "{what} size {mm} mm must be a positive number"
-        )))
-    }
+    require(mm.is_finite() && mm > 0.0, || {
+        format!("{what} size {mm} mm must be a positive number")
+    })
 }
 
 /// Parses `9x6` (also `9X6`, `9×6`).

@@ -4,7 +4,7 @@
 use super::parse;
 use super::ExitCode;
 use crate::correlate::multipass::{self, Pass, Predictors};
-use crate::error::{Error, Result};
+use crate::error::{require, Error, Result};
 use crate::grid::{Grid, GridSpec};
 use crate::kernels_cpu::correlate_fused;
 use crate::plan::traffic::{self, Kernels, Stage};
@@ -104,13 +104,9 @@ pub fn run(args: &PlanArgs) -> Result<ExitCode> {
 }
 
 fn check_positive(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Settings(format!(
-            "{name} {v}: must be a positive number of bytes/s"
-        )))
-    }
+    require(v.is_finite() && v > 0.0, || {
+        format!("{name} {v}: must be a positive number of bytes/s")
+    })
 }
 
 fn model(args: &PlanArgs) -> Result<Model> {

@@ -6,7 +6,7 @@
 //! not an approximation of a velocity field, so the exact field of every pair of a series is
 //! d at the positions of the pair's first frame. Coordinates are pixels, y down.
 
-use crate::error::{Error, Result};
+use crate::error::{require, Result};
 use serde::{Deserialize, Serialize};
 
 /// erfinv(0.95): a shear zone of width w holds 95 % of the velocity change when the erf
@@ -102,59 +102,34 @@ impl Gradient {
 impl Flow {
     /// Checks that the parameters describe a field (finite numbers, positive sizes).
     pub fn validate(&self) -> Result<()> {
-        let finite = |name: &str, x: f64| {
-            if x.is_finite() {
-                Ok(())
-            } else {
-                Err(Error::Settings(format!(
-                    "flow parameter {name} = {x} is not finite"
-                )))
-            }
-        };
-        match *self {
-            Flow::Uniform { u, v } => {
-                finite("u", u)?;
-                finite("v", v)
-            }
+        // The parameters that must be finite, then the size that must be positive (or zero).
+        let (finite, size): (Vec<(&str, f64)>, _) = match *self {
+            Flow::Uniform { u, v } => (vec![("u", u), ("v", v)], None),
             Flow::Rankine {
                 cx,
                 cy,
                 radius,
                 max_displacement,
-            } => {
-                finite("cx", cx)?;
-                finite("cy", cy)?;
-                finite("max_displacement", max_displacement)?;
-                if radius.is_finite() && radius > 0.0 {
-                    Ok(())
-                } else {
-                    Err(Error::Settings(format!(
-                        "Rankine vortex radius {radius} must be a positive number of pixels"
-                    )))
-                }
-            }
+            } => (
+                vec![
+                    ("cx", cx),
+                    ("cy", cy),
+                    ("max_displacement", max_displacement),
+                ],
+                Some(("Rankine vortex radius", radius, false)),
+            ),
             Flow::ShearZone {
                 centre,
                 width,
                 v_left,
                 v_right,
                 ..
-            } => {
-                finite("centre", centre)?;
-                finite("v_left", v_left)?;
-                finite("v_right", v_right)?;
-                if width.is_finite() && width > 0.0 {
-                    Ok(())
-                } else {
-                    Err(Error::Settings(format!(
-                        "shear zone width {width} must be a positive number of pixels"
-                    )))
-                }
-            }
+            } => (
+                vec![("centre", centre), ("v_left", v_left), ("v_right", v_right)],
+                Some(("shear zone width", width, false)),
+            ),
             Flow::SolidRotation { cx, cy, angle_rad } => {
-                finite("cx", cx)?;
-                finite("cy", cy)?;
-                finite("angle_rad", angle_rad)
+                (vec![("cx", cx), ("cy", cy), ("angle_rad", angle_rad)], None)
             }
             Flow::Fault {
                 cx,
@@ -163,21 +138,54 @@ impl Flow {
                 width,
                 slip_left,
                 slip_right,
-            } => {
-                finite("cx", cx)?;
-                finite("cy", cy)?;
-                finite("angle_rad", angle_rad)?;
-                finite("slip_left", slip_left)?;
-                finite("slip_right", slip_right)?;
-                if width.is_finite() && width >= 0.0 {
-                    Ok(())
-                } else {
-                    Err(Error::Settings(format!(
-                        "fault width {width} must be zero (a step) or a positive number of pixels"
-                    )))
-                }
-            }
+            } => (
+                vec![
+                    ("cx", cx),
+                    ("cy", cy),
+                    ("angle_rad", angle_rad),
+                    ("slip_left", slip_left),
+                    ("slip_right", slip_right),
+                ],
+                Some(("fault width", width, true)),
+            ),
+        };
+        for (name, x) in finite {
+            require(x.is_finite(), || {
+                format!("flow parameter {name} = {x} is not finite")
+            })?;
         }
+        let Some((what, x, step)) = size else {
+            return Ok(());
+        };
+        require(x.is_finite() && (x > 0.0 || step && x == 0.0), || {
+            let rule = if step {
+                "zero (a step) or a positive number of pixels"
+            } else {
+                "a positive number of pixels"
+            };
+            format!("{what} {x} must be {rule}")
+        })
+    }
+
+    /// For a shear zone: the erf argument t = (across − centre) / s at (x, y), the scale s, the
+    /// change v_right − v_left, v_left and the axis.
+    fn shear_zone_at(&self, x: f64, y: f64) -> Option<(f64, f64, f64, f64, Axis)> {
+        let Flow::ShearZone {
+            centre,
+            width,
+            v_left,
+            v_right,
+            axis,
+        } = *self
+        else {
+            return None;
+        };
+        let s = width / (2.0 * ERFINV_095);
+        let across = match axis {
+            Axis::X => x,
+            Axis::Y => y,
+        };
+        Some(((across - centre) / s, s, v_right - v_left, v_left, axis))
     }
 
     /// For a fault: the signed distance of (x, y) from its trace, the slip there, its slope
@@ -230,20 +238,9 @@ impl Flow {
                 };
                 (k * dy, -k * dx)
             }
-            Flow::ShearZone {
-                centre,
-                width,
-                v_left,
-                v_right,
-                axis,
-            } => {
-                let s = width / (2.0 * ERFINV_095);
-                let across = match axis {
-                    Axis::X => x,
-                    Axis::Y => y,
-                };
-                let along =
-                    v_left + (v_right - v_left) * 0.5 * (1.0 + libm::erf((across - centre) / s));
+            Flow::ShearZone { .. } => {
+                let (t, _, jump, v_left, axis) = self.shear_zone_at(x, y).expect("a shear zone");
+                let along = v_left + jump * 0.5 * (1.0 + libm::erf(t));
                 match axis {
                     Axis::X => (0.0, along),
                     Axis::Y => (along, 0.0),
@@ -292,20 +289,9 @@ impl Flow {
                     }
                 }
             }
-            Flow::ShearZone {
-                centre,
-                width,
-                v_left,
-                v_right,
-                axis,
-            } => {
-                let s = width / (2.0 * ERFINV_095);
-                let across = match axis {
-                    Axis::X => x,
-                    Axis::Y => y,
-                };
-                let t = (across - centre) / s;
-                let slope = (v_right - v_left) * (-t * t).exp() / (s * std::f64::consts::PI.sqrt());
+            Flow::ShearZone { .. } => {
+                let (t, s, jump, _, axis) = self.shear_zone_at(x, y).expect("a shear zone");
+                let slope = jump * (-t * t).exp() / (s * std::f64::consts::PI.sqrt());
                 match axis {
                     Axis::X => Gradient {
                         dv_dx: slope,

@@ -11,7 +11,7 @@
 //! the seeding margin too), and it is a function of (seed, pair) alone.
 
 use super::rng::{Purpose, Rng};
-use crate::error::{Error, Result};
+use crate::error::{require, Result};
 use serde::{Deserialize, Serialize};
 
 /// Fourier modes per component: enough for the one-point distribution to be Gaussian to a
@@ -34,19 +34,19 @@ pub const DEFAULT_JITTER_LENGTH: f64 = 3.0;
 
 impl Jitter {
     pub fn validate(&self) -> Result<()> {
-        if !(self.sigma.is_finite() && (0.0..=10.0).contains(&self.sigma)) {
-            return Err(Error::Settings(format!(
-                "jitter sigma {} px must be in 0..10",
-                self.sigma
-            )));
-        }
-        if !(self.length.is_finite() && self.length > 0.0 && self.length <= 1000.0) {
-            return Err(Error::Settings(format!(
-                "jitter correlation length {} px must be above 0 and at most 1000",
-                self.length
-            )));
-        }
-        Ok(())
+        require(
+            self.sigma.is_finite() && (0.0..=10.0).contains(&self.sigma),
+            || format!("jitter sigma {} px must be in 0..10", self.sigma),
+        )?;
+        require(
+            self.length.is_finite() && self.length > 0.0 && self.length <= 1000.0,
+            || {
+                format!(
+                    "jitter correlation length {} px must be above 0 and at most 1000",
+                    self.length
+                )
+            },
+        )
     }
 
     /// A bound on |j| per component for seeding margins: the amplitude of the mode sum.

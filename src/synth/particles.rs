@@ -1,7 +1,7 @@
 //! Particle settings and the seeding of particles over the image and a margin around it.
 
 use super::rng::{Purpose, Rng};
-use crate::error::{Error, Result};
+use crate::error::{require, Error, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -78,50 +78,61 @@ impl ParticleSettings {
 
     /// Checks that every value is usable.
     pub fn validate(&self) -> Result<()> {
-        let bad = |what: String| Err(Error::Settings(what));
-        if !(self.diameter.is_finite() && self.diameter > 0.0 && self.diameter <= 200.0) {
-            return bad(format!(
-                "particle diameter {} px must be above 0 and at most 200",
-                self.diameter
-            ));
-        }
-        if !(self.diameter_sigma.is_finite() && self.diameter_sigma >= 0.0) {
-            return bad(format!(
-                "particle diameter sigma {} px must be at least 0",
-                self.diameter_sigma
-            ));
-        }
-        if !(self.density.is_finite() && self.density > 0.0 && self.density <= 10.0) {
-            return bad(format!(
-                "particle density {} per px² must be above 0 and at most 10",
-                self.density
-            ));
-        }
-        if !(self.peak_min.is_finite()
-            && self.peak_max.is_finite()
-            && 0.0 <= self.peak_min
-            && self.peak_min <= self.peak_max)
-        {
-            return bad(format!(
-                "peak intensity range {}..{} must satisfy 0 ≤ min ≤ max (fractions of full scale)",
-                self.peak_min, self.peak_max
-            ));
-        }
-        if !(self.background.is_finite() && (0.0..=1.0).contains(&self.background)) {
-            return bad(format!(
-                "background {} must be a fraction of full scale in 0..1",
-                self.background
-            ));
-        }
-        if !(self.noise.is_finite() && self.noise >= 0.0) {
-            return bad(format!(
-                "noise sigma {} grey levels must be at least 0",
-                self.noise
-            ));
-        }
-        if self.bits != 8 && self.bits != 16 {
-            return bad(format!("bit depth {} must be 8 or 16", self.bits));
-        }
+        require(
+            self.diameter.is_finite() && self.diameter > 0.0 && self.diameter <= 200.0,
+            || {
+                format!(
+                    "particle diameter {} px must be above 0 and at most 200",
+                    self.diameter
+                )
+            },
+        )?;
+        require(
+            self.diameter_sigma.is_finite() && self.diameter_sigma >= 0.0,
+            || {
+                format!(
+                    "particle diameter sigma {} px must be at least 0",
+                    self.diameter_sigma
+                )
+            },
+        )?;
+        require(
+            self.density.is_finite() && self.density > 0.0 && self.density <= 10.0,
+            || {
+                format!(
+                    "particle density {} per px² must be above 0 and at most 10",
+                    self.density
+                )
+            },
+        )?;
+        require(
+            self.peak_min.is_finite()
+                && self.peak_max.is_finite()
+                && 0.0 <= self.peak_min
+                && self.peak_min <= self.peak_max,
+            || {
+                format!(
+                    "peak intensity range {}..{} must satisfy 0 ≤ min ≤ max (fractions of full \
+                     scale)",
+                    self.peak_min, self.peak_max
+                )
+            },
+        )?;
+        require(
+            self.background.is_finite() && (0.0..=1.0).contains(&self.background),
+            || {
+                format!(
+                    "background {} must be a fraction of full scale in 0..1",
+                    self.background
+                )
+            },
+        )?;
+        require(self.noise.is_finite() && self.noise >= 0.0, || {
+            format!("noise sigma {} grey levels must be at least 0", self.noise)
+        })?;
+        require(self.bits == 8 || self.bits == 16, || {
+            format!("bit depth {} must be 8 or 16", self.bits)
+        })?;
         if let Some(j) = &self.jitter {
             j.validate()?;
         }
