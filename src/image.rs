@@ -14,6 +14,11 @@ pub struct Image {
 }
 
 impl Image {
+    /// "`path` is W×H": how an error about sizes that differ names each image.
+    pub fn named_size(&self, path: &std::path::Path) -> String {
+        format!("{} is {}×{}", path.display(), self.width, self.height)
+    }
+
     /// A black image.
     pub fn zeros(width: usize, height: usize) -> Self {
         Image {

@@ -151,13 +151,9 @@ fn check_size(background: &Image, bg_path: &Path, frame: &Image, path: &Path) ->
         return Ok(());
     }
     Err(Error::Mismatch(format!(
-        "the temporal background {} is {}×{} but the frame {} is {}×{}",
-        bg_path.display(),
-        background.width,
-        background.height,
-        path.display(),
-        frame.width,
-        frame.height
+        "the temporal background {} but the frame {}",
+        background.named_size(bg_path),
+        frame.named_size(path)
     )))
 }
 
@@ -450,13 +446,9 @@ fn first_pass(
             Ok(img) => {
                 if (img.width, img.height) != (first.width, first.height) {
                     return Err(Error::Mismatch(format!(
-                        "temporal background: {} is {}×{} but {} is {}×{}",
-                        path_of(f).display(),
-                        img.width,
-                        img.height,
-                        path_of(chosen[0]).display(),
-                        first.width,
-                        first.height
+                        "temporal background: {} but {}",
+                        img.named_size(path_of(f)),
+                        first.named_size(path_of(chosen[0]))
                     )));
                 }
                 run_in(threads, || acc.add(&img))?;

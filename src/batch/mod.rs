@@ -372,13 +372,9 @@ fn check_pair(
     let (fa, fb) = (&project.frames[pair.a], &project.frames[pair.b]);
     if (a.width, a.height) != (b.width, b.height) {
         return Err(Error::Mismatch(format!(
-            "{} is {}×{} but {} is {}×{}",
-            fa.display(),
-            a.width,
-            a.height,
-            fb.display(),
-            b.width,
-            b.height
+            "{} but {}",
+            a.named_size(fa),
+            b.named_size(fb)
         )));
     }
     pipeline.check_frame(a.width, a.height, &fa.display().to_string())

@@ -168,13 +168,9 @@ pub fn calibrate_images(
     for (p, img) in &images[1..] {
         if (img.width, img.height) != (ref_img.width, ref_img.height) {
             return Err(Error::Mismatch(format!(
-                "board images differ in size: {} is {}×{} px, {} is {}×{} px",
-                ref_path.display(),
-                ref_img.width,
-                ref_img.height,
-                p.display(),
-                img.width,
-                img.height
+                "board images differ in size: {} px, {} px",
+                ref_img.named_size(ref_path),
+                img.named_size(p)
             )));
         }
     }

@@ -139,13 +139,9 @@ pub fn read_pair_as(a: &Path, b: &Path, grey: Grey) -> Result<(Image, Image)> {
     let (ia, ib) = (ia?, ib?);
     if (ia.width, ia.height) != (ib.width, ib.height) {
         return Err(Error::Mismatch(format!(
-            "frame sizes differ: {} is {}×{} px, {} is {}×{} px",
-            a.display(),
-            ia.width,
-            ia.height,
-            b.display(),
-            ib.width,
-            ib.height
+            "frame sizes differ: {} px, {} px",
+            ia.named_size(a),
+            ib.named_size(b)
         )));
     }
     Ok((ia, ib))
