@@ -108,6 +108,13 @@ impl Model {
         let px = det.pixels();
         let world = det.world();
         let degenerate = |what: &str| Error::bad_image(path, format!("{}: {what}", method.name()));
+        // A polynomial from `from` to `world` and its inverse, each fitted to the corners.
+        let fit_both = |from: &[[f64; 2]], d: u32| -> Result<(Polynomial, Polynomial)> {
+            let fit = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+                Polynomial::fit(a, b, d).map_err(|e| degenerate(&e.to_string()))
+            };
+            Ok((fit(from, &world)?, fit(&world, from)?))
+        };
         match method {
             Method::Homography => {
                 let h = Homography::fit(&px, &world)
@@ -121,25 +128,17 @@ impl Model {
                 })
             }
             Method::Poly2 | Method::Poly3 | Method::Poly4 => {
-                let d = method.degree().unwrap_or(2);
-                let fwd =
-                    Polynomial::fit(&px, &world, d).map_err(|e| degenerate(&e.to_string()))?;
-                let inv =
-                    Polynomial::fit(&world, &px, d).map_err(|e| degenerate(&e.to_string()))?;
+                let (fwd, inv) = fit_both(&px, method.degree().unwrap_or(2))?;
                 Ok(Model::Polynomial {
                     image_to_world: fwd,
                     world_to_image: inv,
                 })
             }
             Method::HomographyPoly2 | Method::HomographyPoly3 | Method::HomographyPoly4 => {
-                let d = method.degree().unwrap_or(2);
                 let h = Homography::fit(&px, &world)
                     .ok_or_else(|| degenerate("the corners do not determine a homography"))?;
                 let plane: Vec<[f64; 2]> = px.iter().map(|&p| h.apply(p)).collect();
-                let fwd =
-                    Polynomial::fit(&plane, &world, d).map_err(|e| degenerate(&e.to_string()))?;
-                let inv =
-                    Polynomial::fit(&world, &plane, d).map_err(|e| degenerate(&e.to_string()))?;
+                let (fwd, inv) = fit_both(&plane, method.degree().unwrap_or(2))?;
                 Ok(Model::HomographyPolynomial {
                     image_to_plane: h,
                     plane_to_world: fwd,
