@@ -2,7 +2,7 @@
 //! licence) so that a fresh machine without fonts draws the same figure.
 
 use super::canvas::{Canvas, Rgb};
-use ab_glyph::{point, Font, FontRef, ScaleFont};
+use ab_glyph::{point, Font, FontRef, GlyphId, ScaleFont};
 use std::sync::OnceLock;
 
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
@@ -31,20 +31,28 @@ pub enum VAlign {
     Baseline,
 }
 
-/// Width of `text` in pixels at font size `size` (pixels per em).
-pub fn width(text: &str, size: f32) -> f32 {
+/// The glyphs of `text` at font size `size`, each with its kerned pen position from `start`,
+/// and the pen position after the last.
+fn layout(text: &str, size: f32, start: f32) -> (Vec<(GlyphId, f32)>, f32) {
     let f = font().as_scaled(size);
-    let mut w = 0.0;
+    let mut x = start;
     let mut prev = None;
+    let mut glyphs = Vec::with_capacity(text.len());
     for c in text.chars() {
         let id = f.glyph_id(c);
         if let Some(p) = prev {
-            w += f.kern(p, id);
+            x += f.kern(p, id);
         }
-        w += f.h_advance(id);
+        glyphs.push((id, x));
+        x += f.h_advance(id);
         prev = Some(id);
     }
-    w
+    (glyphs, x)
+}
+
+/// Width of `text` in pixels at font size `size` (pixels per em).
+pub fn width(text: &str, size: f32) -> f32 {
+    layout(text, size, 0.0).1
 }
 
 /// Coverage of `text` on its own tight raster: (width, height, coverage, baseline row).
@@ -54,16 +62,8 @@ fn raster(text: &str, size: f32) -> (usize, usize, Vec<f32>, f32) {
     let w = width(text, size).ceil() as usize + 2;
     let h = (ascent - descent).ceil() as usize + 2;
     let mut cov = vec![0.0f32; w * h];
-    let mut x = 1.0;
-    let mut prev = None;
-    for c in text.chars() {
-        let id = f.glyph_id(c);
-        if let Some(p) = prev {
-            x += f.kern(p, id);
-        }
+    for (id, x) in layout(text, size, 1.0).0 {
         let glyph = id.with_scale_and_position(size, point(x, 1.0 + ascent));
-        x += f.h_advance(id);
-        prev = Some(id);
         if let Some(outline) = font().outline_glyph(glyph) {
             let b = outline.px_bounds();
             outline.draw(|gx, gy, c| {
