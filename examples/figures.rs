@@ -59,15 +59,7 @@ fn main() -> tecpiv::Result<()> {
     };
     let (a, b) = render_pair(SIZE, SIZE, &particles, &rankine, 1);
     let field = measure(&a, &b, ["rankine_a.tif", "rankine_b.tif"])?;
-    let settings = RenderSettings {
-        show: "omega".into(),
-        width: WIDTH,
-        ..RenderSettings::default()
-    };
-    report(
-        &out("rankine_omega.png"),
-        &render_to_png(&field, Some(&a), &settings, &out("rankine_omega.png"))?,
-    );
+    draw(&field, &a, "omega", &out("rankine_omega.png"))?;
 
     let shear = Flow::ShearZone {
         centre,
@@ -78,15 +70,7 @@ fn main() -> tecpiv::Result<()> {
     };
     let (a, b) = render_pair(SIZE, SIZE, &particles, &shear, 2);
     let field = measure(&a, &b, ["shear_a.tif", "shear_b.tif"])?;
-    let settings = RenderSettings {
-        show: "exy".into(),
-        width: WIDTH,
-        ..RenderSettings::default()
-    };
-    report(
-        &out("shear_exy.png"),
-        &render_to_png(&field, Some(&a), &settings, &out("shear_exy.png"))?,
-    );
+    draw(&field, &a, "exy", &out("shear_exy.png"))?;
     let profile = ProfileSettings {
         from: (40.0, centre),
         to: (SIZE as f64 - 40.0, centre),
@@ -143,6 +127,17 @@ fn main() -> tecpiv::Result<()> {
         &out("shear_series.png"),
     )?;
     println!("{}", out("shear_series.png").display());
+    Ok(())
+}
+
+/// Draws `show` of `field` over `frame` into `path` and says what the colour map spans.
+fn draw(field: &VectorField, frame: &Image, show: &str, path: &Path) -> tecpiv::Result<()> {
+    let settings = RenderSettings {
+        show: show.into(),
+        width: WIDTH,
+        ..RenderSettings::default()
+    };
+    report(path, &render_to_png(field, Some(frame), &settings, path)?);
     Ok(())
 }
 
