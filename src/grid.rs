@@ -71,15 +71,20 @@ pub struct GridSpec {
 }
 
 impl GridSpec {
-    /// Square windows with the same step in x and y.
-    pub fn square(window: usize, step: usize) -> Self {
+    /// Windows of `window` (x, y) pixels, `step` (x, y) apart, over the whole frame.
+    pub fn new(window: (usize, usize), step: (usize, usize)) -> Self {
         GridSpec {
-            window_x: window,
-            window_y: window,
-            step_x: step,
-            step_y: step,
+            window_x: window.0,
+            window_y: window.1,
+            step_x: step.0,
+            step_y: step.1,
             roi: None,
         }
+    }
+
+    /// Square windows with the same step in x and y.
+    pub fn square(window: usize, step: usize) -> Self {
+        GridSpec::new((window, window), (step, step))
     }
 
     /// Step from an overlap percentage (0 ≤ overlap < 100), rounded to whole pixels.

@@ -3,6 +3,7 @@
 //! make the same files as one whole run.
 
 use crate::board_common;
+use crate::fixtures;
 
 use std::collections::BTreeMap;
 use std::os::unix::fs::MetadataExt;
@@ -10,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use tecpiv::image_io::{write_image, BitDepth};
-use tecpiv::synth::{render_series, Flow, ParticleSettings};
+use tecpiv::synth::Flow;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_tecpiv"))
@@ -18,18 +19,8 @@ fn bin() -> Command {
 
 /// `n` frames of a uniform flow in `dir/frames/f<i>.tif`.
 fn write_frames(dir: &Path, n: usize, size: usize) -> Vec<PathBuf> {
-    let frames = dir.join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
     let flow = Flow::Uniform { u: 1.25, v: -0.5 };
-    render_series(size, size, &ParticleSettings::default(), &flow, 5, n)
-        .unwrap()
-        .enumerate()
-        .map(|(i, img)| {
-            let p = frames.join(format!("f{i:03}.tif"));
-            write_image(&p, &img, BitDepth::U8).unwrap();
-            p
-        })
-        .collect()
+    fixtures::write_frames(dir, (size, size), &flow, 5, n, |i| format!("f{i:03}.tif"))
 }
 
 /// A project `name` over the frames in `dir/frames`, results in `dir/<out>`.
@@ -538,31 +529,15 @@ fn board_motion_frames(dir: &Path, n: usize) -> (tecpiv::calibration::Calibratio
 
 #[test]
 fn calibrated_rectified_series_accumulates_the_board_motion_in_mm() {
-    use tecpiv::field::{Space, Status};
+    use tecpiv::field::Status;
     let dir = tempfile::tempdir().unwrap();
     let n = 5;
     let (cal, shift) = board_motion_frames(dir.path(), n);
     let s = cal.output.mm_per_px;
-    let project = dir.path().join("cal_series.toml");
-    std::fs::write(
-        &project,
-        "dt = 0.5\n[images]\nglob = \"frames/*.tif\"\n[calibration]\nfile = \"cal.toml\"\n\
-         rectify = true\n[piv]\nwindow = 32\nstep = 16\nwindow_offset = true\n\
-         [[filters]]\nfilter = \"normalised_median\"\n\
-         [output]\ndirectory = \"out\"\nseries = true\ncumulative = true\n",
-    )
-    .unwrap();
+    let project = board_common::write_series_project(dir.path(), "cal_series.toml", true);
     run_expecting(&[], &project, 0);
     let series = tecpiv::output::read_series(&dir.path().join("out/series.nc")).unwrap();
-    assert_eq!(series.fields.len(), n - 1);
-    let last = &series.fields[n - 2];
-    let Space::Physical(pos) = &last.space else {
-        panic!("the series is not in physical units");
-    };
-    assert_eq!(pos.unit, "mm");
-    for name in ["u_eul", "v_eul", "u_lag", "v_lag", "path_length"] {
-        assert_eq!(last.extra(name).unwrap().units, "mm", "{name}");
-    }
+    let last = board_common::last_field_in_mm(&series, n);
     let pairs = (n - 1) as f64;
     let want = [pairs * shift[0], pairs * shift[1]];
     let get = |name: &str| last.extra(name).unwrap().values.clone();

@@ -3,7 +3,9 @@
 //! and noise. Truths: Bouguet's published intrinsics and the rendering's exact maps.
 
 use crate::board_common;
+use crate::fixtures::xorshift_uniform;
 
+use crate::bin::succeed;
 use board_common::shade;
 use std::path::{Path, PathBuf};
 use tecpiv::calibration::camera::{self, estimate_pose, reprojection_rms, Intrinsics, View};
@@ -195,6 +197,17 @@ impl Synthetic {
         self.h.inverse().unwrap().apply(ideal)
     }
 
+    /// How far each detected corner lies from where the rendering put it, px.
+    fn corner_errors(&self, det: &Detection) -> Vec<f64> {
+        det.corners
+            .iter()
+            .map(|c| {
+                let t = self.pixel_of(c.world);
+                (c.pixel[0] - t[0]).hypot(c.pixel[1] - t[1])
+            })
+            .collect()
+    }
+
     fn pixel_of(&self, w: [f64; 2]) -> [f64; 2] {
         let q = self.h.apply(w);
         let (dx, dy) = (q[0] - self.c[0], q[1] - self.c[1]);
@@ -215,13 +228,7 @@ impl Synthetic {
     /// `n`×`n` samples per pixel; grey levels of 0–255 times `gain`, noise σ in those units.
     fn render_sampled(&self, noise: f64, seed: u64, n: usize, gain: f64) -> Image {
         let inv = self.h.inverse().unwrap();
-        let mut rng = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut uniform = move || {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            (rng >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = xorshift_uniform(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
         let mut data = Vec::with_capacity(self.width * self.height);
         for y in 0..self.height {
             for x in 0..self.width {
@@ -271,14 +278,7 @@ fn synthetic_board_best_method_within_0_3_px_of_the_truth() {
     assert_eq!(det.corners.len(), 54);
     // The detector is unbiased and labels like the rendering: board (0, 0) is world (0, 0).
     let mut sum = [0.0; 2];
-    let errs: Vec<f64> = det
-        .corners
-        .iter()
-        .map(|c| {
-            let t = s.pixel_of(c.world);
-            (c.pixel[0] - t[0]).hypot(c.pixel[1] - t[1])
-        })
-        .collect();
+    let errs = s.corner_errors(det);
     println!(
         "corner error against the rendering: rms {:.3} px, max {:.3} px",
         (errs.iter().map(|e| e * e).sum::<f64>() / 54.0).sqrt(),
@@ -655,18 +655,13 @@ fn command_line_calibrates_rectifies_and_reports_a_missing_board() {
     let figure = read_image(&dir.path().join("cal_residuals.png")).unwrap();
     assert_eq!((figure.width, figure.height), (640, 480));
     let rect_dir = dir.path().join("rect");
-    let out = std::process::Command::new(exe)
-        .args(["rectify", "--calib"])
-        .arg(&cal)
-        .arg(data("bouguet_left01.jpg"))
-        .arg("-o")
-        .arg(&rect_dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        std::process::Command::new(exe)
+            .args(["rectify", "--calib"])
+            .arg(&cal)
+            .arg(data("bouguet_left01.jpg"))
+            .arg("-o")
+            .arg(&rect_dir),
     );
     let rect = read_image(&rect_dir.join("bouguet_left01.tif")).unwrap();
     assert_eq!(
@@ -698,14 +693,7 @@ fn dslr_sized_16_bit_board_is_found_as_precisely() {
     let board = Board::chessboard("9x6", 30.0).unwrap();
     let det = detect_board(&img, Path::new("dslr.tif"), &board).unwrap();
     assert_eq!(det.corners.len(), 54);
-    let errs: Vec<f64> = det
-        .corners
-        .iter()
-        .map(|c| {
-            let t = s.pixel_of(c.world);
-            (c.pixel[0] - t[0]).hypot(c.pixel[1] - t[1])
-        })
-        .collect();
+    let errs = s.corner_errors(&det);
     let rms = (errs.iter().map(|e| e * e).sum::<f64>() / 54.0).sqrt();
     let max = errs.iter().fold(0.0f64, |a, b| a.max(*b));
     println!("4000×3000 16-bit board: corner error rms {rms:.3} px, max {max:.3} px");
@@ -717,13 +705,7 @@ fn dslr_sized_16_bit_board_is_found_as_precisely() {
 /// diameter 3 px, each drawn where the camera sees its board point before and after.
 fn particle_pair(s: &Synthetic, shift: [f64; 2], seed: u64) -> (Image, Image) {
     use tecpiv::synth::{splat_particles, Particle};
-    let mut rng = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut uniform = move || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = xorshift_uniform(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
     let margin = 10.0;
     let (w, h) = (
         s.width as f64 + 2.0 * margin,

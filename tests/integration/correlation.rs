@@ -20,6 +20,29 @@ fn lcg(seed: &mut u64) -> f32 {
     ((*seed >> 40) as f32) / (1u64 << 24) as f32
 }
 
+/// Three pairs of windows of random grey levels for each of a few sizes, odd and uneven ones
+/// included: (nx, ny, a, b).
+fn random_window_pairs(mut seed: u64) -> Vec<(usize, usize, Vec<f32>, Vec<f32>)> {
+    let mut pairs = Vec::new();
+    for &(nx, ny) in &[(16usize, 16usize), (32, 16), (8, 24), (17, 12)] {
+        for _ in 0..3 {
+            let a: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
+            let b: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
+            pairs.push((nx, ny, a, b));
+        }
+    }
+    pairs
+}
+
+/// The largest difference between an FFT plane and its direct sum, relative to the sum's peak.
+fn relative_difference(fft: &[f32], direct: &[f64]) -> f64 {
+    let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    fft.iter()
+        .zip(direct)
+        .map(|(&f, &d)| (f as f64 - d).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
 fn settings(subpixel: SubPixel) -> CorrelationSettings {
     CorrelationSettings {
         subpixel,
@@ -29,24 +52,14 @@ fn settings(subpixel: SubPixel) -> CorrelationSettings {
 
 #[test]
 fn fft_plane_equals_direct_correlation_on_random_windows() {
-    let mut seed = 42;
-    for &(nx, ny) in &[(16usize, 16usize), (32, 16), (8, 24), (17, 12)] {
-        for _ in 0..3 {
-            let a: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
-            let b: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
-            let fft = correlation_plane(&a, &b, nx, ny);
-            let direct = direct_correlation(&a, &b, nx, ny);
-            let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let worst = fft
-                .iter()
-                .zip(&direct)
-                .map(|(&f, &d)| (f as f64 - d).abs() / scale)
-                .fold(0.0, f64::max);
-            assert!(worst < 1e-4, "{nx}×{ny}: relative difference {worst}");
-            let argmax = |v: &[f64]| (0..v.len()).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
-            let fft64: Vec<f64> = fft.iter().map(|&v| v as f64).collect();
-            assert_eq!(argmax(&fft64), argmax(&direct), "{nx}×{ny}: peaks differ");
-        }
+    for (nx, ny, a, b) in random_window_pairs(42) {
+        let fft = correlation_plane(&a, &b, nx, ny);
+        let direct = direct_correlation(&a, &b, nx, ny);
+        let worst = relative_difference(&fft, &direct);
+        assert!(worst < 1e-4, "{nx}×{ny}: relative difference {worst}");
+        let argmax = |v: &[f64]| (0..v.len()).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
+        let fft64: Vec<f64> = fft.iter().map(|&v| v as f64).collect();
+        assert_eq!(argmax(&fft64), argmax(&direct), "{nx}×{ny}: peaks differ");
     }
 }
 
@@ -300,29 +313,20 @@ fn thread_count_does_not_change_results() {
 
 #[test]
 fn linear_fft_plane_equals_direct_linear_correlation_on_random_windows() {
-    let mut seed = 7;
-    for &(nx, ny) in &[(16usize, 16usize), (32, 16), (8, 24), (17, 12)] {
-        for _ in 0..3 {
-            let a: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
-            let b: Vec<f32> = (0..nx * ny).map(|_| 255.0 * lcg(&mut seed)).collect();
-            let fft = linear_correlation_plane(&a, &b, nx, ny);
-            let direct = direct_linear_correlation(&a, &b, nx, ny);
-            assert_eq!(
-                fft.len(),
-                4 * nx * ny,
-                "{nx}×{ny}: plane of twice the window"
-            );
-            let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let worst = fft
-                .iter()
-                .zip(&direct)
-                .map(|(&f, &d)| (f as f64 - d).abs() / scale)
-                .fold(0.0, f64::max);
-            assert!(worst < 1e-4, "{nx}×{ny}: relative difference {worst}");
-            // No wrap-around: the linear plane differs from the circular one.
-            let circular = direct_correlation(&a, &b, nx, ny);
-            assert!((circular[1] - direct[1]).abs() > 1e-3 * scale);
-        }
+    for (nx, ny, a, b) in random_window_pairs(7) {
+        let fft = linear_correlation_plane(&a, &b, nx, ny);
+        let direct = direct_linear_correlation(&a, &b, nx, ny);
+        assert_eq!(
+            fft.len(),
+            4 * nx * ny,
+            "{nx}×{ny}: plane of twice the window"
+        );
+        let worst = relative_difference(&fft, &direct);
+        assert!(worst < 1e-4, "{nx}×{ny}: relative difference {worst}");
+        // No wrap-around: the linear plane differs from the circular one.
+        let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let circular = direct_correlation(&a, &b, nx, ny);
+        assert!((circular[1] - direct[1]).abs() > 1e-3 * scale);
     }
 }
 

@@ -4,8 +4,8 @@
 
 use crate::board_common;
 
+use crate::bin::{command, succeed};
 use std::path::Path;
-use std::process::Command;
 use tecpiv::calibration::homography::Homography;
 use tecpiv::calibration::physical::PixelSpace;
 use tecpiv::calibration::Calibration;
@@ -232,22 +232,12 @@ fn homogeneous_board_motions_give_their_analytic_cumulative_fields() {
 /// Runs `tecpiv run` on a project of the frames in `dir` correlated as taken and reads the
 /// series back.
 fn run_series(dir: &Path) -> tecpiv::output::Series {
-    let project = dir.join("series.toml");
-    std::fs::write(
-        &project,
-        "dt = 0.5\n[images]\nglob = \"frames/*.tif\"\n[calibration]\nfile = \"cal.toml\"\n\
-         rectify = false\n[piv]\nwindow = 32\nstep = 16\nwindow_offset = true\n\
-         [[filters]]\nfilter = \"normalised_median\"\n\
-         [output]\ndirectory = \"out\"\nseries = true\ncumulative = true\n",
-    )
-    .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .args(["run", "--backend", "cpu", "--threads", "1"])
-        .arg(&project)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let project = board_common::write_series_project(dir, "series.toml", false);
+    succeed(
+        command()
+            .args(["run", "--backend", "cpu", "--threads", "1"])
+            .arg(&project),
+    );
     tecpiv::output::read_series(&dir.join("out/series.nc")).unwrap()
 }
 
@@ -282,15 +272,7 @@ fn as_taken_series_accumulates_the_board_motion_in_mm() {
         0x2545_F491_4F6C_DD1D,
     );
     let series = run_series(dir.path());
-    assert_eq!(series.fields.len(), n - 1);
-    let last = &series.fields[n - 2];
-    let Space::Physical(pos) = &last.space else {
-        panic!("the series is not in physical units");
-    };
-    assert_eq!(pos.unit, "mm");
-    for name in ["u_eul", "v_eul", "u_lag", "v_lag", "path_length"] {
-        assert_eq!(last.extra(name).unwrap().units, "mm", "{name}");
-    }
+    let last = board_common::last_field_in_mm(&series, n);
     let pairs = (n - 1) as f64;
     let want = [pairs * shift[0], pairs * shift[1]];
     let scale = mm_per_px(&cal, &last.grid);

@@ -2,6 +2,7 @@
 //! (tests/data/SOURCES.md), their grey images equal the values computed from the 8-bit source
 //! image they were made from, and a batch with bad files reports those and completes the rest.
 
+use crate::fixtures;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use tecpiv::image_io::raw::decode::{Layout, Samples};
@@ -408,10 +409,7 @@ fn damaged_dngs_never_panic() {
                     b[i] ^= (next() % 255 + 1) as u8;
                 }
             }
-            std::fs::write(&p, &b).unwrap();
-            if let Err(e) = read_image(&p) {
-                assert!(e.to_string().contains("damaged.dng"), "{e}");
-            }
+            fixtures::read_damaged(&p, &b);
         }
     }
 }

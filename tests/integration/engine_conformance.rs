@@ -28,13 +28,7 @@ fn uniform_pair(w: usize, h: usize, u: f64, v: f64, seed: u64) -> (Image, Image)
 }
 
 fn spec(wx: usize, wy: usize, sx: usize, sy: usize) -> GridSpec {
-    GridSpec {
-        window_x: wx,
-        window_y: wy,
-        step_x: sx,
-        step_y: sy,
-        ..GridSpec::square(wx, sx)
-    }
+    GridSpec::new((wx, wy), (sx, sy))
 }
 
 /// Valid vectors within `tol` px of (u, v); returns how many were valid.

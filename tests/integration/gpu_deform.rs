@@ -59,11 +59,7 @@ fn deform_kernel_matches_twin() {
             let g = gpu.deform(&p, &data, &gu, &gv).unwrap();
             let mut t = vec![0.0f32; w * h];
             deform::run(&p, &data, &gu, &gv, &mut t);
-            let d = g
-                .iter()
-                .zip(&t)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f32::max);
+            let d = gpu_common::max_diff(&g, &t);
             println!("interpolation {interpolation} factor {factor}: max |gpu − twin| = {d:.2e}");
             assert!(
                 d < 1e-3,

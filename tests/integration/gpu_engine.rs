@@ -151,13 +151,7 @@ fn gpu_equals_cpu_for_non_square_windows() {
     let flow = Flow::Uniform { u: 2.35, v: -1.2 };
     let (a, b) = pair(230, 150, &flow, 0, 5);
     for (wx, wy) in [(64, 32), (16, 64)] {
-        let spec = GridSpec {
-            window_x: wx,
-            window_y: wy,
-            step_x: wx / 2,
-            step_y: wy / 2,
-            roi: None,
-        };
+        let spec = GridSpec::new((wx, wy), (wx / 2, wy / 2));
         let grid = Grid::new(&spec, a.width, a.height).unwrap();
         let settings = CorrelationSettings::default();
         let g = gpu.correlate(&a, &b, &grid, &settings).unwrap();

@@ -30,11 +30,7 @@ fn frame(w: usize, h: usize) -> Image {
 }
 
 fn max_diff(a: &Image, b: &Image) -> f32 {
-    a.data
-        .iter()
-        .zip(&b.data)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
+    gpu_common::max_diff(&a.data, &b.data)
 }
 
 #[test]
@@ -159,11 +155,7 @@ fn minmax_and_blur_kernels_match_twins() {
         let gpu: Vec<f32> = buffers::download(&ctx, &dst, band.len()).unwrap();
         let mut twin = vec![0.0f32; band.len()];
         enhance_blur::run(&p, band, &weights, band, &mut twin);
-        let d = gpu
-            .iter()
-            .zip(&twin)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f32::max);
+        let d = gpu_common::max_diff(&gpu, &twin);
         println!("blur axis {axis}: max |gpu − twin| = {d:.2e}");
         assert!(d < 1e-3, "{d}");
     }

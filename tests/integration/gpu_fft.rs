@@ -13,13 +13,6 @@ fn seeded_complex(len: usize, seed: u64) -> Vec<Complex32> {
         .collect()
 }
 
-fn max_abs_diff(a: &[Complex32], b: &[Complex32]) -> f32 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).norm())
-        .fold(0.0, f32::max)
-}
-
 #[test]
 fn fft_kernel_matches_twin_for_all_sizes() {
     let Some(ctx) = gpu_common::context("fft_kernel_matches_twin_for_all_sizes") else {
@@ -42,7 +35,7 @@ fn fft_kernel_matches_twin_for_all_sizes() {
             let mut twin = x.clone();
             fft::fft2d(&mut twin, nx, ny, windows, inverse);
             let scale = twin.iter().map(|c| c.norm()).fold(0.0, f32::max);
-            let err = max_abs_diff(&gpu, &twin);
+            let err = gpu_common::max_diff(&gpu, &twin);
             println!("{nx}×{ny}×{windows} inverse={inverse}: max |gpu − twin| = {err:.2e} (max |X| {scale:.1})");
             assert!(
                 err <= 2e-6 * scale,

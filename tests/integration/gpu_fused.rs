@@ -53,13 +53,7 @@ fn fused_kernel_matches_its_twin() {
         (64, 16, false),
         (32, 64, true),
     ] {
-        let spec = GridSpec {
-            window_x: wx,
-            window_y: wy,
-            step_x: wx / 2,
-            step_y: wy / 2,
-            roi: None,
-        };
+        let spec = GridSpec::new((wx, wy), (wx / 2, wy / 2));
         let grid = Grid::new(&spec, a.width, a.height).unwrap();
         let n = grid.len();
         let settings = CorrelationSettings::default();

@@ -77,11 +77,7 @@ fn run_extract(
             );
         }
     }
-    let err = gpu_windows
-        .iter()
-        .zip(&twin_windows)
-        .map(|(g, t)| (g - t).norm())
-        .fold(0.0, f32::max);
+    let err = gpu_common::max_diff(&gpu_windows, &twin_windows);
     println!(
         "extract {n} windows of {}×{}: max |gpu − twin| = {err:.2e}",
         grid.window_x, grid.window_y
@@ -95,13 +91,7 @@ fn extract_windows_matches_twin_on_a_band() {
         return;
     };
     let (w, h) = (120, 100);
-    let spec = GridSpec {
-        window_x: 32,
-        window_y: 16,
-        step_x: 12,
-        step_y: 10,
-        roi: None,
-    };
+    let spec = GridSpec::new((32, 16), (12, 10));
     let grid = Grid::new(&spec, w, h).unwrap();
     let (a, b) = (image(w * h, 1), image(w * h, 2));
     // Windows 5 .. 5+12 span grid rows 0..2; upload only the rows they cover.
@@ -159,11 +149,7 @@ fn cross_spectrum_matches_twin() {
         let mut twin = vec![Complex32::new(0.0, 0.0); planes * size];
         cross_spectrum::run(&p, &spectra, &mut twin);
         let scale = twin.iter().map(|c| c.norm()).fold(0.0, f32::max);
-        let err = gpu
-            .iter()
-            .zip(&twin)
-            .map(|(g, t)| (g - t).norm())
-            .fold(0.0, f32::max);
+        let err = gpu_common::max_diff(&gpu, &twin);
         println!("cross spectrum {nx}×{ny}×{n}: max |gpu − twin| = {err:.2e} of {scale:.1}");
         assert!(err <= 1e-6 * scale, "{err} of {scale}");
     }

@@ -11,14 +11,18 @@ use tecpiv::gpu::GpuEngine;
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
 
+/// The GPU engine on the shared device and a CPU engine, or `None` without a device.
+fn engines(test: &str) -> Option<(GpuEngine, CpuEngine)> {
+    let ctx = gpu_common::context(test)?;
+    Some((GpuEngine::from_context(ctx).unwrap(), CpuEngine::new()))
+}
+
 #[test]
 fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
-    let Some(ctx) = gpu_common::context("gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex")
+    let Some((gpu, cpu)) = engines("gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex")
     else {
         return;
     };
-    let gpu = GpuEngine::from_context(ctx).unwrap();
-    let cpu = CpuEngine::new();
     // A small vortex (lavapipe is slow): 256², radius 96 px, 4 px at most.
     let flow = Flow::Rankine {
         cx: 128.0,
@@ -91,11 +95,9 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
 
 #[test]
 fn gpu_multipass_re_measures_a_fault_as_the_cpu_does() {
-    let Some(ctx) = gpu_common::context("gpu_multipass_re_measures_a_fault_as_the_cpu_does") else {
+    let Some((gpu, cpu)) = engines("gpu_multipass_re_measures_a_fault_as_the_cpu_does") else {
         return;
     };
-    let gpu = GpuEngine::from_context(ctx).unwrap();
-    let cpu = CpuEngine::new();
     // A 3-px step across a small pair: the strips along the trace are correlated again with
     // offset windows on grids that start inside the frame.
     let flow = Flow::Fault {

@@ -4,6 +4,7 @@
 
 use crate::board_common;
 use crate::cli::{data, stderr};
+use crate::fixtures::names;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use tecpiv::calibration::homography::Homography;
@@ -33,16 +34,6 @@ fn assert_refused(out: &Output, words: &[&str]) {
     for w in words {
         assert!(text.contains(w), "'{w}' missing from: {text}");
     }
-}
-
-/// The names in `dir`, hidden ones included.
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn s(p: &Path) -> &str {

@@ -2,6 +2,7 @@
 //! trips, real files checked against independent decoders, and bad files that must give errors
 //! naming the file (never a panic).
 
+use crate::fixtures::{self, Lcg};
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use tecpiv::error::Error;
@@ -16,26 +17,14 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// A small deterministic generator (tests must not depend on a random crate's stream).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> u32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 33) as u32
-    }
-}
-
 fn random_u8(n: usize, seed: u64) -> Vec<u8> {
     let mut g = Lcg(seed);
-    (0..n).map(|_| (g.next() & 0xFF) as u8).collect()
+    (0..n).map(|_| (g.next_u32() & 0xFF) as u8).collect()
 }
 
 fn random_u16(n: usize, seed: u64) -> Vec<u16> {
     let mut g = Lcg(seed);
-    (0..n).map(|_| (g.next() & 0xFFFF) as u16).collect()
+    (0..n).map(|_| (g.next_u32() & 0xFFFF) as u16).collect()
 }
 
 fn as_f32<T: Copy + Into<f32>>(v: &[T]) -> Vec<f32> {
@@ -534,17 +523,14 @@ fn damaged_files_never_panic() {
         for k in 0..40 {
             let mut b = src.clone();
             if k % 2 == 0 {
-                b.truncate(g.next() as usize % b.len());
+                b.truncate(g.next_u32() as usize % b.len());
             } else {
                 for _ in 0..4 {
-                    let i = g.next() as usize % b.len();
-                    b[i] ^= 1 << (g.next() % 8);
+                    let i = g.next_u32() as usize % b.len();
+                    b[i] ^= 1 << (g.next_u32() % 8);
                 }
             }
-            std::fs::write(&p, &b).unwrap();
-            if let Err(e) = read_image(&p) {
-                assert!(e.to_string().contains("damaged.bin"), "{e}");
-            }
+            fixtures::read_damaged(&p, &b);
         }
     }
 }

@@ -4,6 +4,7 @@
 
 mod board_area;
 mod board_common;
+mod fixtures;
 #[cfg(feature = "gpu")]
 mod gpu_common;
 mod texture_common;

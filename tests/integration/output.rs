@@ -1,6 +1,7 @@
 //! Output formats: exact text of every format for a hand-made 3×2 field, round trips through the
 //! readers, an independent read of the NetCDF file with the netcdf3 crate, and atomic writes.
 
+use crate::fixtures::names as entries;
 use netcdf3::{DataType, FileReader};
 use std::path::Path;
 use tecpiv::field::{PhysicalPositions, Provenance, Space, Status, VectorField};
@@ -94,16 +95,6 @@ fn lines(path: &Path) -> Vec<String> {
         .lines()
         .map(str::to_string)
         .collect()
-}
-
-/// Names in `dir`, sorted.
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Each pre-processing step against a naive reference written here (direct sums in f64 over
 //! seeded images), CLAHE against exact histogram equalisation, and the chain's bad input.
 
+use crate::bin::{tecpiv, tecpiv_ok};
 use tecpiv::enhance::{self, EnhanceSettings, Step};
 use tecpiv::image::Image;
 
@@ -361,13 +362,6 @@ fn steps_in_settings_are_written_and_read_as_text() {
     );
 }
 
-fn tecpiv(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .args(args)
-        .output()
-        .expect("run tecpiv")
-}
-
 fn data(name: &str) -> String {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     dir.join(name).display().to_string()
@@ -379,7 +373,7 @@ fn the_command_line_runs_the_chain_and_records_it() {
     let (a, b) = (data("B001_1.tif"), data("B001_2.tif"));
     let nc = dir.path().join("pair.nc");
     let nc = nc.to_str().unwrap();
-    let out = tecpiv(&[
+    tecpiv_ok(&[
         "piv",
         &a,
         &b,
@@ -390,12 +384,6 @@ fn the_command_line_runs_the_chain_and_records_it() {
         "--pre",
         "cap:2,clahe:64:0.01",
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let field = tecpiv::output::read_field(std::path::Path::new(nc)).unwrap();
     assert!(
         field
@@ -408,7 +396,7 @@ fn the_command_line_runs_the_chain_and_records_it() {
 
     // `tecpiv pre` writes what the correlation sees, stretched to 16 bits.
     let png = dir.path().join("pre.png");
-    let out = tecpiv(&[
+    tecpiv_ok(&[
         "pre",
         &a,
         "-o",
@@ -416,12 +404,6 @@ fn the_command_line_runs_the_chain_and_records_it() {
         "--pre",
         "highpass:3",
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let shown = tecpiv::image_io::read_image(&png).unwrap();
     let frame = tecpiv::image_io::read_image(std::path::Path::new(&a)).unwrap();
     let expected = run(&frame, "highpass:3");
@@ -436,7 +418,7 @@ fn the_command_line_runs_the_chain_and_records_it() {
 
     // The field over the frame as the correlation saw it.
     let fig = dir.path().join("fig.png");
-    let out = tecpiv(&[
+    tecpiv_ok(&[
         "render",
         nc,
         "--image",
@@ -446,12 +428,6 @@ fn the_command_line_runs_the_chain_and_records_it() {
         "-o",
         fig.to_str().unwrap(),
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(fig.exists());
 
     let help = String::from_utf8_lossy(&tecpiv(&["piv", "--help"]).stdout).into_owned();

@@ -1,30 +1,16 @@
 //! Project files: every key error names the key and the file; pairing; `tecpiv init` writes a
 //! template that `tecpiv run` accepts as is.
 
+use crate::bin::{command as bin, succeed};
+use crate::fixtures;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use tecpiv::image_io::{write_image, BitDepth};
 use tecpiv::project::{Pair, Pairing, Project};
-use tecpiv::synth::{render_series, Flow, ParticleSettings};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-}
+use tecpiv::synth::Flow;
 
 /// `n` frames of a uniform flow (u, v) in `dir/frames/img_<i>.tif` (unpadded numbers).
 fn write_frames(dir: &Path, n: usize, size: usize, (u, v): (f64, f64)) -> Vec<PathBuf> {
-    let frames = dir.join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
     let flow = Flow::Uniform { u, v };
-    render_series(size, size, &ParticleSettings::default(), &flow, 11, n)
-        .unwrap()
-        .enumerate()
-        .map(|(i, img)| {
-            let p = frames.join(format!("img_{i}.tif"));
-            write_image(&p, &img, BitDepth::U8).unwrap();
-            p
-        })
-        .collect()
+    fixtures::write_frames(dir, (size, size), &flow, 11, n, |i| format!("img_{i}.tif"))
 }
 
 const MINIMAL: &str = "[images]\nlist = [\"a.tif\", \"b.tif\", \"c.tif\"]\n[piv]\nwindow = 32\n";
@@ -186,13 +172,11 @@ fn derivative_scheme_reaches_the_pairs_and_the_series() {
             ),
         )
         .unwrap();
-        let out = bin()
-            .args(["run", "--backend", "cpu", "--threads", "1"])
-            .arg(&project)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(0), "{stderr}");
+        succeed(
+            bin()
+                .args(["run", "--backend", "cpu", "--threads", "1"])
+                .arg(&project),
+        );
         let out = dir.path().join(name);
         let pairs: Vec<_> = (0..3)
             .map(|a| {
@@ -319,12 +303,7 @@ fn glob_sorts_frames_naturally() {
 fn init_creates_the_project_directory_and_names_a_blocked_one() {
     let dir = tempfile::tempdir().unwrap();
     let project = dir.path().join("exp42/run1/tecpiv.toml");
-    let out = bin().arg("init").arg(&project).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(bin().arg("init").arg(&project));
     let text = std::fs::read_to_string(&project).unwrap();
     assert_eq!(text, tecpiv::project::TEMPLATE);
     // A file where the directory should be: an error naming the path, nothing written.
@@ -340,24 +319,17 @@ fn init_creates_the_project_directory_and_names_a_blocked_one() {
 fn init_template_runs_as_is() {
     let dir = tempfile::tempdir().unwrap();
     let project = dir.path().join("tecpiv.toml");
-    let out = bin().arg("init").arg(&project).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(bin().arg("init").arg(&project));
     // A second init does not overwrite the file.
     let again = bin().arg("init").arg(&project).output().unwrap();
     assert_eq!(again.status.code(), Some(2));
     let (u, v) = (1.3, -0.7);
     write_frames(dir.path(), 4, 192, (u, v));
-    let out = bin()
-        .args(["run", "--backend", "cpu", "--threads", "1"])
-        .arg(&project)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    succeed(
+        bin()
+            .args(["run", "--backend", "cpu", "--threads", "1"])
+            .arg(&project),
+    );
     let results = dir.path().join("results");
     for (a, b) in [(0, 1), (1, 2), (2, 3)] {
         let f = results.join(format!("pairs/pair_{a:05}_{b:05}.nc"));

@@ -26,6 +26,19 @@ fn linear(grid: Grid, a: f64, b: f64, cx: f64, cy: f64) -> VectorField {
     f
 }
 
+/// Checks the rectangle's edges (x0, y0, x1, y1) against `want` within `tol` px.
+fn assert_edges(r: &AdvectedRect, want: (f64, f64, f64, f64), tol: f64) {
+    let got = (r.x0, r.y0, r.x1, r.y1);
+    for (g, w) in [
+        (got.0, want.0),
+        (got.1, want.1),
+        (got.2, want.2),
+        (got.3, want.3),
+    ] {
+        assert!((g - w).abs() < tol, "{got:?} vs {want:?}");
+    }
+}
+
 #[test]
 fn rectangle_edges_follow_uniform_and_shortening_flows() {
     let mut r = AdvectedRect::new(60.0, 70.0, 180.0, 150.0).unwrap();
@@ -34,15 +47,7 @@ fn rectangle_edges_follow_uniform_and_shortening_flows() {
         r.advance(&inc).unwrap();
     }
     let want = (60.0 + 14.0, 70.0 - 6.0, 180.0 + 14.0, 150.0 - 6.0);
-    let got = (r.x0, r.y0, r.x1, r.y1);
-    for (g, w) in [
-        (got.0, want.0),
-        (got.1, want.1),
-        (got.2, want.2),
-        (got.3, want.3),
-    ] {
-        assert!((g - w).abs() < 1e-4, "{got:?} vs {want:?}");
-    }
+    assert_edges(&r, want, 1e-4);
 
     // Each edge moves with the normal displacement at its own position: after n steps an edge
     // at x sits at cx + (x − cx)·(1 + a)ⁿ.
@@ -60,15 +65,7 @@ fn rectangle_edges_follow_uniform_and_shortening_flows() {
         at(200.0, cx, a),
         at(140.0, cy, b),
     );
-    let got = (r.x0, r.y0, r.x1, r.y1);
-    for (g, w) in [
-        (got.0, want.0),
-        (got.1, want.1),
-        (got.2, want.2),
-        (got.3, want.3),
-    ] {
-        assert!((g - w).abs() < 1e-3, "{got:?} vs {want:?}");
-    }
+    assert_edges(&r, want, 1e-3);
     assert_eq!(r.stalled(), 0);
 }
 

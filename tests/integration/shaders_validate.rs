@@ -157,13 +157,7 @@ fn kernel(stem: &str) -> Kernel {
 
 fn shaders() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "wgsl"))
-        .collect();
-    files.sort();
-    files
+    crate::fixtures::files_with_extension(&dir, "wgsl")
 }
 
 #[test]
@@ -356,6 +350,8 @@ fn shader_constants_equal_their_twins() {
             ],
         ),
         ("enhance", vec![("THREADS", enhance_minmax::THREADS as f64)]),
+        ("invocation", vec![]),
+        ("window", vec![]),
         (
             "peak",
             vec![

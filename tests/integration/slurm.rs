@@ -5,11 +5,12 @@
 //! one-node one, as `.ci/run` does). Without `sbatch` the test says so and returns; with
 //! `TECPIV_REQUIRE_SLURM=1` (set by `.ci/run`) a missing or silent cluster fails it.
 
+use crate::bin::succeed;
+use crate::fixtures;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
-use tecpiv::image_io::{write_image, BitDepth};
-use tecpiv::synth::{render_series, Flow, ParticleSettings};
+use tecpiv::synth::Flow;
 
 fn required() -> bool {
     std::env::var("TECPIV_REQUIRE_SLURM").is_ok_and(|v| v == "1")
@@ -63,28 +64,18 @@ fn slurm_array_equals_a_plain_run() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let frames = dir.path().join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
     let flow = Flow::Uniform { u: 0.75, v: -1.25 };
-    for (i, img) in render_series(128, 128, &ParticleSettings::default(), &flow, 11, 7)
-        .unwrap()
-        .enumerate()
-    {
-        write_image(&frames.join(format!("f{i:03}.tif")), &img, BitDepth::U8).unwrap();
-    }
+    fixtures::write_frames(dir.path(), (128, 128), &flow, 11, 7, |i| {
+        format!("f{i:03}.tif")
+    });
     let plain = write_project(dir.path(), "plain");
     let arrayed = write_project(dir.path(), "arrayed");
     let bin = env!("CARGO_BIN_EXE_tecpiv");
 
-    let out = Command::new(bin)
-        .args(["run", "--backend", "cpu", "--threads", "1", "-q"])
-        .arg(&plain)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        Command::new(bin)
+            .args(["run", "--backend", "cpu", "--threads", "1", "-q"])
+            .arg(&plain),
     );
 
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/slurm/tecpiv-array.sh");

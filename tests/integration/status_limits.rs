@@ -4,33 +4,13 @@
 //! limit, half the window per axis (circular) or the window (linear): a correlation plane of
 //! n samples holds the shifts −n/2 … n/2 − 1 and nothing beyond.
 
+use crate::fixtures::Lcg;
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::{CorrelationSettings, Engine, SubPixel};
 use tecpiv::field::Status;
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image::Image;
 use tecpiv::synth::{render_pair, Flow, ParticleSettings};
-
-/// A small deterministic generator, independent of the crate's own.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64) / (1u64 << 53) as f64
-    }
-
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-
-    fn size(&mut self, lo: usize, hi: usize) -> usize {
-        lo + ((hi - lo + 1) as f64 * self.next()) as usize
-    }
-}
 
 /// What is painted over part of both frames.
 #[derive(Clone, Copy, Debug)]
@@ -88,13 +68,7 @@ fn no_valid_vector_beyond_what_its_window_can_measure() {
             spoil(img, spoiled, sx0, sy0, width / 2, height / 2);
         }
         let grid = Grid::new(
-            &GridSpec {
-                window_x: wx,
-                window_y: wy,
-                step_x: (wx / 2).max(1),
-                step_y: (wy / 2).max(1),
-                roi: None,
-            },
+            &GridSpec::new((wx, wy), ((wx / 2).max(1), (wy / 2).max(1))),
             width,
             height,
         )

@@ -4,8 +4,9 @@
 //! median computed here; a rerun reuses it and a grown series recomputes it; bad input is a
 //! clear error before any pair is correlated.
 
+use crate::bin::{command, succeed};
+use crate::fixtures;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use tecpiv::batch::background::{Origin, BACKGROUND_NAME};
 use tecpiv::batch::{self, BatchOptions, BatchReport};
 use tecpiv::correlate::cpu::CpuEngine;
@@ -91,13 +92,7 @@ fn run(project: &Path) -> tecpiv::Result<BatchReport> {
 }
 
 fn pair_files(out: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("pairs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "nc"))
-        .collect();
-    files.sort();
-    files
+    fixtures::files_with_extension(&out.join("pairs"), "nc")
 }
 
 /// RMS error (px) against the exact displacement over every pair and the fraction of vectors
@@ -321,13 +316,12 @@ fn a_rerun_reuses_the_background_and_a_grown_series_recomputes_it() {
     // One pair to redo: the background is reused, as the log says.
     std::fs::remove_file(&pairs[2]).unwrap();
     std::thread::sleep(std::time::Duration::from_millis(20));
-    let out = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .args(["run", "--backend", "cpu", "--threads", "1", "-q"])
-        .arg(&proj)
-        .output()
-        .unwrap();
+    let out = succeed(
+        command()
+            .args(["run", "--backend", "cpu", "--threads", "1", "-q"])
+            .arg(&proj),
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "{stderr}");
     assert!(
         stderr.contains(&format!("temporal background: reusing {}", bg.display()))
             && stderr.contains("same frames, files and settings"),
@@ -386,26 +380,41 @@ fn bad_keys_are_errors_naming_them() {
             .unwrap_err()
             .to_string()
     };
-    let e = err("temporal_background = \"medain\"");
-    assert!(
-        e.contains("key `enhance.temporal_background`") && e.contains("'medain'"),
-        "{e}"
-    );
-    assert!(e.contains("min, mean, median"), "{e}");
-    let e = err("temporal_background = \"min\"\ntemporal_frames = \"0:9\"");
-    assert!(
-        e.contains("key `enhance.temporal_frames`") && e.contains("frames 0:3"),
-        "{e}"
-    );
-    let e = err("temporal_background = \"min\"\ntemporal_frames = \"2:1\"");
-    assert!(e.contains("enhance.temporal_frames"), "{e}");
-    let e = err("temporal_frames = \"0:2\"");
-    assert!(
-        e.contains("key `enhance.temporal_frames`") && e.contains("only used with"),
-        "{e}"
-    );
-    let e = err("temporal_background = \"mean\"\ntemporal_memory_mib = 0");
-    assert!(e.contains("enhance.temporal_memory_mib"), "{e}");
-    let e = err("temporal_background_used = \"x\"");
-    assert!(e.contains("temporal_background_used"), "{e}");
+    // Each bad `[enhance]` text and what its error must say.
+    let cases: [(&str, &[&str]); 6] = [
+        (
+            "temporal_background = \"medain\"",
+            &[
+                "key `enhance.temporal_background`",
+                "'medain'",
+                "min, mean, median",
+            ],
+        ),
+        (
+            "temporal_background = \"min\"\ntemporal_frames = \"0:9\"",
+            &["key `enhance.temporal_frames`", "frames 0:3"],
+        ),
+        (
+            "temporal_background = \"min\"\ntemporal_frames = \"2:1\"",
+            &["enhance.temporal_frames"],
+        ),
+        (
+            "temporal_frames = \"0:2\"",
+            &["key `enhance.temporal_frames`", "only used with"],
+        ),
+        (
+            "temporal_background = \"mean\"\ntemporal_memory_mib = 0",
+            &["enhance.temporal_memory_mib"],
+        ),
+        (
+            "temporal_background_used = \"x\"",
+            &["temporal_background_used"],
+        ),
+    ];
+    for (enhance, says) in cases {
+        let e = err(enhance);
+        for s in says {
+            assert!(e.contains(s), "{enhance}: {e}");
+        }
+    }
 }

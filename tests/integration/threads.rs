@@ -4,11 +4,12 @@
 //! it runs, never exceeds the main thread plus the N workers (rayon's global pool, had any
 //! stage fallen back to it, would add one thread per core and keep them to the end).
 
+use crate::fixtures;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 use tecpiv::image_io::{write_image, BitDepth};
-use tecpiv::synth::{render_pair, render_series, Flow, ParticleSettings};
+use tecpiv::synth::{render_pair, Flow, ParticleSettings};
 
 /// Runs `cmd` to the end; its output and the most threads it had at once.
 fn run_watching_threads(cmd: &mut Command) -> (Output, usize) {
@@ -62,10 +63,18 @@ const STAGES: [&str; 13] = [
     "cpu",
 ];
 
+/// Whether /proc shows this process's thread count; if not, says that the test does not run.
+fn threads_watchable() -> bool {
+    let here = Path::new("/proc/self/status").exists();
+    if !here {
+        eprintln!("no /proc: the thread count cannot be watched here, not run");
+    }
+    here
+}
+
 #[test]
 fn one_thread_means_one_worker_in_every_stage_of_a_pair() {
-    if !Path::new("/proc/self/status").exists() {
-        eprintln!("no /proc: the thread count cannot be watched here, not run");
+    if !threads_watchable() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -102,20 +111,12 @@ fn one_thread_means_one_worker_in_every_stage_of_a_pair() {
 
 #[test]
 fn one_thread_means_one_worker_in_a_batch_and_its_series() {
-    if !Path::new("/proc/self/status").exists() {
-        eprintln!("no /proc: the thread count cannot be watched here, not run");
+    if !threads_watchable() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let frames = dir.path().join("frames");
-    std::fs::create_dir_all(&frames).unwrap();
     let flow = Flow::Uniform { u: 1.3, v: -0.7 };
-    for (i, img) in render_series(256, 192, &ParticleSettings::default(), &flow, 3, 4)
-        .unwrap()
-        .enumerate()
-    {
-        write_image(&frames.join(format!("f{i}.tif")), &img, BitDepth::U8).unwrap();
-    }
+    fixtures::write_frames(dir.path(), (256, 192), &flow, 3, 4, |i| format!("f{i}.tif"));
     let project = dir.path().join("p.toml");
     std::fs::write(
         &project,

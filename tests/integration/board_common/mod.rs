@@ -2,11 +2,14 @@
 //! corners at X = 30i, Y = 30j, Y up), white paper one square around it, grey beyond; and
 //! particle frames on the board plane seen through a calibration.
 
+use crate::fixtures::xorshift_uniform;
 use std::path::{Path, PathBuf};
 use tecpiv::calibration::homography::Homography;
 use tecpiv::calibration::Calibration;
+use tecpiv::field::{Space, VectorField};
 use tecpiv::image::Image;
 use tecpiv::image_io::{write_image, BitDepth};
+use tecpiv::output::Series;
 
 /// Grey level (0–255) of the board plane at world point `w` (mm).
 pub fn shade(w: [f64; 2]) -> f64 {
@@ -40,13 +43,7 @@ pub fn write_board_frames(
     let frames = dir.join("frames");
     std::fs::create_dir_all(&frames).unwrap();
     let (w, h) = (cal.image_width, cal.image_height);
-    let mut rng = seed;
-    let mut uniform = move || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = xorshift_uniform(seed);
     let margin = 20.0;
     let count = (0.03 * (w as f64 + 2.0 * margin) * (h as f64 + 2.0 * margin)) as usize;
     let seeds: Vec<([f64; 2], f32, f32)> = (0..count)
@@ -114,4 +111,36 @@ pub fn board_calibration(path: &Path, view: &Homography, w: usize, h: usize) -> 
         .calibration;
     cal.save(path).unwrap();
     cal
+}
+
+/// Writes `dir/name`, a project of the board frames in `dir/frames` and the calibration
+/// `dir/cal.toml`, rectified or correlated as taken, whose series goes to `dir/out`.
+pub fn write_series_project(dir: &Path, name: &str, rectify: bool) -> PathBuf {
+    let project = dir.join(name);
+    std::fs::write(
+        &project,
+        format!(
+            "dt = 0.5\n[images]\nglob = \"frames/*.tif\"\n[calibration]\nfile = \"cal.toml\"\n\
+             rectify = {rectify}\n[piv]\nwindow = 32\nstep = 16\nwindow_offset = true\n\
+             [[filters]]\nfilter = \"normalised_median\"\n\
+             [output]\ndirectory = \"out\"\nseries = true\ncumulative = true\n"
+        ),
+    )
+    .unwrap();
+    project
+}
+
+/// The last field of the series of a run over `frames` frames of the board, checked to be in mm
+/// and to have its cumulative fields in mm.
+pub fn last_field_in_mm(series: &Series, frames: usize) -> &VectorField {
+    assert_eq!(series.fields.len(), frames - 1);
+    let last = &series.fields[frames - 2];
+    let Space::Physical(pos) = &last.space else {
+        panic!("the series is not in physical units");
+    };
+    assert_eq!(pos.unit, "mm");
+    for name in ["u_eul", "v_eul", "u_lag", "v_lag", "path_length"] {
+        assert_eq!(last.extra(name).unwrap().units, "mm", "{name}");
+    }
+    last
 }

@@ -8,6 +8,32 @@
 
 use std::sync::{Arc, OnceLock};
 use tecpiv::gpu::{AdapterRequest, GpuContext};
+use tecpiv::kernels_cpu::Complex32;
+
+/// How far apart two results of a kernel are, element by element.
+pub trait Distance {
+    fn distance(&self, other: &Self) -> f32;
+}
+
+impl Distance for f32 {
+    fn distance(&self, other: &f32) -> f32 {
+        (self - other).abs()
+    }
+}
+
+impl Distance for Complex32 {
+    fn distance(&self, other: &Complex32) -> f32 {
+        (self - other).norm()
+    }
+}
+
+/// The largest distance between matching elements of `a` and `b`: a GPU result and its twin's.
+pub fn max_diff<T: Distance>(a: &[T], b: &[T]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.distance(y))
+        .fold(0.0, f32::max)
+}
 
 static CONTEXT: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
 
