@@ -14,7 +14,8 @@
 // operations: the reductions are a small share of the work and need no subgroup size.
 //
 // Compiled after shaders/prelude/correlation.wgsl (ExtractParams, WindowStats, cmul,
-// cross_term, status codes) and shaders/prelude/peak.wgsl (PeakParams, PeakResult, THREADS,
+// cross_term, status codes), shaders/prelude/window.wgsl (window_at, pixel_pair) and
+// shaders/prelude/peak.wgsl (PeakParams, PeakResult, THREADS,
 // reduce_sum, summarize_plane, finish_peak).
 
 struct FusedParams {
@@ -48,15 +49,10 @@ fn extract(t: u32, local: u32) -> WindowStats {
     let ep = params.extract;
     let wx = ep.window_x;
     let size = wx * ep.window_y;
-    let top = window_top(ep, local);
-    var shift = 0i;
-    if (ep.use_offsets == 1u) {
-        shift = band_shift(ep, offsets[local]);
-    }
+    let w = window_at(ep, local);
     var sum = vec2<f32>(0.0, 0.0);
     for (var i = t; i < size; i += THREADS) {
-        let p = top + (i / wx) * ep.image_width + i % wx;
-        let v = vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]);
+        let v = pixel_pair(ep, w, i / wx, i % wx);
         plane[i] = v;
         sum += v;
     }
@@ -156,12 +152,9 @@ fn cross_spectrum(t: u32) {
 }
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let local = wid.x + wid.y * nwg.x;
+fn main(inv: Invocation) {
+    let t = inv.t;
+    let local = group_of(inv);
     if (local >= params.extract.n_windows) {
         return;
     }

@@ -19,16 +19,12 @@ struct SpectrumParams {
 @group(0) @binding(2) var<storage, read_write> packed: array<vec2<f32>>;
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
+fn main(inv: Invocation) {
     let nx = params.nx;
     let ny = params.ny;
     let size = nx * ny;
     let pairs = (params.n_windows + 1u) / 2u;
-    let id = (wid.x + wid.y * nwg.x) * 256u + t;
+    let id = group_of(inv) * 256u + inv.t;
     if (id >= pairs * size) {
         return;
     }

@@ -144,12 +144,8 @@ fn sample(x: f32, y: f32) -> f32 {
 }
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let idx = (wid.x + wid.y * nwg.x) * 256u + t;
+fn main(inv: Invocation) {
+    let idx = group_of(inv) * 256u + inv.t;
     if (idx >= params.width * params.height) {
         return;
     }

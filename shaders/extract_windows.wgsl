@@ -8,7 +8,7 @@
 // for the variances about them (two passes, so f32 keeps its precision).
 //
 // Compiled after shaders/prelude/correlation.wgsl (ExtractParams, WindowStats, conj, cmul, status
-// codes).
+// codes) and shaders/prelude/window.wgsl (window_at, pixel_pair).
 
 @group(0) @binding(0) var<uniform> params: ExtractParams;
 @group(0) @binding(1) var<storage, read> image_a: array<f32>;
@@ -36,27 +36,19 @@ fn reduce(t: u32, v: vec2<f32>) -> vec2<f32> {
 }
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let local = wid.x + wid.y * nwg.x;
+fn main(inv: Invocation) {
+    let t = inv.t;
+    let local = group_of(inv);
     if (local >= params.n_windows) {
         return;
     }
     let wx = params.window_x;
     let size = wx * params.window_y;
-    let top = window_top(params, local);
-    var shift = 0i;
-    if (params.use_offsets == 1u) {
-        shift = band_shift(params, offsets[local]);
-    }
+    let w = window_at(params, local);
 
     var sum = vec2<f32>(0.0, 0.0);
     for (var i = t; i < size; i += THREADS) {
-        let p = top + (i / wx) * params.image_width + i % wx;
-        sum += vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]);
+        sum += pixel_pair(params, w, i / wx, i % wx);
     }
     let mean = reduce(t, sum) / f32(size);
 
@@ -69,8 +61,7 @@ fn main(
         let c = i % px;
         var d = vec2<f32>(0.0, 0.0);
         if (r < params.window_y && c < wx) {
-            let p = top + r * params.image_width + c;
-            d = vec2<f32>(image_a[p], image_b[u32(i32(p) + shift)]) - mean;
+            d = pixel_pair(params, w, r, c) - mean;
             ss += d * d;
         }
         windows[out + i] = d;

@@ -46,15 +46,12 @@ fn slot(e: u32, n: u32, lines_per_group: u32) -> vec2<u32> {
 }
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
+fn main(inv: Invocation) {
+    let t = inv.t;
     let n = params.n;
     let half = n / 2u;
     let lines_per_group = GROUP_VALUES / n;
-    let group = wid.x + wid.y * nwg.x;
+    let group = group_of(inv);
     let first_line = group * lines_per_group;
     if (first_line >= params.lines) {
         return;

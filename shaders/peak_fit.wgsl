@@ -23,20 +23,16 @@ fn value(i: u32) -> f32 {
 }
 
 @compute @workgroup_size(256)
-fn main(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-) {
-    let k = wid.x + wid.y * nwg.x;
+fn main(inv: Invocation) {
+    let k = group_of(inv);
     if (k >= params.n_windows) {
         return;
     }
     plane_params = params;
     plane_base = (k / 2u) * params.nx * params.ny;
     imaginary = (k % 2u) == 1u;
-    let summary = summarize_plane(t);
-    if (t != 0u) {
+    let summary = summarize_plane(inv.t);
+    if (inv.t != 0u) {
         return;
     }
     results[k] = finish_peak(summary, stats[k]);

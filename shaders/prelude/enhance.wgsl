@@ -1,20 +1,9 @@
 // Shared by the enhancement kernels (enhance_*) and prepended to each by the kernel table
-// (src/gpu/kernels.rs): one invocation of a 256-wide workgroup in a 2-D dispatch (a 50-Mpixel
-// frame needs more workgroups than one dimension allows), and the order-preserving u32 key of
-// an f32 that range and histogram sweeps compare (twin: src/kernels_cpu/enhance_minmax.rs, key
-// and value).
+// (src/gpu/kernels.rs) after shaders/prelude/invocation.wgsl: the pixel of an invocation of a
+// 256-wide workgroup, and the order-preserving u32 key of an f32 that range and histogram
+// sweeps compare (twin: src/kernels_cpu/enhance_minmax.rs, key and value).
 
 const THREADS: u32 = 256u;
-
-struct Invocation {
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) t: u32,
-}
-
-fn group_of(inv: Invocation) -> u32 {
-    return inv.wid.x + inv.wid.y * inv.nwg.x;
-}
 
 fn pixel_of(inv: Invocation) -> u32 {
     return group_of(inv) * THREADS + inv.t;

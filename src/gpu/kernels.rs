@@ -47,20 +47,20 @@ macro_rules! kernels {
 }
 
 kernels! {
-    ExtractWindows => "extract_windows" after "correlation",
-    Fft => "fft" after "correlation",
-    CrossSpectrum => "cross_spectrum" after "correlation",
-    PeakFit => "peak_fit" after "correlation" "peak",
-    CorrelateFused => "correlate_fused" after "correlation" "peak",
-    EnhanceMinMax => "enhance_minmax" after "enhance",
-    EnhanceAffine => "enhance_affine" after "enhance",
-    EnhanceBlur => "enhance_blur" after "enhance",
-    EnhancePointwise => "enhance_pointwise" after "enhance",
-    EnhanceMoments => "enhance_moments" after "enhance",
-    EnhanceHistogram => "enhance_histogram" after "enhance",
-    EnhanceWiener => "enhance_wiener" after "enhance",
-    EnhanceClahe => "enhance_clahe" after "enhance",
-    Deform => "deform",
+    ExtractWindows => "extract_windows" after "invocation" "correlation" "window",
+    Fft => "fft" after "invocation" "correlation",
+    CrossSpectrum => "cross_spectrum" after "invocation" "correlation",
+    PeakFit => "peak_fit" after "invocation" "correlation" "peak",
+    CorrelateFused => "correlate_fused" after "invocation" "correlation" "window" "peak",
+    EnhanceMinMax => "enhance_minmax" after "invocation" "enhance",
+    EnhanceAffine => "enhance_affine" after "invocation" "enhance",
+    EnhanceBlur => "enhance_blur" after "invocation" "enhance",
+    EnhancePointwise => "enhance_pointwise" after "invocation" "enhance",
+    EnhanceMoments => "enhance_moments" after "invocation" "enhance",
+    EnhanceHistogram => "enhance_histogram" after "invocation" "enhance",
+    EnhanceWiener => "enhance_wiener" after "invocation" "enhance",
+    EnhanceClahe => "enhance_clahe" after "invocation" "enhance",
+    Deform => "deform" after "invocation",
 }
 
 /// A compiled kernel.
