@@ -9,7 +9,7 @@ use crate::enhance::{gaussian_kernel, gaussian_of, Background, Step};
 use crate::error::{Error, Result};
 use crate::kernels_cpu::enhance_affine::{AffineParams, MODE_INVERT, MODE_NORMALIZE};
 use crate::kernels_cpu::enhance_blur::{
-    BlurParams, AXIS_COLUMNS, AXIS_COLUMNS_HIGHPASS, AXIS_COLUMNS_SUBTRACT, AXIS_ROWS,
+    self, BlurParams, AXIS_COLUMNS, AXIS_COLUMNS_HIGHPASS, AXIS_COLUMNS_SUBTRACT, AXIS_ROWS,
 };
 use crate::kernels_cpu::enhance_clahe::{self, ClaheParams};
 use crate::kernels_cpu::enhance_histogram::{
@@ -456,7 +456,7 @@ fn range_of(
 
 /// Workgroups of a blur pass.
 fn g(p: &BlurParams) -> usize {
-    groups(p.out_rows as usize * p.width as usize)
+    enhance_blur::workgroups(p)
 }
 
 /// Adds the moments of `data[..len]` to `total`, submitting `batch` (and the kernels it holds)

@@ -15,6 +15,8 @@ pub const AXIS_ROWS: u32 = 0;
 pub const AXIS_COLUMNS_SUBTRACT: u32 = 1;
 pub const AXIS_COLUMNS_HIGHPASS: u32 = 2;
 pub const AXIS_COLUMNS: u32 = 3;
+/// Side of the square block of output pixels one workgroup of a column pass computes.
+pub const BLOCK: u32 = 16;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
@@ -30,6 +32,17 @@ pub struct BlurParams {
     pub out_rows: u32,
     pub radius: u32,
     pub axis: u32,
+}
+
+/// Workgroups of one dispatch: 256 consecutive output pixels each along rows, a
+/// [`BLOCK`] × [`BLOCK`] block of output pixels each along columns (the kernel loads the rows a
+/// block's taps span into workgroup memory once).
+pub fn workgroups(p: &BlurParams) -> usize {
+    if p.axis == AXIS_ROWS {
+        (p.out_rows as usize * p.width as usize).div_ceil(super::enhance_minmax::THREADS)
+    } else {
+        p.width.div_ceil(BLOCK) as usize * p.out_rows.div_ceil(BLOCK) as usize
+    }
 }
 
 /// One invocation: output pixel `i` (row-major over `out_rows × width`).

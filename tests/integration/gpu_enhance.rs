@@ -126,45 +126,56 @@ fn minmax_and_blur_kernels_match_twins() {
     assert_eq!(gpu, twin.to_vec());
     assert_eq!(enhance_minmax::decode(&twin).0, -12.5);
 
-    // A band of rows 5..35 of the frame, columns pass with subtraction for rows 12..28.
-    let bg = Background {
-        window: 13,
-        sigma: 3.0,
-    };
-    let weights = enhance::gaussian_kernel(&bg);
+    // Every pass on a band of rows 5..35 with radius 6 (output rows 12..28; each pass's taps
+    // loaded into workgroup memory), and on the whole frame with radius 60 (the columns'
+    // tile would not fit, so their taps come from storage), 75 px wide: a partial block.
+    let img = frame(75, 40);
     let w = img.width;
-    let band = &img.data[5 * w..35 * w];
-    let blur = Pipeline::new(&ctx, Kernel::EnhanceBlur).unwrap();
-    for axis in [enhance_blur::AXIS_ROWS, enhance_blur::AXIS_COLUMNS_SUBTRACT] {
-        let p = BlurParams {
-            width: w as u32,
-            image_height: img.height as u32,
-            band_row0: 5,
-            band_rows: 30,
-            out_row0: 7,
-            out_rows: 16,
-            radius: (weights.len() / 2) as u32,
-            axis,
-        };
-        let params = buffers::uniform(&ctx, "p", &p);
-        let src = buffers::storage_init(&ctx, "src", band);
-        let wb = buffers::storage_init(&ctx, "w", &weights);
-        let dst = buffers::storage_init(&ctx, "dst", &vec![0.0f32; band.len()]);
-        blur.run_once(
-            &ctx,
-            &[&params, &src, &wb, &src, &dst],
-            (16 * w).div_ceil(256),
-        )
-        .unwrap();
-        let gpu: Vec<f32> = buffers::download(&ctx, &dst, band.len()).unwrap();
-        let mut twin = vec![0.0f32; band.len()];
-        enhance_blur::run(&p, band, &weights, band, &mut twin);
-        let d = gpu
-            .iter()
-            .zip(&twin)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f32::max);
-        println!("blur axis {axis}: max |gpu − twin| = {d:.2e}");
-        assert!(d < 1e-3, "{d}");
+    for (sigma, window, band_row0, band_rows, out_row0, out_rows) in
+        [(3.0, 13, 5, 30, 7, 16), (20.0, 120, 0, 40, 3, 33)]
+    {
+        let weights = enhance::gaussian_kernel(&Background { window, sigma });
+        let band = &img.data[band_row0 * w..(band_row0 + band_rows) * w];
+        let blur = Pipeline::new(&ctx, Kernel::EnhanceBlur).unwrap();
+        for axis in [
+            enhance_blur::AXIS_ROWS,
+            enhance_blur::AXIS_COLUMNS_SUBTRACT,
+            enhance_blur::AXIS_COLUMNS_HIGHPASS,
+            enhance_blur::AXIS_COLUMNS,
+        ] {
+            let p = BlurParams {
+                width: w as u32,
+                image_height: img.height as u32,
+                band_row0: band_row0 as u32,
+                band_rows: band_rows as u32,
+                out_row0: out_row0 as u32,
+                out_rows: out_rows as u32,
+                radius: (weights.len() / 2) as u32,
+                axis,
+            };
+            let params = buffers::uniform(&ctx, "p", &p);
+            let src = buffers::storage_init(&ctx, "src", band);
+            let wb = buffers::storage_init(&ctx, "w", &weights);
+            let dst = buffers::storage_init(&ctx, "dst", &vec![0.0f32; band.len()]);
+            blur.run_once(
+                &ctx,
+                &[&params, &src, &wb, &src, &dst],
+                enhance_blur::workgroups(&p),
+            )
+            .unwrap();
+            let gpu: Vec<f32> = buffers::download(&ctx, &dst, band.len()).unwrap();
+            let mut twin = vec![0.0f32; band.len()];
+            enhance_blur::run(&p, band, &weights, band, &mut twin);
+            let d = gpu
+                .iter()
+                .zip(&twin)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f32::max);
+            println!(
+                "blur radius {}, axis {axis}: max |gpu − twin| = {d:.2e}",
+                p.radius
+            );
+            assert!(d < 1e-3, "radius {}, axis {axis}: {d}", p.radius);
+        }
     }
 }

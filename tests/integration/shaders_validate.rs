@@ -296,6 +296,7 @@ fn shader_constants_equal_their_twins() {
                     "AXIS_COLUMNS_HIGHPASS",
                     enhance_blur::AXIS_COLUMNS_HIGHPASS as f64,
                 ),
+                ("BLOCK", enhance_blur::BLOCK as f64),
             ],
         ),
         (
@@ -368,6 +369,7 @@ fn shader_constants_equal_their_twins() {
     ]);
     let own: BTreeMap<&str, Vec<&str>> = BTreeMap::from([
         ("enhance_minmax", vec!["PER_THREAD"]),
+        ("enhance_blur", vec!["TILE_VALUES"]),
         ("enhance_moments", vec!["PER_THREAD"]),
         ("extract_windows", vec!["THREADS"]),
         ("peak_fit", vec!["THREADS"]),
