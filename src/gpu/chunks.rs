@@ -1,6 +1,7 @@
 //! The chunk loop both correlation paths share: per chunk of a plan the bands of both frames
-//! (and frame B's window offsets) go up, or are copied on the device from frames already there, the path records its dispatches, and the chunk's
-//! results are copied into one read-back buffer of the pair, with at most two chunks in flight.
+//! go up (or are copied on the device from frames already there) with frame B's window
+//! offsets, the path records its dispatches, and the chunk's results are copied into one
+//! read-back buffer of the pair, with at most two chunks in flight.
 
 use super::buffers;
 use super::context::GpuContext;
