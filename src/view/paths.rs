@@ -2,7 +2,7 @@
 //! links and `..` included, and refused when they end up outside.
 
 use crate::error::{Error, Result};
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 /// An existing file `name` (relative to `root`, or absolute) that lies inside `root`.
 pub fn existing_inside(root: &Path, name: &str) -> Result<PathBuf> {
@@ -26,11 +26,8 @@ pub fn writable_inside(root: &Path, path: &Path) -> Result<PathBuf> {
             .ok_or_else(|| outside(root, &path.display().to_string()))?;
     }
     let real = std::fs::canonicalize(existing).map_err(|e| Error::io(existing, e))?;
-    let climbs = rest
-        .iter()
-        .flatten()
-        .any(|p| p.components().any(|c| !matches!(c, Component::Normal(_))))
-        || rest.iter().any(Option::is_none);
+    // A name without a last component (`..`) climbs out of what was checked.
+    let climbs = rest.iter().any(Option::is_none);
     if !real.starts_with(root) || climbs {
         return Err(outside(root, &path.display().to_string()));
     }
