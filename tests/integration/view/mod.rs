@@ -42,6 +42,8 @@ dt = 1.0 # s between frames\n\n\
 /// A running `tecpiv view`, stopped when dropped.
 struct Server {
     child: Child,
+    /// Its standard output, open while it runs (it prints more after the address).
+    _stdout: BufReader<std::process::ChildStdout>,
     url: String,
     addr: String,
     token: String,
@@ -63,9 +65,8 @@ impl Server {
             .spawn()
             .expect("start tecpiv view");
         let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
+        let mut stdout = BufReader::new(child.stdout.take().unwrap());
+        stdout.read_line(&mut line).unwrap();
         let url = line
             .split_whitespace()
             .find(|w| w.starts_with("http://"))
@@ -76,6 +77,7 @@ impl Server {
         let token = url.split("token=").nth(1).unwrap().to_string();
         Server {
             child,
+            _stdout: stdout,
             url,
             addr,
             token,
