@@ -29,9 +29,12 @@ pub fn run(args: &ViewArgs) -> Result<ExitCode> {
     };
     let page = View::new(&args.project, compute, view::random_token()?)?;
     view::serve(page, args.port, |url| {
-        println!("tecpiv view: {} at {url}", args.project.display());
-        println!("(only this machine can reach it; stop with Ctrl-C)");
-        let _ = std::io::stdout().flush();
+        // A closed standard output (the terminal gone, a reader that stopped) must not stop
+        // the server.
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "tecpiv view: {} at {url}", args.project.display());
+        let _ = writeln!(out, "(only this machine can reach it; stop with Ctrl-C)");
+        let _ = out.flush();
     })?;
     Ok(ExitCode::Success)
 }
