@@ -4,7 +4,8 @@
 //! most), passes 128 → 64 → 32 at 50 % overlap with the defaults (coarse predictors: 128, 64
 //! and a first 32 without overlap; frame B deformed, cubic B-spline; the last pass repeated
 //! while it changes the field by 0.025 px or more, twice at most), and the same with every
-//! pass at 50 % overlap (as windef) and with symmetric deformation, against a single pass at
+//! pass at 50 % overlap (as windef), with symmetric deformation and with the noise methods
+//! forced on (`--noise-gate 0`: their cost where a field is noisy), against a single pass at
 //! w = 32 on the same grid, all on the CPU engine in the same run, alternately. Prints the
 //! median time of each, their ratio, the passes run, and the RMS error against the exact
 //! vortex.
@@ -87,6 +88,15 @@ fn main() {
             "--deform symmetric",
             MultipassSettings {
                 deformation: multipass::Deformation::Symmetric,
+                ..settings.clone()
+            },
+        ),
+        // The clean vortex stays below the noise gate; without it the correlation-based
+        // correction and the predictor denoising run as they do on decorrelating texture.
+        (
+            "--noise-gate 0",
+            MultipassSettings {
+                noise_gate: 0.0,
                 ..settings.clone()
             },
         ),

@@ -14,7 +14,7 @@ use crate::grid::{Grid, GridSpec, Roi};
 use crate::image::Image;
 use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::replace::{replace, Replacement};
-use crate::validate::{noise_level, validate, Filter, ValidationSettings};
+use crate::validate::{noise_level, scatter_level, validate, Filter, ValidationSettings};
 use serde::{Deserialize, Serialize};
 
 /// Window size and step of one pass.
@@ -139,20 +139,35 @@ pub struct MultipassSettings {
     /// frame B's windows offset by the rounded predictor (0: never).
     #[serde(default = "default_jump_threshold")]
     pub jump_threshold: f64,
-    /// Correlation-based correction ([`hart`]) of the last pass and its repeats: each
-    /// window's plane multiplied by its overlapping neighbours' before the peak fit.
+    /// Correlation-based correction ([`hart`]) of the last pass and its repeats where their
+    /// predictor's noise exceeds [`Self::noise_gate`]: each window's plane multiplied by its
+    /// overlapping neighbours' before the peak fit.
     #[serde(default)]
     pub hart: HartCorrection,
-    /// Noise-adaptive Gaussian low-pass of each predictor, σ as a fraction of the window of
-    /// the pass that measured it (0: none), blended in by the predictor's measured noise
-    /// ([`denoise`]) and kept off its jumps.
+    /// Noise-adaptive Gaussian low-pass of the predictors measured with the final window, σ
+    /// as a fraction of that window (0: none), blended in by the predictor's measured noise
+    /// above [`Self::noise_gate`] ([`denoise`]) and kept off its jumps.
     #[serde(default = "default_denoise")]
     pub predictor_denoise: f64,
+    /// Residual noise (px, [`noise_level`] of a predictor measured with the final window)
+    /// at or below which the noise methods do nothing ([`denoise_weight`]), so that a clean
+    /// field is measured exactly as without them (0: always on at the final window).
+    #[serde(default = "default_noise_gate")]
+    pub noise_gate: f64,
 }
 
-/// No predictor denoising by default (docs/noise.md: 1.0 is the best measured under
-/// grain-scale decorrelation, but not yet checked against every accuracy test).
-pub const DEFAULT_PREDICTOR_DENOISE: f64 = 0.0;
+/// Predictor denoising at one window by default: the best measured under grain-scale
+/// decorrelation (docs/noise.md); at or below [`DEFAULT_NOISE_GATE`] it does nothing.
+pub const DEFAULT_PREDICTOR_DENOISE: f64 = 1.0;
+
+/// The noise gate chosen by measurement (docs/noise.md): above the residual noise of clean
+/// particles and texture at the final window (0.005–0.03 px at w = 16 to 32), below that of
+/// texture whose grains move on their own (0.1 px and more).
+pub const DEFAULT_NOISE_GATE: f64 = 0.05;
+
+fn default_noise_gate() -> f64 {
+    DEFAULT_NOISE_GATE
+}
 
 fn default_denoise() -> f64 {
     DEFAULT_PREDICTOR_DENOISE
@@ -202,6 +217,7 @@ impl Default for MultipassSettings {
             jump_threshold: DEFAULT_JUMP_THRESHOLD,
             hart: HartCorrection::default(),
             predictor_denoise: DEFAULT_PREDICTOR_DENOISE,
+            noise_gate: DEFAULT_NOISE_GATE,
         }
     }
 }
@@ -244,6 +260,12 @@ impl MultipassSettings {
             return Err(Error::Settings(format!(
                 "predictor denoising {} must be a fraction of the window ≥ 0",
                 self.predictor_denoise
+            )));
+        }
+        if !(self.noise_gate.is_finite() && self.noise_gate >= 0.0) {
+            return Err(Error::Settings(format!(
+                "noise gate {} must be ≥ 0 px",
+                self.noise_gate
             )));
         }
         if !(self.predictor_lowpass.is_finite() && self.predictor_lowpass >= 0.0) {
@@ -303,8 +325,9 @@ pub fn run(
         ..*correlation
     };
     let last = settings.passes.len() - 1;
+    let mut methods = NoiseMethods::Undecided;
     for (i, pass) in settings.passes.iter().enumerate().skip(1) {
-        let predictor = predictor(&field, settings)?;
+        let predictor = predictor(&field, settings, &mut methods)?;
         let c;
         (field, c) = refine_pass(
             engine,
@@ -313,7 +336,11 @@ pub fn run(
             &grid_of(pass)?,
             settings,
             &refine,
-            i == last,
+            if i == last {
+                methods
+            } else {
+                NoiseMethods::Off
+            },
         )?;
         change = Some(c);
         reports.push(report(pass, &field, change));
@@ -329,15 +356,17 @@ pub fn run(
         if change.is_some_and(|c| c < settings.tolerance) {
             break;
         }
-        let predictor = predictor(&field, settings)?;
+        let predictor = predictor(&field, settings, &mut methods)?;
         let c;
         let grid = field.grid;
-        (field, c) = refine_pass(engine, &frames, &predictor, &grid, settings, &refine, true)?;
+        (field, c) = refine_pass(
+            engine, &frames, &predictor, &grid, settings, &refine, methods,
+        )?;
         change = Some(c);
         reports.push(report(last_pass, &field, change));
     }
     if settings.deformation == Deformation::Symmetric {
-        to_frame_a(&mut field, settings)?;
+        to_frame_a(&mut field, settings, methods)?;
     }
     Ok((field, reports))
 }
@@ -354,8 +383,9 @@ fn remeasure_jumps(
     field: &mut VectorField,
     settings: &MultipassSettings,
     correlation: &CorrelationSettings,
+    methods: NoiseMethods,
 ) -> Result<()> {
-    let p = predictor(field, settings)?;
+    let p = predictor(field, settings, &mut methods.decided())?;
     let jumps = jumps_of(&p, settings);
     let g = field.grid;
     // Bands of rows, each correlated over the columns its jumps span: a fault costs a few
@@ -407,8 +437,12 @@ fn remeasure_jumps(
 /// differ by about (d·∇)d / 2 — 0.05 px at the edge of a 5-px Rankine core of radius 256.
 /// Each vector is moved by that difference of the filled field, found by fixed-point
 /// iteration, so that its own measurement (and status) is kept.
-fn to_frame_a(field: &mut VectorField, settings: &MultipassSettings) -> Result<()> {
-    let smooth = predictor(field, settings)?;
+fn to_frame_a(
+    field: &mut VectorField,
+    settings: &MultipassSettings,
+    methods: NoiseMethods,
+) -> Result<()> {
+    let smooth = predictor(field, settings, &mut methods.decided())?;
     let g = field.grid;
     let p = deform_params(
         &smooth,
@@ -487,9 +521,37 @@ impl<'a> Frames<'a> {
     }
 }
 
+/// Whether the noise methods (correlation-based correction, predictor denoising) run. It is
+/// decided once per run, from the scatter ([`scatter_level`]) of the first predictor measured
+/// with the final window, and then holds for the final pass and all its repeats: a corrected
+/// field is smoother than its texture's noise, and deciding again on it would switch the
+/// methods off every other repeat.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum NoiseMethods {
+    Undecided,
+    Off,
+    /// On, for a field of this scatter (px).
+    On(f64),
+}
+
+impl NoiseMethods {
+    /// As decided, Off while undecided.
+    fn decided(self) -> Self {
+        match self {
+            NoiseMethods::Undecided => NoiseMethods::Off,
+            m => m,
+        }
+    }
+}
+
 /// The field made usable as a predictor: outliers rejected and every hole filled (zero where
-/// nothing can be filled), optionally smoothed.
-fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<VectorField> {
+/// nothing can be filled), optionally smoothed and, where the noise methods run, denoised.
+/// The first predictor measured with the final window decides `methods`.
+fn predictor(
+    field: &VectorField,
+    settings: &MultipassSettings,
+    methods: &mut NoiseMethods,
+) -> Result<VectorField> {
     let mut p = field.clone();
     validate(&mut p, &settings.predictor_validation)?;
     if p.valid_count() > 0 && p.valid_count() < p.len() {
@@ -505,17 +567,40 @@ fn predictor(field: &VectorField, settings: &MultipassSettings) -> Result<Vector
         }
         p.status[k] = Status::Valid;
     }
+    let final_window = at_final_window(&field.grid, settings);
+    let configured = settings.hart != HartCorrection::Off || settings.predictor_denoise > 0.0;
+    if *methods == NoiseMethods::Undecided && final_window {
+        let scatter = scatter_level(&p);
+        *methods = if configured && scatter > settings.noise_gate {
+            NoiseMethods::On(scatter)
+        } else {
+            NoiseMethods::Off
+        };
+    }
+    let noise = noise_level(&p);
     if settings.smooth_predictor && p.len() > 1 {
         crate::smooth::smoothn(&mut p, None)?;
     }
     let window = p.grid.window_x.min(p.grid.window_y) as f64;
-    if settings.predictor_denoise > 0.0 {
-        denoise(&mut p, settings.predictor_denoise * window, settings);
+    let denoising = matches!(methods, NoiseMethods::On(_)) && final_window;
+    if settings.predictor_denoise > 0.0 && denoising {
+        denoise(&mut p, noise, settings.predictor_denoise * window, settings);
     }
     if settings.predictor_lowpass > 0.0 {
         conditioning::lowpass(&mut p, settings.predictor_lowpass * window);
     }
     Ok(p)
+}
+
+/// Whether a field on `grid` was measured with the final window, the only one whose noise the
+/// noise methods trust: on coarser grids a curved flow departs from its neighbours' median by
+/// more than the noise gate (a clean Rankine vortex at 32-px steps by 0.1–0.2 px, at 64-px
+/// steps by 0.4–0.9 px), which would read as noise and smooth a clean field.
+fn at_final_window(grid: &Grid, settings: &MultipassSettings) -> bool {
+    settings
+        .passes
+        .last()
+        .is_some_and(|last| (grid.window_x, grid.window_y) == last.window)
 }
 
 /// The vectors of `p` at jumps ([`conditioning::near_jumps`]): above the settings' threshold,
@@ -529,15 +614,20 @@ fn jumps_of(p: &VectorField, settings: &MultipassSettings) -> Vec<bool> {
     conditioning::near_jumps(p, threshold)
 }
 
-/// Noise-adaptive low-pass of a filled predictor: the Gaussian low-pass (σ `sigma_px`) blended
-/// in with weight n² / (n² + [`DENOISE_NOISE_SCALE`]²), n the predictor's residual noise (a
-/// Wiener-like weight: the noisier the field, the more the smoothed estimate is trusted), and
-/// the measured values kept at jumps. A deformation along a noisy predictor feeds its scatter
-/// back into the next pass, which a top-hat window only partly removes (Schrijer & Scarano
-/// 2008), so noise grows from pass to pass instead of averaging out.
-fn denoise(p: &mut VectorField, sigma_px: f64, settings: &MultipassSettings) {
-    let n = noise_level(p);
-    let weight = (n * n / (n * n + DENOISE_NOISE_SCALE * DENOISE_NOISE_SCALE)) as f32;
+/// Weight of the low-passed predictor for a field of residual noise `noise` (px) where the
+/// noise methods run: n² / (n² + [`DENOISE_NOISE_SCALE`]²), a Wiener-like weight: the noisier
+/// the field, the more the smoothed estimate is trusted.
+pub fn denoise_weight(noise: f64) -> f64 {
+    noise * noise / (noise * noise + DENOISE_NOISE_SCALE * DENOISE_NOISE_SCALE)
+}
+
+/// Noise-adaptive low-pass of a filled predictor of residual noise `noise`: the Gaussian
+/// low-pass (σ `sigma_px`) blended in by [`denoise_weight`], and the measured values kept at
+/// jumps. A deformation along a noisy predictor feeds its scatter back into the next pass,
+/// which a top-hat window only partly removes (Schrijer & Scarano 2008), so noise grows from
+/// pass to pass instead of averaging out.
+fn denoise(p: &mut VectorField, noise: f64, sigma_px: f64, settings: &MultipassSettings) {
+    let weight = denoise_weight(noise) as f32;
     if weight.is_nan() || weight <= 1e-3 {
         return;
     }
@@ -625,8 +715,8 @@ pub fn deform_params(
     }
 }
 
-/// The correlation of one pass, with the correlation-based correction where `combine` asks for
-/// it (excluding the vectors at jumps of `predictor`, given on `grid`).
+/// The correlation of one pass, with the correlation-based correction where the noise methods
+/// run, excluding the vectors at jumps of `predictor` (given on `grid`).
 #[allow(clippy::too_many_arguments)]
 fn correlate_pass(
     engine: &dyn Engine,
@@ -636,9 +726,12 @@ fn correlate_pass(
     offsets: &[[i32; 2]],
     settings: &MultipassSettings,
     predictor: &VectorField,
-    combine: bool,
+    methods: NoiseMethods,
 ) -> Result<VectorField> {
-    if !combine || settings.hart == HartCorrection::Off {
+    let NoiseMethods::On(scatter) = methods else {
+        return engine.correlate_shifted(a, b, grid, correlation, offsets);
+    };
+    if settings.hart == HartCorrection::Off {
         return engine.correlate_shifted(a, b, grid, correlation, offsets);
     }
     super::check_pair(a, b, grid)?;
@@ -649,8 +742,12 @@ fn correlate_pass(
         vec![]
     };
     let mut info = engine.info();
+    info.adapter += &format!(
+        "; correlation-based correction (scatter {scatter:.3} px above the noise gate {} px)",
+        settings.noise_gate
+    );
     if info.engine != "cpu" {
-        info.adapter += "; correlation-based correction on the CPU";
+        info.adapter += " on the CPU";
     }
     let job = Job {
         a,
@@ -663,8 +760,7 @@ fn correlate_pass(
 }
 
 /// One refinement pass on `grid`: predictor + the residual measured between deformed frames,
-/// and the mean change it made to the predictor; `combine`: with the correlation-based
-/// correction of the settings.
+/// and the mean change it made to the predictor, with the noise methods where `methods` says.
 fn refine_pass(
     engine: &dyn Engine,
     frames: &Frames,
@@ -672,7 +768,7 @@ fn refine_pass(
     grid: &Grid,
     settings: &MultipassSettings,
     correlation: &CorrelationSettings,
-    combine: bool,
+    methods: NoiseMethods,
 ) -> Result<(VectorField, f64)> {
     let (w, h) = (frames.a.width, frames.a.height);
     // A repeat on the same grid uses the predictor as it is.
@@ -706,7 +802,7 @@ fn refine_pass(
                 &offsets,
                 settings,
                 predictor,
-                combine,
+                methods,
             )?;
             let change = mean_change(&field, &at_vectors);
             return Ok((field, change));
@@ -723,7 +819,7 @@ fn refine_pass(
                 &[],
                 settings,
                 predictor,
-                combine,
+                methods,
             )?
         }
         Deformation::Symmetric => {
@@ -749,7 +845,7 @@ fn refine_pass(
                 &[],
                 settings,
                 predictor,
-                combine,
+                methods,
             )?
         }
     };
@@ -766,6 +862,7 @@ fn refine_pass(
             &mut field,
             settings,
             correlation,
+            methods,
         )?;
     }
     let change = mean_change(&field, &at_vectors);
@@ -792,6 +889,15 @@ fn mean_change(field: &VectorField, predicted: &[(f32, f32)]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_denoising_weight_is_wiener_like() {
+        assert_eq!(denoise_weight(0.0), 0.0);
+        // n = 0.1 px: 0.01 / (0.01 + 0.0025).
+        assert!((denoise_weight(0.1) - 0.8).abs() < 1e-12);
+        assert!((denoise_weight(0.03) - 0.0009 / 0.0034).abs() < 1e-12);
+        assert!(denoise_weight(1.0) > 0.997);
+    }
 
     fn steps(passes: &[Pass]) -> Vec<(usize, usize)> {
         passes.iter().map(|p| (p.window.0, p.step.0)).collect()

@@ -144,10 +144,16 @@ pub struct PivSection {
     pub hart: crate::correlate::hart::HartCorrection,
     #[serde(default = "default_predictor_denoise")]
     pub predictor_denoise: f64,
+    #[serde(default = "default_noise_gate")]
+    pub noise_gate: f64,
 }
 
 fn default_predictor_denoise() -> f64 {
     crate::correlate::multipass::DEFAULT_PREDICTOR_DENOISE
+}
+
+fn default_noise_gate() -> f64 {
+    crate::correlate::multipass::DEFAULT_NOISE_GATE
 }
 
 fn default_jump_threshold() -> f64 {

@@ -429,6 +429,7 @@ fn piv_settings(
                 predictor_lowpass: piv.predictor_lowpass,
                 hart: piv.hart,
                 predictor_denoise: piv.predictor_denoise,
+                noise_gate: piv.noise_gate,
                 ..MultipassSettings::default()
             };
             Ok((grid, Some(m)))

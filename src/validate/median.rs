@@ -108,6 +108,46 @@ pub fn noise_level(field: &VectorField) -> f64 {
     1.4826 * median_in_place(&mut residuals)
 }
 
+/// The scatter of a field (px): its noise with the flow's curvature taken out. At each vector
+/// whose 3 × 3 block is valid, the tensor product of second differences, (1, −2, 1) along x
+/// times (1, −2, 1) along y, cancels every field that is at most quadratic in x and y (and
+/// x²y, xy²) and multiplies independent noise of standard deviation σ by 6; the scatter is
+/// 1.4826 × the median over both components, divided by 6. [`noise_level`] reads a curved
+/// flow on a coarse grid as noise (a clean Rankine vortex at 16-px steps by 0.05–0.07 px);
+/// this does not (0.01–0.02 px).
+pub fn scatter_level(field: &VectorField) -> f64 {
+    let (nx, ny) = (field.grid.nx, field.grid.ny);
+    let usable = |k: usize| {
+        field.status[k] == Status::Valid && field.u[k].is_finite() && field.v[k].is_finite()
+    };
+    const TAPS: [f64; 3] = [1.0, -2.0, 1.0];
+    let mut residuals = Vec::with_capacity(2 * field.len());
+    for iy in 1..ny.saturating_sub(1) {
+        for ix in 1..nx.saturating_sub(1) {
+            let block = || {
+                (0..3)
+                    .flat_map(move |dy| (0..3).map(move |dx| (dx, dy)))
+                    .map(|(dx, dy)| ((iy + dy - 1) * nx + ix + dx - 1, TAPS[dx] * TAPS[dy]))
+            };
+            if !block().all(|(k, _)| usable(k)) {
+                continue;
+            }
+            let (du, dv) = block().fold((0.0, 0.0), |(du, dv), (k, c)| {
+                (
+                    du + c * f64::from(field.u[k]),
+                    dv + c * f64::from(field.v[k]),
+                )
+            });
+            residuals.push(du.abs());
+            residuals.push(dv.abs());
+        }
+    }
+    if residuals.is_empty() {
+        return 0.0;
+    }
+    1.4826 * median_in_place(&mut residuals) / 6.0
+}
+
 /// Tests every valid vector against the state at the start of the pass, so the result does
 /// not depend on the order of the sweep. Of the vectors that fail, a pass rejects those whose
 /// score is the largest among the failing vectors of their neighbourhood: an outlier inflates
@@ -208,6 +248,43 @@ mod tests {
             threshold: 2.0,
             combine: MedianCombine::Either,
         }
+    }
+
+    #[test]
+    fn scatter_ignores_a_quadratic_flow_and_reads_independent_noise() {
+        let grid = Grid::new(&GridSpec::square(16, 8), 496, 496).unwrap();
+        let mut field = VectorField::zeros(grid);
+        // Box–Muller on a fixed linear congruential sequence: σ = 0.1 px per component.
+        let mut state = 12345u64;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut gauss =
+            || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+        let noise: Vec<(f64, f64)> = (0..field.len())
+            .map(|_| (0.1 * gauss(), 0.1 * gauss()))
+            .collect();
+        let curved = |k: usize| {
+            let (x, y) = ((k % grid.nx) as f64, (k / grid.nx) as f64);
+            (
+                0.004 * x * x - 0.003 * x * y + 0.1 * y,
+                -0.002 * y * y + 0.05 * x,
+            )
+        };
+        for k in 0..field.len() {
+            (field.u[k], field.v[k]) = (curved(k).0 as f32, curved(k).1 as f32);
+        }
+        assert!(scatter_level(&field) < 1e-4, "{}", scatter_level(&field));
+        assert!(noise_level(&field) > 0.005, "{}", noise_level(&field));
+        for k in 0..field.len() {
+            field.u[k] += noise[k].0 as f32;
+            field.v[k] += noise[k].1 as f32;
+        }
+        let s = scatter_level(&field);
+        assert!((s - 0.1).abs() < 0.01, "{s}");
     }
 
     #[test]

@@ -12,7 +12,7 @@ mod minmax;
 mod snr;
 
 pub(crate) use median::median_in_place;
-pub use median::{noise_level, MedianCombine};
+pub use median::{noise_level, scatter_level, MedianCombine};
 
 use crate::error::{Error, Result};
 use crate::field::{Status, VectorField};

@@ -12,16 +12,25 @@ use tecpiv::correlate::CorrelationSettings;
 use tecpiv::field::{Status, VectorField};
 use tecpiv::image::Image;
 use tecpiv::image_io::read_image;
-use tecpiv::synth::{render_series, Flow, Jitter, JitterField, ParticleSettings};
+use tecpiv::synth::{render_pair, render_series, Flow, Jitter, JitterField, ParticleSettings};
 use tecpiv::validate::{validate, Filter, ValidationSettings};
 
-/// Passes 64 → 32 → 16 at 50 % (final window 16, step 8), with the correlation-based
-/// correction over 5 × 5 windows and the predictor denoising at one window (docs/noise.md).
+/// Passes 64 → 32 → 16 at 50 % (final window 16, step 8) with the defaults: the
+/// correlation-based correction over 5 × 5 windows and the predictor denoising at one window,
+/// both gated by the field's noise (docs/noise.md).
 fn passes() -> MultipassSettings {
+    let s = MultipassSettings::from_windows(&[64, 32, 16], 50.0, Predictors::Coarse).unwrap();
+    assert_eq!(s.hart, HartCorrection::Wide);
+    assert_eq!(s.predictor_denoise, 1.0);
+    s
+}
+
+/// The same passes without either noise method.
+fn without_noise_methods() -> MultipassSettings {
     MultipassSettings {
-        hart: HartCorrection::Wide,
-        predictor_denoise: 1.0,
-        ..MultipassSettings::from_windows(&[64, 32, 16], 50.0, Predictors::Coarse).unwrap()
+        hart: HartCorrection::Off,
+        predictor_denoise: 0.0,
+        ..passes()
     }
 }
 
@@ -192,18 +201,69 @@ fn real_texture_without_jitter_is_no_worse_than_without_the_noise_methods() {
     let (a, b) = warped_pair(None, 0);
     let settings = passes();
     let error = rms(&measure(&a, &b, &settings));
-    let plain = rms(&measure(
-        &a,
-        &b,
-        &MultipassSettings {
-            hart: HartCorrection::Off,
-            predictor_denoise: 0.0,
-            ..settings.clone()
-        },
-    ));
+    let plain = rms(&measure(&a, &b, &without_noise_methods()));
     println!("no jitter: {error:.4} px (without correction and denoising {plain:.4})");
     assert!(error <= plain, "{error} > {plain}");
     assert!(error <= 0.012, "{error}");
+}
+
+#[test]
+fn clean_particles_stay_under_the_noise_gate_and_measure_as_without_the_methods() {
+    // A clean vortex (curved enough that the coarse passes' fields depart from their
+    // neighbours' median by more than the gate) and a uniform shift, final window 16.
+    let flows = [
+        Flow::Rankine {
+            cx: 150.3,
+            cy: 141.7,
+            radius: 70.0,
+            max_displacement: 3.6,
+        },
+        Flow::Uniform { u: 2.35, v: -1.7 },
+    ];
+    for (i, flow) in flows.iter().enumerate() {
+        let (a, b) = render_pair(304, 288, &ParticleSettings::default(), flow, 60 + i as u64);
+        let gated = measure(&a, &b, &passes());
+        let plain = measure(&a, &b, &without_noise_methods());
+        assert_eq!(gated.u, plain.u, "{flow:?}");
+        assert_eq!(gated.v, plain.v, "{flow:?}");
+        assert_eq!(gated.status, plain.status, "{flow:?}");
+        assert!(!gated.provenance.adapter.contains("correction"));
+        // Forced on, the methods change the same field: the gate is what kept them off.
+        let forced = measure(
+            &a,
+            &b,
+            &MultipassSettings {
+                noise_gate: 0.0,
+                ..passes()
+            },
+        );
+        assert_ne!(forced.u, plain.u, "{flow:?}");
+        assert!(forced
+            .provenance
+            .adapter
+            .contains("correlation-based correction (scatter"));
+    }
+}
+
+#[test]
+fn jittered_texture_passes_the_gate_and_its_provenance_says_so() {
+    let (a, b) = warped_pair(
+        Some(Jitter {
+            sigma: 0.3,
+            length: 2.0,
+        }),
+        2,
+    );
+    let field = measure(&a, &b, &passes());
+    let note = "correlation-based correction (scatter ";
+    let adapter = &field.provenance.adapter;
+    let noise: f64 = adapter[adapter.find(note).expect(adapter) + note.len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(noise > 2.0 * multipass::DEFAULT_NOISE_GATE, "{adapter}");
 }
 
 fn sand_series() -> Vec<Image> {
