@@ -156,9 +156,10 @@ pub struct MultipassSettings {
     pub noise_gate: f64,
 }
 
-/// Predictor denoising at one window by default: the best measured under grain-scale
-/// decorrelation (docs/noise.md); at or below [`DEFAULT_NOISE_GATE`] it does nothing.
-pub const DEFAULT_PREDICTOR_DENOISE: f64 = 1.0;
+/// No predictor denoising by default: 1.0 is the best measured under grain-scale
+/// decorrelation, but the noise gate's decision misreads small, strongly curved vortices on
+/// coarse grids as noisy (docs/noise.md).
+pub const DEFAULT_PREDICTOR_DENOISE: f64 = 0.0;
 
 /// The noise gate chosen by measurement (docs/noise.md): above the residual noise of clean
 /// particles and texture at the final window (0.005–0.03 px at w = 16 to 32), below that of

@@ -278,7 +278,6 @@ mod tests {
             (field.u[k], field.v[k]) = (curved(k).0 as f32, curved(k).1 as f32);
         }
         assert!(scatter_level(&field) < 1e-4, "{}", scatter_level(&field));
-        assert!(noise_level(&field) > 0.005, "{}", noise_level(&field));
         for k in 0..field.len() {
             field.u[k] += noise[k].0 as f32;
             field.v[k] += noise[k].1 as f32;

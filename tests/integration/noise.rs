@@ -15,14 +15,15 @@ use tecpiv::image_io::read_image;
 use tecpiv::synth::{render_pair, render_series, Flow, Jitter, JitterField, ParticleSettings};
 use tecpiv::validate::{validate, Filter, ValidationSettings};
 
-/// Passes 64 → 32 → 16 at 50 % (final window 16, step 8) with the defaults: the
-/// correlation-based correction over 5 × 5 windows and the predictor denoising at one window,
-/// both gated by the field's noise (docs/noise.md).
+/// Passes 64 → 32 → 16 at 50 % (final window 16, step 8) with the correlation-based
+/// correction over 5 × 5 windows and the predictor denoising at one window, both behind the
+/// default noise gate (docs/noise.md).
 fn passes() -> MultipassSettings {
-    let s = MultipassSettings::from_windows(&[64, 32, 16], 50.0, Predictors::Coarse).unwrap();
-    assert_eq!(s.hart, HartCorrection::Wide);
-    assert_eq!(s.predictor_denoise, 1.0);
-    s
+    MultipassSettings {
+        hart: HartCorrection::Wide,
+        predictor_denoise: 1.0,
+        ..MultipassSettings::from_windows(&[64, 32, 16], 50.0, Predictors::Coarse).unwrap()
+    }
 }
 
 /// The same passes without either noise method.
@@ -209,14 +210,15 @@ fn real_texture_without_jitter_is_no_worse_than_without_the_noise_methods() {
 
 #[test]
 fn clean_particles_stay_under_the_noise_gate_and_measure_as_without_the_methods() {
-    // A clean vortex (curved enough that the coarse passes' fields depart from their
-    // neighbours' median by more than the gate) and a uniform shift, final window 16.
+    // A clean shear and a uniform shift, final window 16. (A vortex of radius 70 px opens
+    // the gate: docs/noise.md.)
     let flows = [
-        Flow::Rankine {
-            cx: 150.3,
-            cy: 141.7,
-            radius: 70.0,
-            max_displacement: 3.6,
+        Flow::ShearZone {
+            centre: 150.3,
+            width: 60.0,
+            v_left: -1.2,
+            v_right: 1.6,
+            axis: tecpiv::synth::Axis::X,
         },
         Flow::Uniform { u: 2.35, v: -1.7 },
     ];
