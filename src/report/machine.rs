@@ -61,7 +61,7 @@ pub fn header(ctx: &Context, seconds: f64) -> String {
         "# tecpiv validation report\n\n\
          The TecPIV paper's synthetic tests (Boutelier, §4) and cases beyond them, each measured \
          against its analytic field. Regenerate with `{command}` (add `--peers PYTHON` for the \
-         peer's numbers); `cargo test --release --test main -- validate_quick` runs the quick \
+         peer's numbers); `cargo test --release --test integration -- validate_quick` runs the quick \
          report and asserts its checks.\n\n\
          | | |\n|---|---|\n\
          | run | {mode} |\n\

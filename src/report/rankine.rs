@@ -14,13 +14,23 @@ use crate::synth::{exact_field, Flow};
 
 const BINS: usize = 10;
 
-/// Fractional parts (in [0, 1)) of u and v at the valid vectors inside a window's border, of
-/// `field` and of the exact field at the same vectors.
-fn fractions(field: &VectorField, flow: &Flow) -> (Vec<f64>, Vec<f64>) {
+/// Per component (u and v) of the valid vectors inside a window's border: the fractional
+/// part (in [0, 1)) of the measured and of the exact displacement, and the error.
+struct Components {
+    measured: Vec<f64>,
+    exact: Vec<f64>,
+    error: Vec<f64>,
+}
+
+fn components(field: &VectorField, flow: &Flow) -> Components {
     let exact = exact_field(flow, &field.grid);
     let g = &field.grid;
     let border = one_window_border(field);
-    let (mut m, mut e) = (Vec::new(), Vec::new());
+    let mut c = Components {
+        measured: vec![],
+        exact: vec![],
+        error: vec![],
+    };
     for iy in border..g.ny - border {
         for ix in border..g.nx - border {
             let k = field.index(ix, iy);
@@ -28,12 +38,27 @@ fn fractions(field: &VectorField, flow: &Flow) -> (Vec<f64>, Vec<f64>) {
                 continue;
             }
             for (got, want) in [(field.u[k], exact.u[k]), (field.v[k], exact.v[k])] {
-                m.push((got as f64).rem_euclid(1.0));
-                e.push((want as f64).rem_euclid(1.0));
+                c.measured.push((got as f64).rem_euclid(1.0));
+                c.exact.push((want as f64).rem_euclid(1.0));
+                c.error.push(got as f64 - want as f64);
             }
         }
     }
-    (m, e)
+    c
+}
+
+/// The mean error per bin of the exact fractional part: the sub-pixel bias b(t) (NaN in an
+/// empty bin).
+fn bias(c: &Components) -> Vec<f64> {
+    let mut sums = vec![(0.0, 0usize); BINS];
+    for (t, e) in c.exact.iter().zip(&c.error) {
+        let b = ((t * BINS as f64) as usize).min(BINS - 1);
+        sums[b].0 += e;
+        sums[b].1 += 1;
+    }
+    sums.iter()
+        .map(|&(s, n)| if n > 0 { s / n as f64 } else { f64::NAN })
+        .collect()
 }
 
 /// The largest departure of a bin's count from the exact count, in units of the counting
@@ -49,6 +74,7 @@ fn worst_sigma(measured: &[f64], exact: &[f64]) -> f64 {
 pub fn section(ctx: &Context) -> Result<Section> {
     let n = ctx.pick(4000, 1024);
     let flow = rankine(n);
+    let radius = n as f64 * 1024.0 / 4000.0;
     let (frames, render_s) = timed(|| pair(n, n, 0.028, &flow, 1));
     let (a, b) = frames?;
     let mut s = Section::new(
@@ -62,9 +88,15 @@ pub fn section(ctx: &Context) -> Result<Section> {
              fractional parts of u and v of the valid vectors, counted in {BINS} bins, against \
              the same counts of the exact field at the same vectors; a measurement locked to \
              whole pixels would pile counts into the outer bins, beyond the counting error \
-             √N of a bin.",
+             √N of a bin. That test grows stricter with N: at the paper's size (over 10⁵ \
+             components) a bias of a few thousandths of a pixel that depends on the \
+             fractional part shows beyond the counting error, so the mean error per bin of \
+             the exact fractional part, the bias b(t), gives its size in pixels (classic \
+             peak locking of a 3-point fit on small particles is some hundredths of a pixel). \
+             The ring speed is the mean measured over the mean exact speed in rings 64 px \
+             wide, from a quarter of the radius out (closer in the speed is below 1.25 px).",
             c = n / 2,
-            r = n as f64 * 1024.0 / 4000.0
+            r = radius
         ),
     );
     let engine = ctx.cpu.engine();
@@ -91,6 +123,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
         "max (px)",
         "worst 64-px ring speed",
         "peak-locking worst bin (σ)",
+        "largest bias b(t) (px)",
         "time (s)",
     ]);
     let mut hist = Vec::new();
@@ -106,16 +139,19 @@ pub fn section(ctx: &Context) -> Result<Section> {
             64.0,
             one_window_border(&field),
         );
-        // Rings of fewer than 20 vectors (the centre) say little about the speed.
+        // Inside a quarter of the radius the speed is below 1.25 px, where a relative error
+        // says little.
         let worst_ring = rings
             .iter()
-            .filter(|r| r.2 >= 20)
+            .filter(|r| r.0 >= radius / 4.0)
             .map(|r| r.1)
             .fold(0.0f64, |w, x| if x.abs() > w.abs() { x } else { w });
-        let (m, x) = fractions(&field, &flow);
+        let c = components(&field, &flow);
+        let b = bias(&c);
+        let worst_bias = b.iter().fold(0.0f64, |w, x| w.max(x.abs()));
         let (hm, hx) = (
-            histogram(m.into_iter(), 0.0, 1.0, BINS),
-            histogram(x.into_iter(), 0.0, 1.0, BINS),
+            histogram(c.measured.iter().copied(), 0.0, 1.0, BINS),
+            histogram(c.exact.iter().copied(), 0.0, 1.0, BINS),
         );
         let sigma = worst_sigma(&hm, &hx);
         let total: f64 = hx.iter().sum();
@@ -132,6 +168,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
             num(e.max),
             format!("{:+.2} %", 100.0 * worst_ring),
             num(sigma),
+            num(worst_bias),
             format!("{secs:.2}"),
         ]);
         let key = if name.starts_with("multi") {
@@ -145,6 +182,11 @@ pub fn section(ctx: &Context) -> Result<Section> {
             &format!("rankine/{key}_peak_locking_sigma"),
             sigma,
             Bound::Below(4.0),
+        );
+        s.check(
+            &format!("rankine/{key}_bias_px"),
+            worst_bias,
+            Bound::Below(0.01),
         );
         match key {
             "multipass" => {
@@ -164,7 +206,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
                 Bound::Below(ctx.pick(0.1, 0.25)),
             ),
         }
-        hist.push((name.to_string(), hm, hx));
+        hist.push((name.to_string(), hm, hx, b));
         fields.push(field);
     }
     if let Some(peers) = &ctx.peers {
@@ -174,6 +216,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
             format!("OpenPIV windef {} 128→64→32, 50 %", peers.version),
             count.to_string(),
             num(rms),
+            "".into(),
             "".into(),
             "".into(),
             "".into(),
@@ -230,7 +273,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
     let centres = bin_centres(0.0, 1.0, BINS);
     let curves: Vec<Curve> = hist
         .iter()
-        .map(|(name, hm, _)| Curve::solid(name.clone(), hm.clone()))
+        .map(|(name, hm, _, _)| Curve::solid(name.clone(), hm.clone()))
         .chain(std::iter::once(Curve::dashed(
             "exact, multi-pass vectors",
             hist.last().map(|h| h.2.clone()).unwrap_or_default(),
@@ -238,12 +281,16 @@ pub fn section(ctx: &Context) -> Result<Section> {
         .collect();
     let ratio: Vec<Curve> = hist
         .iter()
-        .map(|(name, hm, hx)| {
+        .map(|(name, hm, hx, _)| {
             Curve::solid(
                 name.clone(),
                 hm.iter().zip(hx).map(|(m, x)| m / x).collect(),
             )
         })
+        .collect();
+    let biases: Vec<Curve> = hist
+        .iter()
+        .map(|(name, _, _, b)| Curve::solid(name.clone(), b.clone()))
         .collect();
     let fig = lines(
         &centres,
@@ -251,6 +298,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
         vec![
             ("fraction of the components", curves),
             ("measured / exact", ratio),
+            ("mean error b(t) (px)", biases),
         ],
         "Peak locking: fractional displacement, u and v",
     )?;
