@@ -92,7 +92,9 @@ pub fn section(ctx: &Context) -> Result<Section> {
              components) a bias of a few thousandths of a pixel that depends on the \
              fractional part shows beyond the counting error, so the mean error per bin of \
              the exact fractional part, the bias b(t), gives its size in pixels (classic \
-             peak locking of a 3-point fit on small particles is some hundredths of a pixel). \
+             peak locking of a 3-point fit on small particles is some hundredths of a pixel; \
+             bounded where the run's RMS error is below 0.1 px, elsewhere the window's \
+             smoothing of the vortex, which varies with the displacement, dominates it). \
              The ring speed is the mean measured over the mean exact speed in rings 64 px \
              wide, from a quarter of the radius out (closer in the speed is below 1.25 px).",
             c = n / 2,
@@ -183,11 +185,15 @@ pub fn section(ctx: &Context) -> Result<Section> {
             sigma,
             Bound::Below(4.0),
         );
-        s.check(
-            &format!("rankine/{key}_bias_px"),
-            worst_bias,
-            Bound::Below(0.01),
-        );
+        // Where the window does not resolve the vortex (an RMS error of 0.1 px or more) its
+        // smoothing error varies with the displacement and so with t: no bias to bound there.
+        if e.rms < 0.1 {
+            s.check(
+                &format!("rankine/{key}_bias_px"),
+                worst_bias,
+                Bound::Below(0.01),
+            );
+        }
         match key {
             "multipass" => {
                 s.check("rankine/multipass_rms", e.rms, Bound::Below(0.03));
