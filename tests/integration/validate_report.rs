@@ -22,7 +22,7 @@ fn validate_quick_report_holds_its_bounds() {
     for name in [
         "rankine/multipass_rms",
         "rankine/multipass_peak_locking_sigma",
-        "shear/125_width",
+        "shear/250_width",
         "shear/125_position_px",
         "window/32_multipass_rms",
         "overlap/75_multipass_rms",
