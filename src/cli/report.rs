@@ -9,7 +9,7 @@ use std::path::PathBuf;
 /// them against their analytic fields, as DIR/index.md with figures.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ValidateArgs {
-    /// Reduced sizes (about a minute) instead of the paper's (about an hour on two cores).
+    /// Reduced sizes (under a minute) instead of the paper's (15 minutes on two loaded cores).
     #[arg(long)]
     pub quick: bool,
     /// A Python with `openpiv` (and Pillow): OpenPIV windef's numbers on the same images.

@@ -14,6 +14,9 @@ use crate::synth::{exact_field, Flow};
 
 const BINS: usize = 10;
 
+/// One of the section's runs on the CPU engine.
+type Run<'a> = Box<dyn Fn() -> Result<VectorField> + Sync + 'a>;
+
 /// Per component (u and v) of the valid vectors inside a window's border: the fractional
 /// part (in [0, 1)) of the measured and of the exact displacement, and the error.
 struct Components {
@@ -50,7 +53,7 @@ fn components(field: &VectorField, flow: &Flow) -> Components {
 /// The mean error per bin of the exact fractional part: the sub-pixel bias b(t) (NaN in an
 /// empty bin).
 fn bias(c: &Components) -> Vec<f64> {
-    let mut sums = vec![(0.0, 0usize); BINS];
+    let mut sums = [(0.0, 0usize); BINS];
     for (t, e) in c.exact.iter().zip(&c.error) {
         let b = ((t * BINS as f64) as usize).min(BINS - 1);
         sums[b].0 += e;
@@ -102,7 +105,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
         ),
     );
     let engine = ctx.cpu.engine();
-    let runs: [(&str, Box<dyn Fn() -> Result<VectorField> + Sync>); 3] = [
+    let runs: [(&str, Run); 3] = [
         (
             "single pass w=128 s=32",
             Box::new(|| single(engine, (&a, &b), 128, 32)),
