@@ -189,6 +189,13 @@ impl Grid {
         )
     }
 
+    /// Whether vector `k` lies at least `margin` vectors from every edge of the grid (away from
+    /// the border, where stencils and windows reach past the data).
+    pub fn inside(&self, k: usize, margin: usize) -> bool {
+        let (ix, iy) = (k % self.nx, k / self.nx);
+        ix >= margin && iy >= margin && ix + margin < self.nx && iy + margin < self.ny
+    }
+
     /// x coordinate (pixels) of column `ix` of vectors.
     #[inline]
     pub fn x(&self, ix: usize) -> f64 {
@@ -224,6 +231,10 @@ mod tests {
         assert_eq!((g.origin_x, g.origin_y), (2, 3));
         assert_eq!(g.x(0), 2.0 + 15.5);
         assert_eq!(g.window_origin(6), (2 + 16, 3 + 16));
+        // 5 × 3 vectors: one from the edges leaves the middle row's columns 1 … 3.
+        let inside: Vec<usize> = (0..g.len()).filter(|&k| g.inside(k, 1)).collect();
+        assert_eq!(inside, [6, 7, 8]);
+        assert!((0..g.len()).all(|k| g.inside(k, 0)) && !g.inside(7, 2));
     }
 
     #[test]

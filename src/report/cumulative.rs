@@ -5,7 +5,7 @@
 
 use super::doc::{num, Bound, Section, Table};
 use super::measure::timed;
-use super::plot::{lines, Curve};
+use super::plot::{Curve, Plot};
 use super::Context;
 use crate::correlate::multipass::{
     self, Deformation, Interpolation as Deform, MultipassSettings, Pass,
@@ -122,10 +122,7 @@ fn snapshot(last: &VectorField, flow: &Flow, n: usize, v_max: f64) -> Result<Sna
     let (u_eul, v_eul, exy) = (get("u_eul")?, get("v_eul")?, get("eul_exy")?);
     let (u_lag, v_lag, f_xy) = (get("u_lag")?, get("v_lag")?, get("f_xy")?);
     let (s1, rot, tracked) = (get("s1")?, get("rotation")?, get("tracked_pairs")?);
-    let inner = |k: usize| {
-        let (ix, iy) = (k % g.nx, k / g.nx);
-        ix >= 2 && iy >= 2 && ix + 2 < g.nx && iy + 2 < g.ny
-    };
+    let inner = |k: usize| g.inside(k, 2);
     // Eulerian: windows the particle-free gap behind the inflow edge (N·u of the window's
     // fastest, bottom row) has not reached.
     let eul: Vec<usize> = (0..g.len())
@@ -246,16 +243,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
              the gap, Lagrangian points followed throughout, two vectors from the edges."
         ),
     );
-    let mut t = Table::new(&[
-        "pairs",
-        "vectors (Eulerian / Lagrangian)",
-        "Eulerian displacement max / RMS",
-        "Lagrangian displacement",
-        "Eulerian shear strain",
-        "Lagrangian F_xy",
-        "Lagrangian s1",
-        "rotation max / RMS (°)",
-    ]);
+    let mut t = Table::columns("pairs | vectors (Eulerian / Lagrangian) | Eulerian displacement max / RMS | Lagrangian displacement | Eulerian shear strain | Lagrangian F_xy | Lagrangian s1 | rotation max / RMS (°)");
     let pct = |(m, r): (f64, f64)| format!("{:.2} % / {:.2} %", 100.0 * m, 100.0 * r);
     for (n, snap) in &snaps {
         let e = &snap.errors;
@@ -269,67 +257,39 @@ pub fn section(ctx: &Context) -> Result<Section> {
             pct(e[4]),
             format!("{} / {}", num(e[5].0), num(e[5].1)),
         ]);
-        s.check(
-            &format!("cumulative/{n}_eulerian_displacement_max"),
-            e[0].0,
-            Bound::Below(0.01),
-        );
-        s.check(
-            &format!("cumulative/{n}_lagrangian_displacement_max"),
-            e[1].0,
-            Bound::Below(0.01),
-        );
-        s.check(
-            &format!("cumulative/{n}_eulerian_strain_rms"),
-            e[2].1,
-            Bound::Below(0.01),
-        );
-        s.check(
-            &format!("cumulative/{n}_lagrangian_fxy_rms"),
-            e[3].1,
-            Bound::Below(0.015),
-        );
-        s.check(
-            &format!("cumulative/{n}_lagrangian_s1_rms"),
-            e[4].1,
-            Bound::Below(0.015),
-        );
-        s.check(
-            &format!("cumulative/{n}_rotation_rms_deg"),
-            e[5].1,
-            Bound::Below(0.5),
-        );
+        let bounds = [
+            ("eulerian_displacement_max", e[0].0, 0.01),
+            ("lagrangian_displacement_max", e[1].0, 0.01),
+            ("eulerian_strain_rms", e[2].1, 0.01),
+            ("lagrangian_fxy_rms", e[3].1, 0.015),
+            ("lagrangian_s1_rms", e[4].1, 0.015),
+            ("rotation_rms_deg", e[5].1, 0.5),
+        ];
+        for (what, value, below) in bounds {
+            s.check(
+                &format!("cumulative/{n}_{what}"),
+                value,
+                Bound::Below(below),
+            );
+        }
     }
     s.tables.push(t);
     if let Some((_, snap)) = snaps.first() {
-        let g_y = snap.ys.clone();
-        let mut disp = Vec::new();
-        let mut strain = Vec::new();
-        for (n, snap) in &snaps {
-            disp.push(Curve::solid(
-                format!("Eulerian, {n} pairs"),
-                snap.rows[0].clone(),
-            ));
-            disp.push(Curve::dashed(
-                format!("exact, {n} pairs"),
-                snap.rows[1].clone(),
-            ));
-            strain.push(Curve::solid(
-                format!("Lagrangian F_xy, {n} pairs"),
-                snap.rows[2].clone(),
-            ));
-            strain.push(Curve::dashed(
-                format!("exact γ, {n} pairs"),
-                snap.rows[3].clone(),
-            ));
+        let title = format!("Shear-zone series {w}×{h}: row means");
+        let mut fig = Plot::new(&title, snap.ys.clone(), "y (px)");
+        let panels = [
+            ("cumulative u (px)", ["Eulerian", "exact"]),
+            ("shear strain", ["Lagrangian F_xy", "exact γ"]),
+        ];
+        for (p, (y_title, labels)) in panels.into_iter().enumerate() {
+            fig.panel(y_title);
+            for (n, snap) in &snaps {
+                let row = |i: usize| snap.rows[2 * p + i].clone();
+                fig.add(Curve::solid(format!("{}, {n} pairs", labels[0]), row(0)));
+                fig.add(Curve::dashed(format!("{}, {n} pairs", labels[1]), row(1)));
+            }
         }
-        let fig = lines(
-            &g_y,
-            "y (px)",
-            vec![("cumulative u (px)", disp), ("shear strain", strain)],
-            &format!("Shear-zone series {w}×{h}: row means"),
-        )?;
-        s.figures.push(ctx.figure("cumulative_strain", &fig)?);
+        ctx.draw(&mut s, "cumulative_strain", &fig)?;
     }
     s.paper = Some("series of 300 frames, particles advected and none injected, so a gap grows behind; cumulative displacement and strain after 100 and 300 pairs (no number stated).".into());
     Ok(s)
@@ -339,12 +299,7 @@ pub fn polygon_section(ctx: &Context) -> Result<Section> {
     let n = ctx.pick(1024, 512);
     let pairs = ctx.pick(50, 12);
     let r = n as f64 / 4.0;
-    let flow = Flow::Rankine {
-        cx: n as f64 / 2.0,
-        cy: n as f64 / 2.0,
-        radius: r,
-        max_displacement: 3.0,
-    };
+    let flow = Flow::rankine((n as f64 / 2.0, n as f64 / 2.0), r, 3.0);
     // A pentagon across the core's edge, off the pixel grid, densified so that its edges
     // follow the shear.
     let c = n as f64 / 2.0;
@@ -406,14 +361,7 @@ pub fn polygon_section(ctx: &Context) -> Result<Section> {
             start.vertices().len()
         ),
     );
-    let mut t = Table::new(&[
-        "pairs",
-        "vertices",
-        "max vertex error (px)",
-        "RMS (px)",
-        "worst error / path length",
-        "area error",
-    ]);
+    let mut t = Table::columns("pairs | vertices | max vertex error (px) | RMS (px) | worst error / path length | area error");
     t.row(vec![
         pairs.to_string(),
         errors.len().to_string(),
@@ -426,15 +374,9 @@ pub fn polygon_section(ctx: &Context) -> Result<Section> {
     s.check("polygon/worst_error_per_path", relative, Bound::Below(0.05));
     s.check("polygon/area_error", area_err.abs(), Bound::Below(0.005));
     let x: Vec<f64> = (0..errors.len()).map(|i| i as f64).collect();
-    let fig = lines(
-        &x,
-        "vertex",
-        vec![(
-            "error (px)",
-            vec![Curve::solid(format!("after {pairs} pairs"), errors)],
-        )],
-        "Followed polygon: vertex error",
-    )?;
-    s.figures.push(ctx.figure("polygon_vertices", &fig)?);
+    let mut fig = Plot::new("Followed polygon: vertex error", x, "vertex");
+    fig.panel("error (px)");
+    fig.add(Curve::solid(format!("after {pairs} pairs"), errors));
+    ctx.draw(&mut s, "polygon_vertices", &fig)?;
     Ok(s)
 }

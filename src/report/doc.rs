@@ -68,6 +68,12 @@ impl Table {
         }
     }
 
+    /// A table whose header is written as its Markdown row reads: `"a | b | c"`.
+    pub fn columns(header: &str) -> Self {
+        let cells: Vec<&str> = header.split(" | ").collect();
+        Table::new(&cells)
+    }
+
     pub fn row(&mut self, cells: Vec<String>) {
         self.rows.push(cells);
     }
@@ -144,6 +150,12 @@ pub fn num(v: f64) -> String {
     crate::render::axes::significant(v, 4)
 }
 
+/// Values as written in a sentence: `8, 16, 32`.
+pub fn list(values: &[f64]) -> String {
+    let items: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+    items.join(", ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -153,5 +165,8 @@ mod tests {
         assert!(Bound::Below(1.0).holds(0.5) && !Bound::Below(1.0).holds(1.0));
         assert!(Bound::Within(1.0, 2.0).holds(2.0) && !Bound::Above(3.0).holds(2.0));
         assert_eq!(num(0.0001234), "1.234e-4");
+        let t = Table::columns("max |Δ| (px) | RMS (px)");
+        assert_eq!(t.header, ["max |Δ| (px)", "RMS (px)"]);
+        assert_eq!(list(&[8.0, 16.5, 2000.0]), "8, 16.5, 2000");
     }
 }

@@ -1,9 +1,9 @@
 //! Beyond the paper: a fault (a true step of the displacement) and erf shear zones narrower
 //! than the windows, by the default multi-pass.
 
-use super::doc::{num, Bound, Section, Table};
+use super::doc::{list, num, Bound, Section, Table};
 use super::measure::{multi, pair, timed};
-use super::plot::{lines, Curve};
+use super::plot::{Curve, Plot};
 use super::Context;
 use crate::accuracy::{column_profile, one_window_border, step_response};
 use crate::error::Result;
@@ -40,12 +40,7 @@ pub fn fault_section(ctx: &Context) -> Result<Section> {
              mean profile (the window, 32 px, bounds the rise from below at about 0.8 of it)."
         ),
     );
-    let mut t = Table::new(&[
-        "code",
-        "overshoot below",
-        "overshoot above",
-        "10–90 % rise (px)",
-    ]);
+    let mut t = Table::columns("code | overshoot below | overshoot above | 10–90 % rise (px)");
     t.row(vec![
         "tecpiv".into(),
         format!("{:.2} %", 100.0 * r.overshoot_low),
@@ -81,13 +76,9 @@ pub fn fault_section(ctx: &Context) -> Result<Section> {
             .collect(),
     ));
     s.tables.push(t);
-    let fig = lines(
-        &x,
-        "x (px)",
-        vec![("mean v (px)", curves)],
-        "Fault: along-strike mean profile",
-    )?;
-    s.figures.push(ctx.figure("fault_profile", &fig)?);
+    let mut fig = Plot::new("Fault: along-strike mean profile", x, "x (px)");
+    fig.curves("mean v (px)", curves);
+    ctx.draw(&mut s, "fault_profile", &fig)?;
     Ok(s)
 }
 
@@ -105,21 +96,12 @@ pub fn narrow_section(ctx: &Context) -> Result<Section> {
              64 → 32 → 32 at 75 %: the peak shear strain dv/dx of the along-strike mean profile \
              against the exact peak. A zone narrower than the window is smoothed by it: the \
              window's box bounds what any correlation can resolve.",
-            widths
-                .iter()
-                .map(|x| format!("{x}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&widths)
         ),
     );
-    let mut t = Table::new(&[
-        "zone width (px)",
-        "peak strain exact",
-        "measured",
-        "error",
-        "windef measured",
-        "windef error",
-    ]);
+    let mut t = Table::columns(
+        "zone width (px) | peak strain exact | measured | error | windef measured | windef error",
+    );
     let engine = ctx.cpu.engine();
     for (i, &zw) in widths.iter().enumerate() {
         let flow = Flow::ShearZone {

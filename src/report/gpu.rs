@@ -59,15 +59,9 @@ pub fn section(ctx: &Context) -> Result<Section> {
             ctx.cpu.threads().count()
         ),
     );
-    let mut t = Table::new(&[
-        "run",
-        "max |Δ| (px)",
-        "validity differs",
-        "GPU RMS (px)",
-        "CPU RMS (px)",
-        "GPU (s)",
-        "CPU (s)",
-    ]);
+    let mut t = Table::columns(
+        "run | max |Δ| (px) | validity differs | GPU RMS (px) | CPU RMS (px) | GPU (s) | CPU (s)",
+    );
     type Run = fn(
         &dyn crate::correlate::Engine,
         (&crate::image::Image, &crate::image::Image),

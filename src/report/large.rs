@@ -39,14 +39,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
             ctx.cpu.threads().count()
         ),
     );
-    let mut t = Table::new(&[
-        "vectors",
-        "correlation (s)",
-        "vectors/s",
-        "RMS error (px)",
-        "invalid",
-        "peak memory of the process (MB)",
-    ]);
+    let mut t = Table::columns("vectors | correlation (s) | vectors/s | RMS error (px) | invalid | peak memory of the process (MB)");
     t.row(vec![
         field.len().to_string(),
         format!("{secs:.2}"),

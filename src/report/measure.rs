@@ -30,12 +30,11 @@ pub fn pair(w: usize, h: usize, density: f64, flow: &Flow, seed: u64) -> Result<
 /// The paper's Rankine vortex scaled to `n × n`: centre in the middle, radius n·1024/4000,
 /// 5 px at the radius.
 pub fn rankine(n: usize) -> Flow {
-    Flow::Rankine {
-        cx: n as f64 / 2.0,
-        cy: n as f64 / 2.0,
-        radius: n as f64 * 1024.0 / 4000.0,
-        max_displacement: 5.0,
-    }
+    Flow::rankine(
+        (n as f64 / 2.0, n as f64 / 2.0),
+        n as f64 * 1024.0 / 4000.0,
+        5.0,
+    )
 }
 
 /// One pass as `tecpiv piv` runs it by default (a second, offset pass where the first

@@ -71,6 +71,12 @@ impl Context {
         canvas.write_png(&self.dir.join(&file), name)?;
         Ok(file)
     }
+
+    /// Draws `plot`, writes it as `name`.png and lists it in `s`.
+    pub fn draw(&self, s: &mut Section, name: &str, plot: &plot::Plot) -> Result<()> {
+        s.figures.push(self.figure(name, &plot.canvas()?)?);
+        Ok(())
+    }
 }
 
 /// The report's sections and the seconds each took.

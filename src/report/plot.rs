@@ -39,6 +39,14 @@ pub fn lines(
     panels: Vec<(&str, Vec<Curve>)>,
     title: &str,
 ) -> Result<Canvas> {
+    let panels: Vec<(String, Vec<Curve>)> = panels
+        .into_iter()
+        .map(|(t, curves)| (t.to_string(), curves))
+        .collect();
+    draw(x, x_title, &panels, title)
+}
+
+fn draw(x: &[f64], x_title: &str, panels: &[(String, Vec<Curve>)], title: &str) -> Result<Canvas> {
     let panels: Vec<(String, Vec<Series>)> = panels
         .iter()
         .map(|(t, curves)| {
@@ -50,10 +58,53 @@ pub fn lines(
                     dashed: c.dashed,
                 })
                 .collect();
-            (t.to_string(), series)
+            (t.clone(), series)
         })
         .collect();
     lineplot::plot(x, x_title, &panels, title, WIDTH)
+}
+
+/// A figure assembled a panel at a time, so that a section states each curve on one line.
+pub struct Plot {
+    title: String,
+    x: Vec<f64>,
+    x_title: String,
+    panels: Vec<(String, Vec<Curve>)>,
+}
+
+impl Plot {
+    pub fn new(title: &str, x: Vec<f64>, x_title: &str) -> Self {
+        Plot {
+            title: title.into(),
+            x,
+            x_title: x_title.into(),
+            panels: Vec::new(),
+        }
+    }
+
+    /// Starts a panel: the curves added next are drawn in it.
+    pub fn panel(&mut self, y_title: &str) {
+        self.panels.push((y_title.into(), Vec::new()));
+    }
+
+    /// Adds a panel of `curves`.
+    pub fn curves(&mut self, y_title: &str, curves: Vec<Curve>) {
+        self.panels.push((y_title.into(), curves));
+    }
+
+    /// Adds `curve` to the last panel (a first one, untitled, where none was started).
+    pub fn add(&mut self, curve: Curve) {
+        if self.panels.is_empty() {
+            self.panel("");
+        }
+        if let Some((_, curves)) = self.panels.last_mut() {
+            curves.push(curve);
+        }
+    }
+
+    pub fn canvas(&self) -> Result<Canvas> {
+        draw(&self.x, &self.x_title, &self.panels, &self.title)
+    }
 }
 
 /// Counts of `values` in `bins` equal bins of [lo, hi) (values outside are not counted).

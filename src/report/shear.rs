@@ -1,9 +1,9 @@
 //! Shear zones (paper §4): erf profiles v(x) of decreasing width across a square image, their
 //! measured width and position from the along-strike mean profile, and the peak shear strain.
 
-use super::doc::{num, Bound, Section, Table};
+use super::doc::{list, num, Bound, Section, Table};
 use super::measure::{error, multi, pair, timed};
-use super::plot::{lines, Curve};
+use super::plot::{Curve, Plot};
 use super::Context;
 use crate::accuracy::{column_profile, crossing, one_window_border};
 use crate::error::Result;
@@ -42,24 +42,10 @@ pub fn section(ctx: &Context) -> Result<Section> {
              of w px widens a zone as a box filter does, to √(w_sz² + 3.92²·w²/12) (the \
              \"windowed width\"). Peak strain: the largest slope of the profile against the \
              exact dv/dx at the centre.",
-            widths
-                .iter()
-                .map(|w| format!("{w}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&widths)
         ),
     );
-    let mut table = Table::new(&[
-        "w_sz (px)",
-        "position error (px)",
-        "measured width (px)",
-        "width error",
-        "windowed width (px)",
-        "vs windowed",
-        "peak strain error",
-        "RMS error (px)",
-        "time (s)",
-    ]);
+    let mut table = Table::columns("w_sz (px) | position error (px) | measured width (px) | width error | windowed width (px) | vs windowed | peak strain error | RMS error (px) | time (s)");
     let mut x_axis = Vec::new();
     let (mut curves, mut errors) = (Vec::new(), Vec::new());
     let engine = ctx.cpu.engine();
@@ -157,13 +143,11 @@ pub fn section(ctx: &Context) -> Result<Section> {
         }
     }
     s.tables.push(table);
-    let fig = lines(
-        &x_axis,
-        "x (px)",
-        vec![("mean v (px)", curves), ("measured − exact (px)", errors)],
-        &format!("Shear zones {n}²: along-strike mean profiles"),
-    )?;
-    s.figures.push(ctx.figure("shear_profiles", &fig)?);
+    let title = format!("Shear zones {n}²: along-strike mean profiles");
+    let mut fig = Plot::new(&title, x_axis, "x (px)");
+    fig.curves("mean v (px)", curves);
+    fig.curves("measured − exact (px)", errors);
+    ctx.draw(&mut s, "shear_profiles", &fig)?;
     s.paper = Some(
         "4000² px, zones 2000 … 30 px wide, V_l = 0, V_r = 5 px; the width and position are \
          recovered within bounds (no number stated)."

@@ -3,7 +3,7 @@
 
 use super::doc::{num, Bound, Section, Table};
 use super::measure::{error, multi, pair, rankine, single, timed};
-use super::plot::{lines, Curve};
+use super::plot::{Curve, Plot};
 use super::Context;
 use crate::accuracy::ErrorStats;
 use crate::error::Result;
@@ -41,14 +41,7 @@ pub fn window_section(ctx: &Context) -> Result<Section> {
         "Error against window size",
         intro(n, "single passes at 50 % overlap and the default multi-pass ending at the same window (passes halving from 128 px);"),
     );
-    let mut t = Table::new(&[
-        "window (px)",
-        "single pass RMS (px)",
-        "invalid",
-        "multi-pass RMS (px)",
-        "single (s)",
-        "multi (s)",
-    ]);
+    let mut t = Table::columns("window (px) | single pass RMS (px) | invalid | multi-pass RMS (px) | single (s) | multi (s)");
     let (mut one, mut many) = (Vec::new(), Vec::new());
     let engine = ctx.cpu.engine();
     for &w in &windows {
@@ -77,19 +70,12 @@ pub fn window_section(ctx: &Context) -> Result<Section> {
     }
     s.tables.push(t);
     let x: Vec<f64> = windows.iter().map(|&w| w as f64).collect();
-    let fig = lines(
-        &x,
-        "final window (px)",
-        vec![(
-            "RMS error (px)",
-            vec![
-                Curve::solid("single pass, 50 %", one),
-                Curve::solid("multi-pass, 50 %", many),
-            ],
-        )],
-        &format!("Rankine {n}²: error against window size"),
-    )?;
-    s.figures.push(ctx.figure("error_vs_window", &fig)?);
+    let title = format!("Rankine {n}²: error against window size");
+    let mut fig = Plot::new(&title, x, "final window (px)");
+    fig.panel("RMS error (px)");
+    fig.add(Curve::solid("single pass, 50 %", one));
+    fig.add(Curve::solid("multi-pass, 50 %", many));
+    ctx.draw(&mut s, "error_vs_window", &fig)?;
     s.paper = Some("w = 128 with 75 % overlap recommended; w = 64 the lower limit at 0.028 px⁻² (single pass).".into());
     Ok(s)
 }
@@ -102,13 +88,9 @@ pub fn overlap_section(ctx: &Context) -> Result<Section> {
         "Error against overlap",
         intro(n, "single passes at w = 64 and the multi-pass 128 → 64 → 32 at overlaps 0, 25, 50 and 75 %;"),
     );
-    let mut t = Table::new(&[
-        "overlap",
-        "single w=64 RMS (px)",
-        "multi-pass RMS (px)",
-        "single (s)",
-        "multi (s)",
-    ]);
+    let mut t = Table::columns(
+        "overlap | single w=64 RMS (px) | multi-pass RMS (px) | single (s) | multi (s)",
+    );
     let (mut one, mut many) = (Vec::new(), Vec::new());
     let engine = ctx.cpu.engine();
     for &o in &overlaps {
@@ -131,19 +113,12 @@ pub fn overlap_section(ctx: &Context) -> Result<Section> {
         many.push(e2.rms);
     }
     s.tables.push(t);
-    let fig = lines(
-        &overlaps,
-        "overlap (%)",
-        vec![(
-            "RMS error (px)",
-            vec![
-                Curve::solid("single pass w=64", one),
-                Curve::solid("multi-pass 128→64→32", many),
-            ],
-        )],
-        &format!("Rankine {n}²: error against overlap"),
-    )?;
-    s.figures.push(ctx.figure("error_vs_overlap", &fig)?);
+    let title = format!("Rankine {n}²: error against overlap");
+    let mut fig = Plot::new(&title, overlaps.to_vec(), "overlap (%)");
+    fig.panel("RMS error (px)");
+    fig.add(Curve::solid("single pass w=64", one));
+    fig.add(Curve::solid("multi-pass 128→64→32", many));
+    ctx.draw(&mut s, "error_vs_overlap", &fig)?;
     s.paper = Some("multi-pass against overlap; 75 % recommended (no number stated).".into());
     Ok(s)
 }
@@ -160,13 +135,9 @@ pub fn density_section(ctx: &Context) -> Result<Section> {
         "Error against particle density",
         intro(n, "single passes at w = 64, 50 % overlap, particle densities from 0.001 to 1 px⁻²; the threshold is the lowest density whose error is within twice the plateau's (the median error of the densities 0.008 … 0.28);"),
     );
-    let mut t = Table::new(&[
-        "density (px⁻²)",
-        "particles per window",
-        "RMS error (px)",
-        "invalid vectors",
-        "time (s)",
-    ]);
+    let mut t = Table::columns(
+        "density (px⁻²) | particles per window | RMS error (px) | invalid vectors | time (s)",
+    );
     let mut rms = Vec::new();
     let engine = ctx.cpu.engine();
     for (i, &d) in densities.iter().enumerate() {
@@ -207,19 +178,13 @@ pub fn density_section(ctx: &Context) -> Result<Section> {
         Bound::Below(ctx.pick(0.05, 0.1)),
     );
     let x: Vec<f64> = densities.iter().map(|d| d.log10()).collect();
-    let fig = lines(
-        &x,
-        "log10 density (px⁻²)",
-        vec![(
-            "RMS error (px)",
-            vec![
-                Curve::solid("single pass w=64, 50 %", rms),
-                Curve::dashed("twice the plateau", vec![2.0 * plateau; densities.len()]),
-            ],
-        )],
-        &format!("Rankine {n}²: error against particle density"),
-    )?;
-    s.figures.push(ctx.figure("error_vs_density", &fig)?);
+    let title = format!("Rankine {n}²: error against particle density");
+    let mut fig = Plot::new(&title, x, "log10 density (px⁻²)");
+    fig.panel("RMS error (px)");
+    fig.add(Curve::solid("single pass w=64, 50 %", rms));
+    let twice = vec![2.0 * plateau; densities.len()];
+    fig.add(Curve::dashed("twice the plateau", twice));
+    ctx.draw(&mut s, "error_vs_density", &fig)?;
     s.paper = Some(
         "densities 0.001 … 1 px⁻²; the error rises below a threshold near 4×10⁻³ px⁻².".into(),
     );

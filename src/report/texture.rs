@@ -85,13 +85,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
             lb.1 - la.1
         ),
     );
-    let mut t = Table::new(&[
-        "light",
-        "pre-processing",
-        "RMS error (px)",
-        "invalid",
-        "time (s)",
-    ]);
+    let mut t = Table::columns("light | pre-processing | RMS error (px) | invalid | time (s)");
     let mut results = Vec::new();
     for (light, pair, chain) in [
         ("even", &even, ""),

@@ -2,7 +2,7 @@
 
 use super::doc::{Section, Table};
 use super::measure::{pair, rankine, single, timed};
-use super::plot::{lines, Curve};
+use super::plot::{Curve, Plot};
 use super::Context;
 use crate::correlate::cpu::CpuEngine;
 use crate::error::Result;
@@ -55,19 +55,12 @@ pub fn cores_section(ctx: &Context) -> Result<Section> {
     if threads.len() >= 2 {
         let x: Vec<f64> = threads.iter().map(|&t| t as f64).collect();
         let ideal: Vec<f64> = x.iter().map(|t| times[0] / t).collect();
-        let fig = lines(
-            &x,
-            "CPU threads",
-            vec![(
-                "s per pair",
-                vec![
-                    Curve::solid("tecpiv CPU", times),
-                    Curve::dashed("ideal", ideal),
-                ],
-            )],
-            &format!("Time against threads, {n}² pair"),
-        )?;
-        s.figures.push(ctx.figure("time_vs_cores", &fig)?);
+        let title = format!("Time against threads, {n}² pair");
+        let mut fig = Plot::new(&title, x, "CPU threads");
+        fig.panel("s per pair");
+        fig.add(Curve::solid("tecpiv CPU", times));
+        fig.add(Curve::dashed("ideal", ideal));
+        ctx.draw(&mut s, "time_vs_cores", &fig)?;
     }
     s.paper = Some("TecPIV's time per pair falls with the cores used (MATLAB parallel pool); ~150 s for the 8000² pair on 12 cores.".into());
     Ok(s)
@@ -83,14 +76,7 @@ pub fn size_section(ctx: &Context) -> Result<Section> {
             ctx.cpu.threads().count()
         ),
     );
-    let mut t = Table::new(&[
-        "size (px)",
-        "Mpixel",
-        "vectors",
-        "s/pair",
-        "vectors/s",
-        "s per Mpixel",
-    ]);
+    let mut t = Table::columns("size (px) | Mpixel | vectors | s/pair | vectors/s | s per Mpixel");
     let mut per_mpx = Vec::new();
     let engine = ctx.cpu.engine();
     for &n in &sizes {
@@ -111,15 +97,9 @@ pub fn size_section(ctx: &Context) -> Result<Section> {
     }
     s.tables.push(t);
     let x: Vec<f64> = sizes.iter().map(|&n| (n * n) as f64 / 1e6).collect();
-    let fig = lines(
-        &x,
-        "Mpixel",
-        vec![(
-            "s per Mpixel",
-            vec![Curve::solid("tecpiv CPU, w=64 s=32", per_mpx)],
-        )],
-        "Time against image size",
-    )?;
-    s.figures.push(ctx.figure("time_vs_size", &fig)?);
+    let mut fig = Plot::new("Time against image size", x, "Mpixel");
+    fig.panel("s per Mpixel");
+    fig.add(Curve::solid("tecpiv CPU, w=64 s=32", per_mpx));
+    ctx.draw(&mut s, "time_vs_size", &fig)?;
     Ok(s)
 }

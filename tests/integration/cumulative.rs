@@ -58,17 +58,6 @@ fn piv(
     Ok(multipass::run(engine, a, b, settings, &CorrelationSettings::default())?.0)
 }
 
-/// 5 px particles, 0.045 per px²: the B-spline deformation of 3 px particles is biased by
-/// a few thousandths of a pixel depending on the sub-pixel shift, which is the same at a point
-/// in every pair and so adds up linearly; 5 px particles halve it.
-fn particles() -> ParticleSettings {
-    ParticleSettings {
-        diameter: 5.0,
-        density: 0.045,
-        ..ParticleSettings::default()
-    }
-}
-
 /// Increments of a rendered series, one pair at a time (frame i + 1 serves pairs i and i + 1).
 fn increments(
     width: usize,
@@ -79,7 +68,12 @@ fn increments(
     settings: multipass::MultipassSettings,
 ) -> impl Iterator<Item = Result<VectorField>> {
     let engine = CpuEngine::new();
-    let mut series = render_series(width, height, &particles(), flow, seed, frames).unwrap();
+    // 5 px particles, 0.045 per px²: the B-spline deformation of 3 px particles is biased by
+    // a few thousandths of a pixel depending on the sub-pixel shift, which is the same at a
+    // point in every pair and so adds up linearly; 5 px particles halve it.
+    let mut particles = ParticleSettings::default();
+    (particles.diameter, particles.density) = (5.0, 0.045);
+    let mut series = render_series(width, height, &particles, flow, seed, frames).unwrap();
     let mut prev = series.next();
     std::iter::from_fn(move || {
         let a = prev.take()?;
@@ -107,10 +101,7 @@ fn shear_errors(last: &VectorField, flow: &Flow, pairs: usize, v_right: f64) -> 
     );
     let get = |name: &str| &last.extra(name).unwrap().values;
     let tracked = get("tracked_pairs");
-    let inner = |k: usize| {
-        let (ix, iy) = (k % grid.nx, k / grid.nx);
-        ix >= 2 && iy >= 2 && ix + 2 < grid.nx && iy + 2 < grid.ny
-    };
+    let inner = |k: usize| grid.inside(k, 2);
     // Eulerian: windows that never met the particle-free gaps, which after N pairs reach
     // N·u(y) from the left edge where u > 0 (the window's bottom row is its fastest) and
     // N·|u(y)| from the right edge where u < 0 (its top row).
@@ -335,12 +326,7 @@ fn shear_zone_with_a_stationary_centre() {
 fn rankine_material_points_follow_exact_paths() {
     let (size, pairs) = (384, 100);
     let (c, radius) = (191.5, 96.0);
-    let flow = Flow::Rankine {
-        cx: c,
-        cy: c,
-        radius,
-        max_displacement: 1.0,
-    };
+    let flow = Flow::rankine((c, c), radius, 1.0);
     let grid = Grid::new(&GridSpec::square(24, 16), size, size).unwrap();
     let points: Vec<(f64, f64)> = (0..grid.ny)
         .flat_map(|iy| (0..grid.nx).map(move |ix| (ix, iy)))

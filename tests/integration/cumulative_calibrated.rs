@@ -59,10 +59,7 @@ type Case<'a> = (&'a str, Vec<f32>, Vec<f32>, &'a dyn Fn(usize) -> bool);
 /// Vectors at least `margin` vectors from the edges.
 fn inner(grid: &Grid, margin: usize) -> Vec<usize> {
     (0..grid.len())
-        .filter(|&k| {
-            let (ix, iy) = (k % grid.nx, k / grid.nx);
-            ix >= margin && iy >= margin && ix + margin < grid.nx && iy + margin < grid.ny
-        })
+        .filter(|&k| grid.inside(k, margin))
         .collect()
 }
 
