@@ -50,12 +50,11 @@ fn interleaved_medians(repeats: usize, mut f: impl FnMut(), mut g: impl FnMut())
 
 fn main() {
     let size = 1024;
-    let flow = Flow::Rankine {
-        cx: size as f64 / 2.0,
-        cy: size as f64 / 2.0,
-        radius: size as f64 / 4.0,
-        max_displacement: 5.0,
-    };
+    let flow = Flow::rankine(
+        (size as f64 / 2.0, size as f64 / 2.0),
+        size as f64 / 4.0,
+        5.0,
+    );
     let (a, b) = render_pair(size, size, &ParticleSettings::default(), &flow, 1);
     let engine = CpuEngine::new();
     let corr = CorrelationSettings::default();

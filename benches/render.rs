@@ -42,12 +42,7 @@ fn main() {
     let width = arg(&args, "--width", 2000);
     let runs = arg(&args, "--runs", 5).max(1);
 
-    let flow = Flow::Rankine {
-        cx: WIDTH as f64 / 2.0,
-        cy: HEIGHT as f64 / 2.0,
-        radius: 1024.0,
-        max_displacement: 5.0,
-    };
+    let flow = Flow::rankine((WIDTH as f64 / 2.0, HEIGHT as f64 / 2.0), 1024.0, 5.0);
     let t = Instant::now();
     let image = render_series(WIDTH, HEIGHT, &ParticleSettings::default(), &flow, 1, 1)
         .expect("valid synthetic settings")

@@ -61,12 +61,11 @@ fn main() {
         slip_right: JUMP,
     };
     let (fa, fb) = render_pair(size, size, &ParticleSettings::default(), &fault, 1);
-    let vortex = Flow::Rankine {
-        cx: size as f64 / 2.0,
-        cy: size as f64 / 2.0,
-        radius: size as f64 / 4.0,
-        max_displacement: 5.0,
-    };
+    let vortex = Flow::rankine(
+        (size as f64 / 2.0, size as f64 / 2.0),
+        size as f64 / 4.0,
+        5.0,
+    );
     let (ra, rb) = render_pair(size, size, &ParticleSettings::default(), &vortex, 1);
     println!(
         "{size}², CPU engine on {} threads; fault step {JUMP} px at x = {centre}",

@@ -37,12 +37,7 @@ pub struct DemoArgs {
 
 pub fn run(args: &DemoArgs) -> Result<ExitCode> {
     let n = args.size as f64;
-    let flow = Flow::Rankine {
-        cx: n / 2.0,
-        cy: n / 2.0,
-        radius: n / 4.0,
-        max_displacement: 5.0,
-    };
+    let flow = Flow::rankine((n / 2.0, n / 2.0), n / 4.0, 5.0);
     let grid = Grid::new(
         &GridSpec::square(args.window, args.step),
         args.size,

@@ -491,14 +491,8 @@ mod tests {
         }
         let bad = f.index(5, 4);
         f.u[bad] = 8.0;
-        let args = parse(&[
-            "--validate",
-            "median",
-            "--replace",
-            "laplacian",
-            "--smooth",
-            "--derivatives",
-        ]);
+        let line = "--validate median --replace laplacian --smooth --derivatives";
+        let args = parse(&line.split(' ').collect::<Vec<_>>());
         let r = apply(&args, &mut f).unwrap();
         assert_eq!(f.status[bad], Status::Median);
         assert!(

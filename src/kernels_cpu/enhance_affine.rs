@@ -43,52 +43,28 @@ mod tests {
     use super::*;
     use crate::kernels_cpu::enhance_minmax::{key, EMPTY};
 
+    /// `data` after the dispatch of `mode` over all of it with the range keys `range`.
+    fn affine(mode: u32, mut data: Vec<f32>, range: &[u32; 2]) -> Vec<f32> {
+        let len = data.len() as u32;
+        let p = AffineParams {
+            len,
+            mode,
+            _pad: [0; 2],
+        };
+        run(&p, &mut data, range);
+        data
+    }
+
     #[test]
     fn invert_and_normalise() {
         let range = [key(10.0), key(250.0)];
-        let mut d = vec![10.0f32, 20.0, 250.0];
-        run(
-            &AffineParams {
-                len: 3,
-                mode: MODE_INVERT,
-                _pad: [0; 2],
-            },
-            &mut d,
-            &range,
-        );
+        let d = affine(MODE_INVERT, vec![10.0, 20.0, 250.0], &range);
         assert_eq!(d, vec![250.0, 240.0, 10.0]);
-        let mut d = vec![10.0f32, 130.0, 250.0];
-        run(
-            &AffineParams {
-                len: 3,
-                mode: MODE_NORMALIZE,
-                _pad: [0; 2],
-            },
-            &mut d,
-            &range,
-        );
+        let d = affine(MODE_NORMALIZE, vec![10.0, 130.0, 250.0], &range);
         assert_eq!(d, vec![0.0, 0.5, 1.0]);
-        let mut d = vec![5.0f32; 3];
-        run(
-            &AffineParams {
-                len: 3,
-                mode: MODE_NORMALIZE,
-                _pad: [0; 2],
-            },
-            &mut d,
-            &[key(5.0), key(5.0)],
-        );
+        let d = affine(MODE_NORMALIZE, vec![5.0; 3], &[key(5.0), key(5.0)]);
         assert_eq!(d, vec![0.0; 3]);
-        let mut d = vec![f32::NAN; 2];
-        run(
-            &AffineParams {
-                len: 2,
-                mode: MODE_INVERT,
-                _pad: [0; 2],
-            },
-            &mut d,
-            &EMPTY,
-        );
+        let d = affine(MODE_INVERT, vec![f32::NAN; 2], &EMPTY);
         assert!(d.iter().all(|v| v.is_nan()));
     }
 }

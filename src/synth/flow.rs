@@ -100,6 +100,16 @@ impl Gradient {
 }
 
 impl Flow {
+    /// The Rankine vortex centred at `(cx, cy)`: `max_displacement` px at `radius`.
+    pub fn rankine((cx, cy): (f64, f64), radius: f64, max_displacement: f64) -> Self {
+        Flow::Rankine {
+            cx,
+            cy,
+            radius,
+            max_displacement,
+        }
+    }
+
     /// Checks that the parameters describe a field (finite numbers, positive sizes).
     pub fn validate(&self) -> Result<()> {
         // The parameters that must be finite, then the size that must be positive (or zero).

@@ -215,12 +215,7 @@ fn single_pass_error(flow: &Flow, size: usize, seed: u64) -> tecpiv::accuracy::E
 #[test]
 fn rankine_vortex_error_is_bounded() {
     // DESIGN §5 scaled by 1/4: 1024², radius 256, maximum displacement 5 px.
-    let flow = Flow::Rankine {
-        cx: 512.0,
-        cy: 512.0,
-        radius: 256.0,
-        max_displacement: 5.0,
-    };
+    let flow = Flow::rankine((512.0, 512.0), 256.0, 5.0);
     let e = single_pass_error(&flow, 1024, 11);
     println!("Rankine 1024², w=32 s=16: {e}");
     assert!(e.count > 3000);

@@ -22,12 +22,11 @@ fn engine(ctx: &Arc<GpuContext>) -> GpuEngine {
 }
 
 fn vortex(w: usize, h: usize, max: f64) -> Flow {
-    Flow::Rankine {
-        cx: w as f64 * 0.45,
-        cy: h as f64 * 0.55,
-        radius: w.min(h) as f64 / 3.0,
-        max_displacement: max,
-    }
+    Flow::rankine(
+        (w as f64 * 0.45, h as f64 * 0.55),
+        w.min(h) as f64 / 3.0,
+        max,
+    )
 }
 
 /// A pair with a blank (constant) corner, so that some windows have nothing to correlate.

@@ -22,12 +22,11 @@ use tecpiv::plan::traffic::{self, Kernels};
 use tecpiv::synth::{render_pair, Flow, ParticleSettings};
 
 fn rankine(width: usize, height: usize, seed: u64) -> (Image, Image) {
-    let flow = Flow::Rankine {
-        cx: width as f64 / 2.0 + 0.3,
-        cy: height as f64 / 2.0 - 0.4,
-        radius: width.min(height) as f64 / 3.0,
-        max_displacement: 3.3,
-    };
+    let flow = Flow::rankine(
+        (width as f64 / 2.0 + 0.3, height as f64 / 2.0 - 0.4),
+        width.min(height) as f64 / 3.0,
+        3.3,
+    );
     render_pair(width, height, &ParticleSettings::default(), &flow, seed)
 }
 

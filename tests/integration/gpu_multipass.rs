@@ -24,12 +24,7 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
         return;
     };
     // A small vortex (lavapipe is slow): 256², radius 96 px, 4 px at most.
-    let flow = Flow::Rankine {
-        cx: 128.0,
-        cy: 128.0,
-        radius: 96.0,
-        max_displacement: 4.0,
-    };
+    let flow = Flow::rankine((128.0, 128.0), 96.0, 4.0);
     let (a, b) = render_pair(256, 256, &ParticleSettings::default(), &flow, 17);
     let corr = CorrelationSettings::default();
     let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();

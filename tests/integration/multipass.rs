@@ -12,12 +12,7 @@ use tecpiv::synth::{exact_field, render_pair, Axis, Flow, ParticleSettings};
 
 fn rankine() -> Flow {
     // DESIGN §5 at a quarter of the size: 1024², radius 256 px, 5 px maximum displacement.
-    Flow::Rankine {
-        cx: 512.0,
-        cy: 512.0,
-        radius: 256.0,
-        max_displacement: 5.0,
-    }
+    Flow::rankine((512.0, 512.0), 256.0, 5.0)
 }
 
 /// The CPU multi-pass field of `windows` at `overlap` % with symmetric deformation.

@@ -171,18 +171,7 @@ fn netcdf_layout_read_independently() {
         let d = r.data_set();
         assert_eq!(d.dim_names(), ["y", "x"]);
         assert_eq!((d.dim_size("y"), d.dim_size("x")), (Some(2), Some(3)));
-        for name in [
-            "x",
-            "y",
-            "u",
-            "v",
-            "chc",
-            "status",
-            "interpolated",
-            "snr",
-            "peak_ratio",
-            "exx",
-        ] {
+        for name in "x y u v chc status interpolated snr peak_ratio exx".split(' ') {
             assert!(d.has_var(name), "{name}");
             let units = d.get_var_attr_as_string(name, "units");
             assert!(units.is_some(), "{name} has units");

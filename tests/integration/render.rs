@@ -51,12 +51,7 @@ fn image_point(
 #[test]
 fn rankine_and_shear_zone_figures_are_produced() {
     let dir = tempfile::tempdir().unwrap();
-    let rankine = Flow::Rankine {
-        cx: 128.0,
-        cy: 128.0,
-        radius: 64.0,
-        max_displacement: 2.0,
-    };
+    let rankine = Flow::rankine((128.0, 128.0), 64.0, 2.0);
     let (field, a) = measured(&rankine, 256, 1);
     let path = dir.path().join("rankine.png");
     let settings = RenderSettings {
@@ -418,12 +413,7 @@ fn a_series_becomes_an_animated_png() {
     let grid = Grid::new(&GridSpec::square(32, 16), 320, 240).unwrap();
     let fields: Vec<VectorField> = (1..=3)
         .map(|k| {
-            let flow = Flow::Rankine {
-                cx: 160.0,
-                cy: 120.0,
-                radius: 60.0,
-                max_displacement: k as f64,
-            };
+            let flow = Flow::rankine((160.0, 120.0), 60.0, k as f64);
             let mut f = exact_field(&flow, &grid);
             derivatives::compute(&mut f, None, None).unwrap();
             f

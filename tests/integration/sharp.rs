@@ -59,12 +59,7 @@ fn the_default_multipass_renders_a_3_px_fault_without_overshoot() {
 fn the_default_multipass_keeps_the_rankine_speed_ring_by_ring() {
     // DESIGN §5 at a quarter of the size: radius 256 px, 5 px at the radius.
     let (c, radius) = (512.0, 256.0);
-    let flow = Flow::Rankine {
-        cx: c,
-        cy: c,
-        radius,
-        max_displacement: 5.0,
-    };
+    let flow = Flow::rankine((c, c), radius, 5.0);
     let (a, b) = render_pair(1024, 1024, &ParticleSettings::default(), &flow, 32);
     let s = MultipassSettings::from_windows(&[128, 64, 32], 50.0, Predictors::Coarse).unwrap();
     let corr = CorrelationSettings::default();

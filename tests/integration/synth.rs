@@ -121,12 +121,7 @@ fn same_seed_same_images_for_any_thread_count() {
         bits: 16,
         ..ParticleSettings::default()
     };
-    let flow = Flow::Rankine {
-        cx: 100.0,
-        cy: 70.0,
-        radius: 40.0,
-        max_displacement: 3.0,
-    };
+    let flow = Flow::rankine((100.0, 70.0), 40.0, 3.0);
     let render = |threads: usize, seed: u64| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -347,12 +342,7 @@ fn extreme_densities_work() {
 #[test]
 fn rankine_vortex_values() {
     let (cx, cy, radius, smax) = (200.0, 150.0, 64.0, 5.0);
-    let flow = Flow::Rankine {
-        cx,
-        cy,
-        radius,
-        max_displacement: smax,
-    };
+    let flow = Flow::rankine((cx, cy), radius, smax);
     for k in 0..16 {
         let phi = k as f64 * std::f64::consts::TAU / 16.0 + 0.1;
         for (r, expected) in [
@@ -426,18 +416,8 @@ fn shear_zone_values() {
 fn gradients_match_finite_differences() {
     let flows = [
         Flow::Uniform { u: 1.0, v: -2.0 },
-        Flow::Rankine {
-            cx: 10.0,
-            cy: -5.0,
-            radius: 30.0,
-            max_displacement: 4.0,
-        },
-        Flow::Rankine {
-            cx: 10.0,
-            cy: -5.0,
-            radius: 30.0,
-            max_displacement: -2.5,
-        },
+        Flow::rankine((10.0, -5.0), 30.0, 4.0),
+        Flow::rankine((10.0, -5.0), 30.0, -2.5),
         Flow::ShearZone {
             centre: 12.0,
             width: 40.0,
@@ -493,12 +473,7 @@ fn gradients_match_finite_differences() {
 
 #[test]
 fn exact_field_samples_the_flow_at_vector_positions() {
-    let flow = Flow::Rankine {
-        cx: 90.0,
-        cy: 60.0,
-        radius: 30.0,
-        max_displacement: 5.0,
-    };
+    let flow = Flow::rankine((90.0, 60.0), 30.0, 5.0);
     let grid = Grid::new(&GridSpec::square(32, 16), 190, 130).unwrap();
     let field = exact_field(&flow, &grid);
     assert_eq!(field.len(), grid.len());
@@ -528,12 +503,7 @@ fn invalid_settings_are_errors_not_panics() {
     };
     assert!(try_render_pair(32, 32, &no_particles, &flow, 0).is_err());
     assert!(try_render_pair(0, 32, &ParticleSettings::default(), &flow, 0).is_err());
-    let bad_flow = Flow::Rankine {
-        cx: 0.0,
-        cy: 0.0,
-        radius: -1.0,
-        max_displacement: 1.0,
-    };
+    let bad_flow = Flow::rankine((0.0, 0.0), -1.0, 1.0);
     let e = try_render_pair(32, 32, &ParticleSettings::default(), &bad_flow, 0).unwrap_err();
     assert!(e.to_string().contains("radius"), "{e}");
 }

@@ -78,12 +78,7 @@ fn one_thread_means_one_worker_in_every_stage_of_a_pair() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let flow = Flow::Rankine {
-        cx: 300.0,
-        cy: 260.0,
-        radius: 150.0,
-        max_displacement: 3.5,
-    };
+    let flow = Flow::rankine((300.0, 260.0), 150.0, 3.5);
     let (a, b) = render_pair(640, 512, &ParticleSettings::default(), &flow, 23);
     let (pa, pb) = (dir.path().join("a.tif"), dir.path().join("b.tif"));
     write_image(&pa, &a, BitDepth::U16).unwrap();
