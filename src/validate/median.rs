@@ -278,9 +278,9 @@ mod tests {
             (field.u[k], field.v[k]) = (curved(k).0 as f32, curved(k).1 as f32);
         }
         assert!(scatter_level(&field) < 1e-4, "{}", scatter_level(&field));
-        for k in 0..field.len() {
-            field.u[k] += noise[k].0 as f32;
-            field.v[k] += noise[k].1 as f32;
+        for ((u, v), &(nu, nv)) in field.u.iter_mut().zip(field.v.iter_mut()).zip(&noise) {
+            *u += nu as f32;
+            *v += nv as f32;
         }
         let s = scatter_level(&field);
         assert!((s - 0.1).abs() < 0.01, "{s}");
