@@ -63,5 +63,5 @@ mod synth;
 mod temporal_background;
 mod threads;
 mod tutorial;
-mod view;
 mod validate_report;
+mod view;

@@ -298,11 +298,21 @@ fn polygons_clicked_on_a_frame_are_saved_in_image_pixels_at_two_zooms() {
     );
     let (left, top) = overlay_origin(&b);
     let (x0, y0) = ((left + 40.0) as i64, (top + 30.0) as i64);
-    b.script(
+    let grabbed = b.script(
         "const [x, y, tx, ty] = arguments; const h = document.elementFromPoint(x, y);\
          const at = (t, cx, cy) => h.dispatchEvent(new MouseEvent(t, {clientX: cx, clientY: cy, bubbles: true}));\
-         at('mousedown', x, y);         for (const t of ['mousemove', 'mouseup']) document.dispatchEvent(new MouseEvent(t, {clientX: tx, clientY: ty, bubbles: true}));",
+         at('mousedown', x, y);         for (const t of ['mousemove', 'mouseup']) document.dispatchEvent(new MouseEvent(t, {clientX: tx, clientY: ty, bubbles: true}));\
+         return [h.tagName, h.getAttribute('class') || '', h.dataset.shape || '', h.dataset.index || ''];",
         json!([x0, y0, x0 + 12, y0 + 7]),
+    );
+    assert_eq!(
+        grabbed,
+        json!(["circle", "handle", "mask", "0"]),
+        "the pointer is not on the mask's first vertex"
+    );
+    b.script(
+        "document.getElementById('status').textContent = '';",
+        json!([]),
     );
     b.click("#save");
     b.wait_for(
