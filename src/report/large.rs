@@ -2,8 +2,9 @@
 //! zone, w = 128 at s = 32 (61,009 vectors).
 
 use super::doc::{num, Bound, Section, Table};
-use super::measure::{error, pair, peak_mb, single, timed};
+use super::measure::{error, pair, single, timed};
 use super::Context;
+use crate::batch::peak_memory_mib;
 use crate::error::Result;
 use crate::grid::{Grid, GridSpec};
 use crate::synth::{Axis, Flow};
@@ -39,14 +40,14 @@ pub fn section(ctx: &Context) -> Result<Section> {
             ctx.cpu.threads().count()
         ),
     );
-    let mut t = Table::columns("vectors | correlation (s) | vectors/s | RMS error (px) | invalid | peak memory of the process (MB)");
+    let mut t = Table::columns("vectors | correlation (s) | vectors/s | RMS error (px) | invalid | peak memory of the process (MiB)");
     t.row(vec![
         field.len().to_string(),
         format!("{secs:.2}"),
         format!("{per_s:.0}"),
         num(e.rms),
         e.invalid.to_string(),
-        peak_mb().map_or("?".into(), |m| format!("{m:.0}")),
+        peak_memory_mib().map_or("?".into(), |m| format!("{m:.0}")),
     ]);
     s.tables.push(t);
     s.check(

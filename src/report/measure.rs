@@ -72,11 +72,3 @@ pub fn error(field: &VectorField, flow: &Flow) -> ErrorStats {
         one_window_border(field),
     )
 }
-
-/// The process's peak resident memory so far (MB), where /proc tells it.
-pub fn peak_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
-}

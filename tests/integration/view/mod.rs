@@ -9,6 +9,7 @@
 mod http;
 mod webdriver;
 
+use crate::bin;
 use http::request;
 use serde_json::json;
 use std::io::{BufRead, BufReader};
@@ -404,23 +405,15 @@ fn a_series_run_from_the_page_equals_tecpiv_run_and_its_figures_tecpiv_render() 
     };
     let (_dir, project) = project_dir(5);
     let (_other, reference) = project_dir(5);
-    let out = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .args([
-            "run",
-            reference.to_str().unwrap(),
-            "--backend",
-            "cpu",
-            "--threads",
-            "2",
-            "-q",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    bin::tecpiv_ok(&[
+        "run",
+        reference.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--threads",
+        "2",
+        "-q",
+    ]);
 
     let s = Server::start(&project);
     b.goto(&s.url);
@@ -492,26 +485,18 @@ fn a_series_run_from_the_page_equals_tecpiv_run_and_its_figures_tecpiv_render() 
             .parent()
             .unwrap()
             .join(format!("frames/Fuerteventura_{k:06}.jpeg"));
-        let out = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-            .args([
-                "render",
-                ours.join("series.nc").to_str().unwrap(),
-                "--frame",
-                &k.to_string(),
-                "--show",
-                "mag",
-                "--image",
-                frame.to_str().unwrap(),
-                "-o",
-                expected.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        bin::tecpiv_ok(&[
+            "render",
+            ours.join("series.nc").to_str().unwrap(),
+            "--frame",
+            &k.to_string(),
+            "--show",
+            "mag",
+            "--image",
+            frame.to_str().unwrap(),
+            "-o",
+            expected.to_str().unwrap(),
+        ]);
         let (want, got) = (pixels(&std::fs::read(&expected).unwrap()), pixels(&shown));
         assert_eq!((got.0, got.1), (want.0, want.1), "figure size at step {k}");
         assert!(
