@@ -1,7 +1,7 @@
-//! Beyond the paper: real texture under uneven light. A photograph of sand (PIVlab's
-//! Fuerteventura frame, `tests/data`) warped by a known smooth field (Lanczos-4,
-//! [`crate::synth::warp`]), both frames under a lamp that moves between them and frame B less
-//! exposed, measured without pre-processing and after `localnorm`.
+//! Beyond the paper: real texture under uneven light, the model of the pre-processing tests
+//! ([`crate::synth::texture`]): a photograph of sand warped by a known smooth field, under even
+//! light and under a lamp that moves between the frames with frame B less exposed and shadowed,
+//! measured without pre-processing and after `localnorm`.
 
 use super::doc::{num, Bound, Section, Table};
 use super::measure::{multi, timed};
@@ -11,53 +11,13 @@ use crate::enhance::{self, EnhanceSettings};
 use crate::error::Result;
 use crate::field::VectorField;
 use crate::image::Image;
-use crate::image_io::read_image;
-use crate::synth::warp::warp;
-use std::f64::consts::TAU;
-use std::path::Path;
-
-/// The exact displacement at frame-A position (x, y): smooth, non-integer, u ≠ v.
-fn field(x: f64, y: f64) -> (f64, f64) {
-    (
-        -0.9 + 0.35 * (TAU * (x - 0.4 * y) / 450.0).cos(),
-        1.6 + 0.2 * (TAU * x / 380.0 + 0.7).sin(),
-    )
-}
-
-/// A lamp at (cx, cy) with an 120 px fall-off over 10 % ambient light.
-fn lamp(x: f64, y: f64, (cx, cy): (f64, f64)) -> f64 {
-    0.1 + 0.9 * (-((x - cx).powi(2) + (y - cy).powi(2)) / (2.0 * 120.0f64.powi(2))).exp()
-}
-
-/// `values` under `light`, rounded to 8 bits.
-fn lit(w: usize, h: usize, values: &[f64], light: impl Fn(f64, f64) -> f64) -> Result<Image> {
-    let data = values
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            (v * light((i % w) as f64, (i / w) as f64))
-                .round()
-                .clamp(0.0, 255.0) as f32
-        })
-        .collect();
-    Image::from_vec(w, h, data)
-}
+use crate::synth::texture::{self, smooth_field, PHOTO, UNEVEN};
 
 pub fn section(ctx: &Context) -> Result<Section> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/Fuerteventura_000000.jpeg");
-    let a = read_image(&path)?;
-    let (w, h) = (a.width, a.height);
-    let b = warp(&a, field);
-    let a64: Vec<f64> = a.data.iter().map(|&v| v as f64).collect();
-    let even = (lit(w, h, &a64, |_, _| 1.0)?, lit(w, h, &b, |_, _| 1.0)?);
-    let (la, lb) = (
-        (0.3 * w as f64, 0.3 * h as f64),
-        (0.6 * w as f64, 0.55 * h as f64),
-    );
-    let uneven = (
-        lit(w, h, &a64, |x, y| lamp(x, y, la))?,
-        lit(w, h, &b, |x, y| 0.85 * lamp(x, y, lb))?,
-    );
+    let pairs = texture::pairs(&UNEVEN)?;
+    let (even, uneven) = (pairs.even, pairs.uneven);
+    let (w, h) = (even.0.width, even.0.height);
+    let l = UNEVEN;
     let engine = ctx.cpu.engine();
     let rms = |(a, b): &(Image, Image), chain: &str| -> Result<(f64, usize, f64)> {
         let settings = EnhanceSettings {
@@ -76,13 +36,22 @@ pub fn section(ctx: &Context) -> Result<Section> {
     let mut s = Section::new(
         "Real texture",
         format!(
-            "Beyond the paper: the {w}×{h} px photograph of sand `tests/data/Fuerteventura_000000.jpeg` \
-             warped by a smooth field (u = −0.9 + 0.35 cos(2π(x − 0.4y)/450), v = 1.6 + \
-             0.2 sin(2πx/380 + 0.7) px); under even light, and under a lamp (120 px fall-off \
-             over 10 % ambient) that moves by ({:.0}, {:.0}) px between the frames with frame B \
-             15 % less exposed. Multi-pass 64 → 32 at 50 %, RMS error against the field.",
-            lb.0 - la.0,
-            lb.1 - la.1
+            "Beyond the paper: the {w}×{h} px photograph of sand `{PHOTO}` warped by a smooth \
+             field (u = 1.35 + 0.3 sin(2π(x + 0.5y)/500), v = −0.85 + 0.25 cos(2πy/400 + 0.3) \
+             px); under even light, and under a lamp ({} px fall-off over {:.0} % ambient) that \
+             moves by ({:.0}, {:.0}) px between the frames, frame B {:.0} % less exposed with a \
+             shadow {:.0} % deep (σ {} px) at ({}, {}), as the pre-processing tests light it \
+             (`tecpiv::synth::texture::UNEVEN`). Multi-pass 64 → 32 at 50 %, RMS error against \
+             the field.",
+            l.falloff,
+            100.0 * l.ambient,
+            l.lamp_b.0 - l.lamp_a.0,
+            l.lamp_b.1 - l.lamp_a.1,
+            100.0 * (1.0 - l.exposure_b),
+            100.0 * l.shadow_depth,
+            l.shadow_sigma,
+            l.shadow_centre.0,
+            l.shadow_centre.1,
         ),
     );
     let mut t = Table::columns("light | pre-processing | RMS error (px) | invalid | time (s)");
@@ -127,7 +96,7 @@ fn exact_of(f: &VectorField) -> VectorField {
     for iy in 0..f.grid.ny {
         for ix in 0..f.grid.nx {
             let k = exact.index(ix, iy);
-            let (u, v) = field(f.grid.x(ix), f.grid.y(iy));
+            let (u, v) = smooth_field(f.grid.x(ix), f.grid.y(iy));
             exact.u[k] = u as f32;
             exact.v[k] = v as f32;
         }

@@ -29,6 +29,7 @@ mod jitter;
 mod particles;
 mod render;
 mod rng;
+pub mod texture;
 pub mod warp;
 
 pub use exact::{exact_cumulative_field, exact_field};

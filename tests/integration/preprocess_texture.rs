@@ -1,9 +1,9 @@
 //! Pre-processing on real texture with exact truth: a photograph of sand (PIVlab's
 //! Fuerteventura frame) is warped by a known smooth field, B(x + d(x)) = A(x), with a Lanczos-4
 //! interpolation (`synth::warp`), and the two frames are lit differently (a lamp that moves, 12 % less
-//! exposure, a soft shadow) before 8-bit quantisation.
+//! exposure, a soft shadow) before 8-bit quantisation: the model of `tecpiv::synth::texture`,
+//! which the validation report's real-texture section uses too.
 
-use crate::texture_common::{photo, smooth_field as exact};
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
 use tecpiv::correlate::{self, CorrelationSettings};
@@ -11,75 +11,12 @@ use tecpiv::enhance::{self, EnhanceSettings};
 use tecpiv::field::{Status, VectorField};
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image::Image;
+pub use tecpiv::synth::texture::UNEVEN;
+use tecpiv::synth::texture::{self, smooth_field as exact, Light, Pairs};
 
-/// The light of the uneven pair: a lamp over a dim ambient light, moved between the frames,
-/// less exposure and a soft shadow in frame B.
-pub struct Light {
-    pub ambient: f64,
-    pub falloff: f64,
-    pub lamp_a: (f64, f64),
-    pub lamp_b: (f64, f64),
-    pub exposure_b: f64,
-    pub shadow_depth: f64,
-    pub shadow_sigma: f64,
-}
-
-/// A lamp with an 80-px fall-off over 5 % ambient light, moved by (200, 100) px; frame B
-/// 12 % darker with a shadow 80 % deep (σ 15 px): without pre-processing the multi-pass error
-/// is five times that under even light.
-pub const UNEVEN: Light = Light {
-    ambient: 0.05,
-    falloff: 80.0,
-    lamp_a: (150.0, 80.0),
-    lamp_b: (350.0, 180.0),
-    exposure_b: 0.88,
-    shadow_depth: 0.8,
-    shadow_sigma: 15.0,
-};
-
-impl Light {
-    fn lamp(&self, x: f64, y: f64, (cx, cy): (f64, f64)) -> f64 {
-        let r2 = (x - cx).powi(2) + (y - cy).powi(2);
-        self.ambient + (1.0 - self.ambient) * (-r2 / (2.0 * self.falloff.powi(2))).exp()
-    }
-
-    fn shadow(&self, x: f64, y: f64) -> f64 {
-        let r2 = (x - 420.0).powi(2) + (y - 200.0).powi(2);
-        1.0 - self.shadow_depth * (-r2 / (2.0 * self.shadow_sigma.powi(2))).exp()
-    }
-}
-
-/// Quantised to 8 bits after the light `light(x, y)`.
-fn lit(w: usize, h: usize, data: &[f64], light: impl Fn(f64, f64) -> f64) -> Image {
-    let out = data
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            let (x, y) = ((i % w) as f64, (i / w) as f64);
-            (v * light(x, y)).round().clamp(0.0, 255.0) as f32
-        })
-        .collect();
-    Image::from_vec(w, h, out).unwrap()
-}
-
-pub struct Pairs {
-    pub even: (Image, Image),
-    pub uneven: (Image, Image),
-}
-
+/// The shared pairs ([`texture::pairs`]): the photograph under even light and under `light`.
 pub fn pairs(light: &Light) -> Pairs {
-    let a = photo();
-    let (w, h) = (a.width, a.height);
-    let b = tecpiv::synth::warp::warp(&a, exact);
-    let a64: Vec<f64> = a.data.iter().map(|&v| v as f64).collect();
-    let even = (lit(w, h, &a64, |_, _| 1.0), lit(w, h, &b, |_, _| 1.0));
-    let uneven = (
-        lit(w, h, &a64, |x, y| light.lamp(x, y, light.lamp_a)),
-        lit(w, h, &b, |x, y| {
-            light.exposure_b * light.lamp(x, y, light.lamp_b) * light.shadow(x, y)
-        }),
-    );
-    Pairs { even, uneven }
+    texture::pairs(light).unwrap()
 }
 
 /// RMS error (px) of the valid vectors against the exact field, one window from the edges;

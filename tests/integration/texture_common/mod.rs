@@ -3,23 +3,13 @@
 //! grain's own random motion on top ([`JitterField`], the model of `tecpiv synth --jitter`),
 //! whose truth stays the smooth field.
 
-use std::path::Path;
 use tecpiv::image::Image;
-use tecpiv::image_io::read_image;
+pub use tecpiv::synth::texture::smooth_field;
 use tecpiv::synth::JitterField;
 
+/// The Fuerteventura photograph ([`tecpiv::synth::texture::photo`]).
 pub fn photo() -> Image {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/Fuerteventura_000000.jpeg");
-    read_image(&path).unwrap()
-}
-
-/// The exact displacement at frame-A position (x, y): smooth, non-integer, u ≠ v.
-pub fn smooth_field(x: f64, y: f64) -> (f64, f64) {
-    use std::f64::consts::TAU;
-    (
-        1.35 + 0.3 * (TAU * (x + 0.5 * y) / 500.0).sin(),
-        -0.85 + 0.25 * (TAU * y / 400.0 + 0.3).cos(),
-    )
+    tecpiv::synth::texture::photo().unwrap()
 }
 
 /// A table of a field at every pixel, read between pixels bilinearly (edges replicated).
@@ -71,9 +61,5 @@ pub fn warp(
 
 /// `data` rounded to 8-bit grey levels.
 pub fn quantised(width: usize, height: usize, data: &[f64]) -> Image {
-    let out = data
-        .iter()
-        .map(|&v| v.round().clamp(0.0, 255.0) as f32)
-        .collect();
-    Image::from_vec(width, height, out).unwrap()
+    tecpiv::synth::texture::lit(width, height, data, |_, _| 1.0).unwrap()
 }
