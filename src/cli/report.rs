@@ -12,7 +12,8 @@ pub struct ValidateArgs {
     /// Reduced sizes (under a minute) instead of the paper's (15 minutes on two loaded cores).
     #[arg(long)]
     pub quick: bool,
-    /// A Python with `openpiv` (and Pillow): OpenPIV windef's numbers on the same images.
+    /// A Python with `openpiv` and Pillow (and `fluidimage`, run where it imports): OpenPIV
+    /// windef's (and fluidimage's) numbers on the same images, in the same run.
     #[arg(long, value_name = "PYTHON")]
     pub peers: Option<PathBuf>,
     /// Directory of index.md and the figures.

@@ -58,12 +58,11 @@ pub fn fault_section(ctx: &Context) -> Result<Section> {
         profile.iter().map(|p| p.1).collect(),
     )];
     let x: Vec<f64> = profile.iter().map(|p| p.0).collect();
-    if let Some(peers) = &ctx.peers {
-        let run = peers.windef("fault", (&a, &b), &PASSES, 75.0)?;
+    for run in ctx.peer_runs("fault", (&a, &b), &PASSES, 75.0)? {
         let p = run.column_profile(64.0);
         let pr = step_response(&p, low, high, centre);
         t.row(vec![
-            format!("OpenPIV windef {}", peers.version),
+            run.label.clone(),
             format!("{:.2} %", 100.0 * pr.overshoot_low),
             format!("{:.2} %", 100.0 * pr.overshoot_high),
             format!("{:.1}", pr.rise_10_90),
@@ -99,9 +98,11 @@ pub fn narrow_section(ctx: &Context) -> Result<Section> {
             list(&widths)
         ),
     );
-    let mut t = Table::columns(
-        "zone width (px) | peak strain exact | measured | error | windef measured | windef error",
-    );
+    let mut header = "zone width (px) | peak strain exact | measured | error".to_string();
+    for (code, _) in ctx.peers.iter().flat_map(|p| &p.codes) {
+        header += &format!(" | {0} measured | {0} error", code.name());
+    }
+    let mut t = Table::columns(&header);
     let engine = ctx.cpu.engine();
     for (i, &zw) in widths.iter().enumerate() {
         let flow = Flow::ShearZone {
@@ -135,13 +136,10 @@ pub fn narrow_section(ctx: &Context) -> Result<Section> {
                 Bound::Below(0.1),
             );
         }
-        if let Some(peers) = &ctx.peers {
-            let run = peers.windef(&format!("narrow_{zw}"), (&a, &b), &PASSES, 75.0)?;
+        for run in ctx.peer_runs(&format!("narrow_{zw}"), (&a, &b), &PASSES, 75.0)? {
             let pg = peak(&run.column_profile(64.0));
             row.push(num(pg));
             row.push(format!("{:+.1} %", 100.0 * (pg / exact - 1.0)));
-        } else {
-            row.extend(["".into(), "".into()]);
         }
         t.row(row);
     }

@@ -50,18 +50,17 @@ pub fn header(ctx: &Context, seconds: f64) -> String {
         )
     };
     let peers = match &ctx.peers {
-        Some(p) => format!(
-            "OpenPIV windef {} through `{}`",
-            p.version,
-            p.python.display()
-        ),
-        None => "not run (`--peers PYTHON` names a Python with `openpiv`)".into(),
+        Some(p) => p.describe(),
+        None => {
+            "not run (`--peers PYTHON` names a Python with `openpiv`, and `fluidimage` for it too)"
+                .into()
+        }
     };
     format!(
         "# tecpiv validation report\n\n\
          The TecPIV paper's synthetic tests (Boutelier, §4) and cases beyond them, each measured \
          against its analytic field. Regenerate with `{command}` (add `--peers PYTHON` for the \
-         peer's numbers); `cargo test --release --test integration -- validate_quick` runs the quick \
+         peers' numbers); `cargo test --release --test integration -- validate_quick` runs the quick \
          report and asserts its checks.\n\n\
          | | |\n|---|---|\n\
          | run | {mode} |\n\
@@ -73,8 +72,17 @@ pub fn header(ctx: &Context, seconds: f64) -> String {
          | time | {seconds:.0} s |\n\
          | peers | {peers} |\n\n\
          Errors are deterministic (each image is a function of its seed); times depend on the \
-         machine and its load.\n\n",
+         machine and its load.\n\n{}",
         machine(),
         ctx.cpu.threads().count(),
+        if ctx.peers.is_some() { PEERS } else { "" },
     )
 }
+
+/// How the peers are run, said once for every section.
+const PEERS: &str = "Peers run on the same frames in the same run, with the same windows and \
+    overlap, from `benches/validate_peers.py`: OpenPIV windef with its default validation and \
+    replacement (image deformation between passes); fluidimage's `WorkPIV` with its default \
+    correlation, 2-D Gaussian sub-pixel fit and fix of false vectors (window offset by the \
+    rounded displacement between passes, no deformation), its final field interpolated \
+    linearly on the last grid. Their times are their correlation alone, images in memory.\n\n";

@@ -1,7 +1,7 @@
 //! The validation report (`tecpiv validate`): the TecPIV paper's synthetic tests (§4) and the
 //! cases beyond it, each measured against its analytic field, written as `index.md` with
-//! figures, tables, the paper's numbers and, given a Python with OpenPIV, the peer's numbers
-//! on the same images.
+//! figures, tables, the paper's numbers and, given a Python with OpenPIV (and fluidimage), the
+//! peers' numbers on the same images.
 //!
 //! Every section is a function of the [`Context`]: the full run uses the paper's sizes, the
 //! quick run reduced ones. Checked numbers carry their bound ([`Check`]), so the report states
@@ -36,7 +36,8 @@ use std::time::Instant;
 pub struct Options {
     /// Reduced sizes (the test suite's run) instead of the paper's.
     pub quick: bool,
-    /// A Python with `openpiv`: OpenPIV windef's numbers on the same images.
+    /// A Python with `openpiv` (and `fluidimage`): OpenPIV windef's (and fluidimage's) numbers
+    /// on the same images.
     pub peers: Option<PathBuf>,
     /// Directory of `index.md` and the figures.
     pub dir: PathBuf,
@@ -70,6 +71,20 @@ impl Context {
         let file = format!("{name}.png");
         canvas.write_png(&self.dir.join(&file), name)?;
         Ok(file)
+    }
+
+    /// The peers' runs on the pair (none without `--peers`).
+    pub fn peer_runs(
+        &self,
+        name: &str,
+        pair: (&crate::image::Image, &crate::image::Image),
+        windows: &[usize],
+        overlap: f64,
+    ) -> Result<Vec<peers::PeerRun>> {
+        match &self.peers {
+            Some(p) => p.run(name, pair, windows, overlap),
+            None => Ok(Vec::new()),
+        }
     }
 
     /// Draws `plot`, writes it as `name`.png and lists it in `s`.

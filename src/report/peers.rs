@@ -1,6 +1,7 @@
-//! OpenPIV windef on the report's own frames: the frames are written to the report's
-//! directory, a Python with `openpiv` runs `benches/validate_peers.py` on them, and its vectors
-//! come back as points measured against the same analytic fields.
+//! Peer codes on the report's own frames: the frames are written to the report's directory, a
+//! Python with `openpiv` (and, where it imports, `fluidimage`) runs `benches/validate_peers.py`
+//! on them for each code, and the vectors come back as points measured against the same
+//! analytic fields.
 
 use crate::error::{Error, Result};
 use crate::image::Image;
@@ -12,15 +13,56 @@ use std::process::Command;
 const SCRIPT: &str = include_str!("../../benches/validate_peers.py");
 const COMMON: &str = include_str!("../../benches/windef_common.py");
 
-/// A Python with OpenPIV and the directory its inputs go to.
+/// A peer code the report runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Code {
+    /// OpenPIV's multi-pass with image deformation (`openpiv.windef`).
+    Windef,
+    /// fluidimage's multi-pass with window offset (`fluidimage.works.piv.WorkPIV`).
+    Fluidimage,
+}
+
+impl Code {
+    /// The code's name in `validate_peers.py`.
+    fn arg(self) -> &'static str {
+        match self {
+            Code::Windef => "windef",
+            Code::Fluidimage => "fluidimage",
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Code::Windef => "OpenPIV windef",
+            Code::Fluidimage => "fluidimage",
+        }
+    }
+
+    /// Prints the package's version.
+    fn probe(self) -> &'static str {
+        match self {
+            Code::Windef => "import openpiv, PIL; print(openpiv.__version__)",
+            Code::Fluidimage => {
+                "import fluidimage, fluidimage.works.piv; print(fluidimage.__version__)"
+            }
+        }
+    }
+}
+
+/// A Python with OpenPIV (and perhaps fluidimage) and the directory its inputs go to.
 pub struct Peers {
     pub python: PathBuf,
-    pub version: String,
+    /// The codes that import, with their versions, in the tables' order.
+    pub codes: Vec<(Code, String)>,
+    /// The codes that do not import, with the error the import gave.
+    pub missing: Vec<(Code, String)>,
     dir: PathBuf,
 }
 
 /// A peer's vectors (pixels, y down) and the seconds its correlation took.
 pub struct PeerRun {
+    /// The code and its version, as the tables name it.
+    pub label: String,
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub u: Vec<f64>,
@@ -44,23 +86,49 @@ fn run(cmd: &mut Command, what: &str) -> Result<String> {
 }
 
 impl Peers {
-    /// Checks that `python` imports OpenPIV and writes the scripts next to the report.
+    /// Checks that `python` imports OpenPIV (required) and fluidimage (run where it imports)
+    /// and writes the scripts next to the report.
     pub fn new(python: &Path, report: &Path) -> Result<Peers> {
-        let version = run(
-            Command::new(python).args(["-c", "import openpiv, PIL; print(openpiv.__version__)"]),
-            &format!("{} with openpiv and Pillow", python.display()),
-        )?;
-        let dir = report.join("peers");
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let mut peers = Peers {
+            python: python.to_path_buf(),
+            codes: Vec::new(),
+            missing: Vec::new(),
+            dir: report.join("peers"),
+        };
+        for code in [Code::Windef, Code::Fluidimage] {
+            let what = format!("{} importing {}", python.display(), code.name());
+            match run(Command::new(python).args(["-c", code.probe()]), &what) {
+                Ok(version) => peers.codes.push((code, version)),
+                Err(e) if code == Code::Windef => return Err(e),
+                Err(e) => {
+                    let reason = e.to_string();
+                    let last = reason.lines().last().unwrap_or(&reason).trim().to_string();
+                    peers.missing.push((code, last));
+                }
+            }
+        }
+        let dir = &peers.dir;
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         for (name, text) in [("validate_peers.py", SCRIPT), ("windef_common.py", COMMON)] {
             let path = dir.join(name);
             std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         }
-        Ok(Peers {
-            python: python.to_path_buf(),
-            version,
-            dir,
-        })
+        Ok(peers)
+    }
+
+    /// The codes run and their versions, and those not run with why, as the header says it.
+    pub fn describe(&self) -> String {
+        let mut parts: Vec<String> = self
+            .codes
+            .iter()
+            .map(|(c, v)| format!("{} {v}", c.name()))
+            .collect();
+        parts.extend(
+            self.missing
+                .iter()
+                .map(|(c, why)| format!("{} not run (`{why}`)", c.name())),
+        );
+        format!("{} through `{}`", parts.join("; "), self.python.display())
     }
 
     /// Removes the scripts and scratch files from the report's directory.
@@ -68,18 +136,17 @@ impl Peers {
         std::fs::remove_dir_all(&self.dir).map_err(|e| Error::io(&self.dir, e))
     }
 
-    /// windef with one pass per window of `windows` at `overlap` percent on the pair.
-    pub fn windef(
+    /// Every code on the pair, with one pass per window of `windows` at `overlap` percent.
+    pub fn run(
         &self,
         name: &str,
         (a, b): (&Image, &Image),
         windows: &[usize],
         overlap: f64,
-    ) -> Result<PeerRun> {
-        let (pa, pb, out) = (
+    ) -> Result<Vec<PeerRun>> {
+        let (pa, pb) = (
             self.dir.join(format!("{name}_a.tif")),
             self.dir.join(format!("{name}_b.tif")),
-            self.dir.join(format!("{name}_windef.csv")),
         );
         write_image(&pa, a, BitDepth::U8)?;
         write_image(&pb, b, BitDepth::U8)?;
@@ -88,29 +155,49 @@ impl Peers {
             .map(|w| w.to_string())
             .collect::<Vec<_>>()
             .join(",");
-        let stdout = run(
-            Command::new(&self.python)
-                .arg(self.dir.join("validate_peers.py"))
-                .args([&pa, &pb])
-                .arg(&list)
-                .arg(overlap.to_string())
-                .arg(&out),
-            &format!("OpenPIV windef on {}", pa.display()),
-        )?;
-        let seconds = stdout
-            .lines()
-            .last()
-            .and_then(|l| l.trim().parse().ok())
-            .unwrap_or(f64::NAN);
-        let text = std::fs::read_to_string(&out).map_err(|e| Error::io(&out, e))?;
+        let mut runs = Vec::new();
+        for (code, version) in &self.codes {
+            let out = self.dir.join(format!("{name}_{}.csv", code.arg()));
+            let stdout = run(
+                Command::new(&self.python)
+                    .arg(self.dir.join("validate_peers.py"))
+                    .arg(code.arg())
+                    .args([&pa, &pb])
+                    .arg(&list)
+                    .arg(overlap.to_string())
+                    .arg(&out),
+                &format!("{} on {}", code.name(), pa.display()),
+            )?;
+            let seconds = stdout
+                .lines()
+                .last()
+                .and_then(|l| l.trim().parse().ok())
+                .unwrap_or(f64::NAN);
+            let mut r = PeerRun::read(&out, a.width, a.height)?;
+            r.label = format!("{} {version}", code.name());
+            r.seconds = seconds;
+            runs.push(r);
+        }
+        std::fs::remove_file(&pa)
+            .and_then(|_| std::fs::remove_file(&pb))
+            .map_err(|e| Error::io(&pa, e))?;
+        Ok(runs)
+    }
+}
+
+impl PeerRun {
+    /// The vectors of `validate_peers.py`'s CSV (x, y, u, v; NaN where the code has none).
+    fn read(path: &Path, width: usize, height: usize) -> Result<PeerRun> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let mut r = PeerRun {
+            label: String::new(),
             x: vec![],
             y: vec![],
             u: vec![],
             v: vec![],
-            seconds,
-            width: a.width,
-            height: a.height,
+            seconds: f64::NAN,
+            width,
+            height,
         };
         for (i, line) in text.lines().enumerate().skip(1) {
             let vals: Vec<f64> = line
@@ -119,7 +206,7 @@ impl Peers {
                 .collect();
             if vals.len() != 4 {
                 return Err(Error::Output {
-                    path: out.clone(),
+                    path: path.to_path_buf(),
                     reason: format!("line {}: expected x,y,u,v", i + 1),
                 });
             }
@@ -128,14 +215,9 @@ impl Peers {
             r.u.push(vals[2]);
             r.v.push(vals[3]);
         }
-        std::fs::remove_file(&pa)
-            .and_then(|_| std::fs::remove_file(&pb))
-            .map_err(|e| Error::io(&pa, e))?;
         Ok(r)
     }
-}
 
-impl PeerRun {
     /// Indices of the finite vectors at least `margin` px from every edge.
     fn inner(&self, margin: f64) -> impl Iterator<Item = usize> + '_ {
         let (w, h) = (self.width as f64 - 1.0, self.height as f64 - 1.0);
@@ -174,5 +256,32 @@ impl PeerRun {
         cols.into_iter()
             .map(|(x, (s, n))| (x as f64 / 1000.0, s / n as f64))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peer_vectors_are_read_and_measured_against_the_flow() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.csv");
+        std::fs::write(
+            &path,
+            "x,y,u,v\n100,100,1.5,-0.25\n200,100,1.0,-0.5\n150,150,nan,nan\n5,100,9,9\n",
+        )
+        .unwrap();
+        let r = PeerRun::read(&path, 300, 300).unwrap();
+        assert_eq!(r.x.len(), 4);
+        let flow = Flow::Uniform { u: 1.5, v: -0.5 };
+        // The NaN vector and the one 5 px from the edge are left out.
+        let (rms, n) = r.error(&flow, 64.0);
+        assert_eq!(n, 2);
+        assert!((rms - (0.25f64.powi(2) / 2.0 + 0.5f64.powi(2) / 2.0).sqrt()).abs() < 1e-12);
+        assert_eq!(r.column_profile(64.0), [(100.0, -0.25), (200.0, -0.5)]);
+        std::fs::write(&path, "x,y,u,v\n1,2,3\n").unwrap();
+        let e = PeerRun::read(&path, 300, 300).err().unwrap().to_string();
+        assert!(e.contains("line 2: expected x,y,u,v"), "{e}");
     }
 }

@@ -218,11 +218,10 @@ pub fn section(ctx: &Context) -> Result<Section> {
         hist.push((name.to_string(), hm, hx, b));
         fields.push(field);
     }
-    if let Some(peers) = &ctx.peers {
-        let run = peers.windef("rankine", (&a, &b), &[128, 64, 32], 50.0)?;
+    for run in ctx.peer_runs("rankine", (&a, &b), &[128, 64, 32], 50.0)? {
         let (rms, count) = run.error(&flow, 64.0);
         table.row(vec![
-            format!("OpenPIV windef {} 128→64→32, 50 %", peers.version),
+            format!("{} 128→64→32, 50 %", run.label),
             count.to_string(),
             num(rms),
             "".into(),

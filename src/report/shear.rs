@@ -105,8 +105,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
         if w >= 4.0 * WINDOW {
             s.check(&format!("shear/{w}_width"), we.abs(), Bound::Below(0.05));
         }
-        if let Some(peers) = &ctx.peers {
-            let run = peers.windef(&format!("shear_{w}"), (&a, &b), &[128, 64, 32], 75.0)?;
+        for run in ctx.peer_runs(&format!("shear_{w}"), (&a, &b), &[128, 64, 32], 75.0)? {
             let (rms, _) = run.error(&flow, 64.0);
             let p = run.column_profile(64.0);
             let at = |level: f64, near: f64| {
@@ -114,7 +113,7 @@ pub fn section(ctx: &Context) -> Result<Section> {
             };
             let width = at(0.975, centre + w / 2.0) - at(0.025, centre - w / 2.0);
             table.row(vec![
-                format!("{w}, OpenPIV windef"),
+                format!("{w}, {}", run.label),
                 format!("{:+.2}", at(0.5, centre) - centre),
                 format!("{width:.1}"),
                 format!("{:+.1} %", 100.0 * (width / w - 1.0)),
