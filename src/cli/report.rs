@@ -13,7 +13,8 @@ pub struct ValidateArgs {
     #[arg(long)]
     pub quick: bool,
     /// A Python with `openpiv` and Pillow (and `fluidimage`, run where it imports): OpenPIV
-    /// windef's (and fluidimage's) numbers on the same images, in the same run.
+    /// windef's (and fluidimage's) numbers on the same images, in the same run. At the paper's
+    /// sizes their shear zones take about 1.5 h on two cores and windef 14 GB.
     #[arg(long, value_name = "PYTHON")]
     pub peers: Option<PathBuf>,
     /// Directory of index.md and the figures.

@@ -264,7 +264,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn peer_vectors_are_read_and_measured_against_the_flow() {
+    fn peer_vectors_are_read_and_measured_and_the_peers_described() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.csv");
         std::fs::write(
@@ -280,6 +280,16 @@ mod tests {
         assert_eq!(n, 2);
         assert!((rms - (0.25f64.powi(2) / 2.0 + 0.5f64.powi(2) / 2.0).sqrt()).abs() < 1e-12);
         assert_eq!(r.column_profile(64.0), [(100.0, -0.25), (200.0, -0.5)]);
+        let peers = Peers {
+            python: "py".into(),
+            codes: vec![(Code::Windef, "0.27.1".into())],
+            missing: vec![(Code::Fluidimage, "No module named 'fluidimage'".into())],
+            dir: dir.path().into(),
+        };
+        assert_eq!(
+            peers.describe(),
+            "OpenPIV windef 0.27.1; fluidimage not run (`No module named 'fluidimage'`) through `py`"
+        );
         std::fs::write(&path, "x,y,u,v\n1,2,3\n").unwrap();
         let e = PeerRun::read(&path, 300, 300).err().unwrap().to_string();
         assert!(e.contains("line 2: expected x,y,u,v"), "{e}");
