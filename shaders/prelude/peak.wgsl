@@ -35,6 +35,10 @@ struct PeakResult {
 
 const THREADS: u32 = 256u;
 const SUBPIXEL_GAUSS2D: u32 = 1u;
+const SUBPIXEL_SMOOTH: u32 = 2u;
+const SMOOTH_RADIUS: u32 = 3u;
+const SMOOTH_SIGMA: f32 = 1.0;
+const SMOOTH_STEPS: u32 = 8u;
 const MAX_SUBPIXEL: f32 = 1.0;
 const LOWEST: f32 = -3.40282347e38;
 const F32_MIN_POSITIVE: f32 = 1.17549435e-38;
@@ -184,6 +188,62 @@ fn gauss2d(nb: array<array<f32, 3>, 3>) -> vec3<f32> {
     return vec3<f32>(0.0, 0.0, 0.0);
 }
 
+// g, g′ and g″ of the smoothing Gaussian at x − k for the offsets k = −3 … 3.
+fn smooth_taps(x: f32) -> array<vec3<f32>, 7> {
+    let inv_s2 = 1.0 / (SMOOTH_SIGMA * SMOOTH_SIGMA);
+    var t: array<vec3<f32>, 7>;
+    for (var k = 0u; k < 7u; k++) {
+        let d = x - (f32(k) - f32(SMOOTH_RADIUS));
+        let g = exp(-0.5 * d * d * inv_s2);
+        t[k] = vec3<f32>(g, -d * inv_s2 * g, (d * d * inv_s2 - 1.0) * inv_s2 * g);
+    }
+    return t;
+}
+
+// Maximum of the 7×7 neighbourhood convolved with a Gaussian of σ = SMOOTH_SIGMA, by Newton
+// steps from `start` (see smoothed_peak in the twin); z = 1 when found within one pixel.
+fn smoothed_peak(nb: array<array<f32, 7>, 7>, start: vec2<f32>) -> vec3<f32> {
+    var x = clamp(start.x, -0.5, 0.5);
+    var y = clamp(start.y, -0.5, 0.5);
+    for (var s = 0u; s < SMOOTH_STEPS; s++) {
+        let tx = smooth_taps(x);
+        let ty = smooth_taps(y);
+        var fx = 0.0;
+        var fy = 0.0;
+        var fxx = 0.0;
+        var fxy = 0.0;
+        var fyy = 0.0;
+        for (var j = 0u; j < 7u; j++) {
+            var r = vec3<f32>(0.0, 0.0, 0.0);
+            for (var i = 0u; i < 7u; i++) {
+                let c = nb[j][i];
+                r = vec3<f32>(r.x + c * tx[i].x, r.y + c * tx[i].y, r.z + c * tx[i].z);
+            }
+            let w = ty[j];
+            fx += r.y * w.x;
+            fy += r.x * w.y;
+            fxx += r.z * w.x;
+            fxy += r.y * w.y;
+            fyy += r.x * w.z;
+        }
+        let det = fxx * fyy - fxy * fxy;
+        if (!(fxx < 0.0 && det > 0.0)) {
+            return vec3<f32>(0.0, 0.0, 0.0);
+        }
+        let step_x = clamp((fxy * fy - fyy * fx) / det, -0.5, 0.5);
+        let step_y = clamp((fxy * fx - fxx * fy) / det, -0.5, 0.5);
+        x += step_x;
+        y += step_y;
+        if (max(abs(step_x), abs(step_y)) < 1e-5) {
+            break;
+        }
+    }
+    if (abs(x) < MAX_SUBPIXEL && abs(y) < MAX_SUBPIXEL && is_finite(x) && is_finite(y)) {
+        return vec3<f32>(x, y, 1.0);
+    }
+    return vec3<f32>(0.0, 0.0, 0.0);
+}
+
 // Expected overlap of the two windows at shift s along an axis of n window pixels, at least one
 // pixel: fewer pixel pairs overlap at larger shifts, which would tilt the peak toward zero shift.
 fn overlap(s: i32, n: u32) -> f32 {
@@ -317,6 +377,23 @@ fn finish_peak(s: PlaneSummary, st: WindowStats) -> PeakResult {
     var sub = gauss3(nb);
     if (plane_params.subpixel == SUBPIXEL_GAUSS2D) {
         let g = gauss2d(nb);
+        if (g.z > 0.0) {
+            sub = g.xy;
+        }
+    }
+    if (plane_params.subpixel == SUBPIXEL_SMOOTH) {
+        // The 7×7 neighbourhood, wrapping circularly, divided by the overlap.
+        var wide: array<array<f32, 7>, 7>;
+        let r = SMOOTH_RADIUS;
+        for (var j = 0u; j < 7u; j++) {
+            let y = (py + (r + 1u) * ny + j - r) % ny;
+            let oy = overlap(sy + i32(j) - i32(r), wy_n);
+            for (var i = 0u; i < 7u; i++) {
+                let x = (px + (r + 1u) * nx + i - r) % nx;
+                wide[j][i] = at(x, y) / (oy * overlap(sx + i32(i) - i32(r), wx));
+            }
+        }
+        let g = smoothed_peak(wide, sub);
         if (g.z > 0.0) {
             sub = g.xy;
         }

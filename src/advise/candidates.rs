@@ -77,6 +77,7 @@ fn subpixel_name(s: SubPixel) -> &'static str {
     match s {
         SubPixel::Gauss3 => "gauss3",
         SubPixel::Gauss2d => "gauss2d",
+        SubPixel::Smooth => "smooth",
     }
 }
 

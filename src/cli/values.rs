@@ -67,6 +67,10 @@ value_enums! {
         Gauss3 => "gauss3": "Separable three-point Gaussian in x and y",
         Gauss2d => "gauss2d":
             "2-D Gaussian regression over the 3×3 neighbourhood (Nobach & Honkanen 2005)",
+        Smooth => "smooth":
+            "Maximum of the correlation plane smoothed by a Gaussian (σ = 1 px) over the 7×7 \
+         neighbourhood: no locking to whole pixels for narrow, tilted or non-Gaussian peaks; \
+         the residual of a deformed pass is fitted by gauss3",
     }
     HartCorrection {
         Off => "off": "Each window's own correlation plane",

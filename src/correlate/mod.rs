@@ -17,6 +17,23 @@ pub enum SubPixel {
     Gauss3,
     /// 2-D Gaussian regression over the 3×3 neighbourhood (Nobach & Honkanen 2005).
     Gauss2d,
+    /// Maximum of the correlation plane convolved with a Gaussian (σ = 1 px) over the 7 × 7
+    /// neighbourhood: no locking to whole pixels whatever the peak's shape. The residual of a
+    /// deformed pass is fitted by [`SubPixel::Gauss3`] ([`SubPixel::for_residual`]).
+    Smooth,
+}
+
+impl SubPixel {
+    /// The fit of a deformed pass's residual. Smooth's wider neighbourhood is about twice as
+    /// sensitive to a plane's broad background (uneven light: 0.145 against 0.056 px on the
+    /// real sand test of BENCHMARKS.md), while a residual of a few hundredths of a pixel leaves
+    /// the three-point fit almost no locking: `Smooth` fits it by `Gauss3`.
+    pub fn for_residual(self) -> SubPixel {
+        match self {
+            SubPixel::Smooth => SubPixel::Gauss3,
+            other => other,
+        }
+    }
 }
 
 /// Settings of the correlation stage.

@@ -323,6 +323,11 @@ pub fn run(
     let refine = CorrelationSettings {
         max_shift: settings.refine_max_shift,
         window_offset: false,
+        subpixel: if settings.deformation == Deformation::None {
+            correlation.subpixel
+        } else {
+            correlation.subpixel.for_residual()
+        },
         ..*correlation
     };
     let last = settings.passes.len() - 1;

@@ -65,6 +65,7 @@ pub fn peak_params(grid: &Grid, settings: &CorrelationSettings, n_windows: usize
         subpixel: match settings.subpixel {
             SubPixel::Gauss3 => peak_fit::SUBPIXEL_GAUSS3,
             SubPixel::Gauss2d => peak_fit::SUBPIXEL_GAUSS2D,
+            SubPixel::Smooth => peak_fit::SUBPIXEL_SMOOTH,
         },
         exclusion: settings.peak_exclusion as u32,
         max_shift: settings.max_shift as u32,

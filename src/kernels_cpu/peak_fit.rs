@@ -19,6 +19,14 @@ use bytemuck::{Pod, Zeroable};
 /// `subpixel` codes.
 pub const SUBPIXEL_GAUSS3: u32 = 0;
 pub const SUBPIXEL_GAUSS2D: u32 = 1;
+pub const SUBPIXEL_SMOOTH: u32 = 2;
+
+/// Half-size of the neighbourhood the smoothed fit reads ([`smoothed_peak`]): 7 × 7 values.
+pub const SMOOTH_RADIUS: usize = 3;
+/// Width (px) of the Gaussian the smoothed fit convolves the plane with.
+pub const SMOOTH_SIGMA: f32 = 1.0;
+/// Newton steps of the smoothed fit at most.
+pub const SMOOTH_STEPS: usize = 8;
 
 /// `status` codes (the same numbers as `field::Status`). A peak the window cannot measure
 /// (see [`measurable_shift`]) or that the sub-pixel fit cannot place is no correlation too.
@@ -199,6 +207,19 @@ pub fn fit_window(
     unbias(&mut nb, ix, iy, wx, wy);
     let (sx, sy) = match p.subpixel {
         SUBPIXEL_GAUSS2D => gauss2d(&nb).unwrap_or_else(|| gauss3(&nb)),
+        SUBPIXEL_SMOOTH => {
+            let mut wide = [[0.0f32; SMOOTH_N]; SMOOTH_N];
+            let r = SMOOTH_RADIUS;
+            for (j, row) in wide.iter_mut().enumerate() {
+                let y = (py + (r + 1) * ny + j - r) % ny;
+                let oy = overlap(iy + j as i32 - r as i32, wy);
+                for (i, v) in row.iter_mut().enumerate() {
+                    let x = (px + (r + 1) * nx + i - r) % nx;
+                    *v = at(x, y) / (oy * overlap(ix + i as i32 - r as i32, wx));
+                }
+            }
+            smoothed_peak(&wide, gauss3(&nb)).unwrap_or_else(|| gauss3(&nb))
+        }
         _ => gauss3(&nb),
     };
     if !(sx.abs() < MAX_SUBPIXEL && sy.abs() < MAX_SUBPIXEL) {
@@ -291,6 +312,64 @@ pub fn gauss2d(nb: &[[f32; 3]; 3]) -> Option<(f32, f32)> {
     let dx = (a4 * a2 - 2.0 * a5 * a1) / det;
     let dy = (a4 * a1 - 2.0 * a3 * a2) / det;
     (dx.abs() <= 1.0 && dy.abs() <= 1.0).then_some((dx, dy))
+}
+
+/// Side of the smoothed fit's neighbourhood.
+pub const SMOOTH_N: usize = 2 * SMOOTH_RADIUS + 1;
+
+/// The maximum of the correlation plane convolved with a Gaussian of σ = [`SMOOTH_SIGMA`],
+/// F(x, y) = Σ C(i, j)·g(x − i)·g(y − j) over the 7 × 7 neighbourhood `nb[row][col]` (centre
+/// at index 3), by Newton steps from `start`. When frame B's window is frame A's moved by s,
+/// C(k) samples A's auto-correlation at k − s, and F is that auto-correlation's (even, so
+/// largest at zero) convolution with g, centred on s up to the aliasing of g (g's spectrum is
+/// 0.7 % at the Nyquist frequency): whatever the peak's shape — narrow, tilted, not Gaussian, as
+/// a real texture's is — the estimate is not drawn to whole pixels, which a three-point fit of
+/// a non-Gaussian peak is. `None` when the smoothed plane has no maximum within one pixel.
+pub fn smoothed_peak(nb: &[[f32; SMOOTH_N]; SMOOTH_N], start: (f32, f32)) -> Option<(f32, f32)> {
+    let inv_s2 = 1.0 / (SMOOTH_SIGMA * SMOOTH_SIGMA);
+    // g, g′ and g″ at x − k for the neighbourhood's offsets k = −3 … 3.
+    let taps = |x: f32| {
+        let mut t = [[0.0f32; 3]; SMOOTH_N];
+        for (k, w) in t.iter_mut().enumerate() {
+            let d = x - (k as f32 - SMOOTH_RADIUS as f32);
+            let g = (-0.5 * d * d * inv_s2).exp();
+            *w = [g, -d * inv_s2 * g, (d * d * inv_s2 - 1.0) * inv_s2 * g];
+        }
+        t
+    };
+    let (mut x, mut y) = (start.0.clamp(-0.5, 0.5), start.1.clamp(-0.5, 0.5));
+    for _ in 0..SMOOTH_STEPS {
+        let (tx, ty) = (taps(x), taps(y));
+        // [Fx, Fy, Fxx, Fxy, Fyy]
+        let mut f = [0.0f32; 5];
+        for (row, wy) in nb.iter().zip(&ty) {
+            let mut r = [0.0f32; 3];
+            for (&c, wx) in row.iter().zip(&tx) {
+                r[0] += c * wx[0];
+                r[1] += c * wx[1];
+                r[2] += c * wx[2];
+            }
+            f[0] += r[1] * wy[0];
+            f[1] += r[0] * wy[1];
+            f[2] += r[2] * wy[0];
+            f[3] += r[1] * wy[1];
+            f[4] += r[0] * wy[2];
+        }
+        let [fx, fy, fxx, fxy, fyy] = f;
+        let det = fxx * fyy - fxy * fxy;
+        if !(fxx < 0.0 && det > 0.0) {
+            return None;
+        }
+        let step_x = ((fxy * fy - fyy * fx) / det).clamp(-0.5, 0.5);
+        let step_y = ((fxy * fx - fxx * fy) / det).clamp(-0.5, 0.5);
+        x += step_x;
+        y += step_y;
+        if step_x.abs().max(step_y.abs()) < 1e-5 {
+            break;
+        }
+    }
+    (x.abs() < MAX_SUBPIXEL && y.abs() < MAX_SUBPIXEL && x.is_finite() && y.is_finite())
+        .then_some((x, y))
 }
 
 /// The whole dispatch.

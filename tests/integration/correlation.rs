@@ -107,7 +107,7 @@ fn uniform_error(
     (e.mean_u, e.mean_v, e.rms_u, e.rms_v)
 }
 
-/// |bias| ≤ 0.02 px and RMS ≤ 0.05 px for every case, with both sub-pixel fits.
+/// |bias| ≤ 0.02 px and RMS ≤ 0.05 px for every case, with both Gaussian sub-pixel fits.
 fn assert_uniform_accuracy(cases: &[(f64, f64)], window_offset: bool) {
     let mut bad = vec![];
     for (i, &(u, v)) in cases.iter().enumerate() {
@@ -384,4 +384,93 @@ fn linear_correlation_recovers_non_integer_shifts_different_in_u_and_v() {
         circular_rms > 5.0,
         "circular correlation cannot see {u} px in 64"
     );
+}
+
+/// The correlation plane of a window and its exact circular shift by (sx, sy): frame A's
+/// auto-correlation read at k − s through its Fourier series, by a naive DFT (f64) of a random
+/// texture blurred over three pixels (a narrow, non-Gaussian peak, like a real texture's).
+fn shifted_autocorrelation(n: usize, (sx, sy): (f64, f64), seed: u64) -> Vec<f64> {
+    use std::f64::consts::TAU;
+    let mut s = seed;
+    let noise: Vec<f64> = (0..n * n).map(|_| lcg(&mut s) as f64).collect();
+    let at = |x: usize, y: usize| noise[(y % n) * n + x % n];
+    let img: Vec<f64> = (0..n * n)
+        .map(|i| {
+            let (x, y) = (i % n + n, i / n + n);
+            at(x, y)
+                + 0.5 * (at(x + 1, y) + at(x - 1, y) + at(x, y + 1) + at(x, y - 1))
+                + 0.3 * at(x + 1, y + 1)
+        })
+        .collect();
+    let mean = img.iter().sum::<f64>() / (n * n) as f64;
+    // |Â(ω)|² per frequency.
+    let mut power = vec![0.0; n * n];
+    for (f, p) in power.iter_mut().enumerate() {
+        let (fx, fy) = ((f % n) as f64, (f / n) as f64);
+        let (mut re, mut im) = (0.0, 0.0);
+        for (i, v) in img.iter().enumerate() {
+            let ph = -TAU * (fx * (i % n) as f64 + fy * (i / n) as f64) / n as f64;
+            re += (v - mean) * ph.cos();
+            im += (v - mean) * ph.sin();
+        }
+        *p = re * re + im * im;
+    }
+    // Signed frequency of index f, the Nyquist term split evenly (a real interpolant).
+    let freq = |f: usize| {
+        if 2 * f > n {
+            f as f64 - n as f64
+        } else {
+            f as f64
+        }
+    };
+    (0..n * n)
+        .map(|k| {
+            let (kx, ky) = (freq(k % n), freq(k / n));
+            let mut c = 0.0;
+            for (f, p) in power.iter().enumerate() {
+                let (fx, fy) = (freq(f % n), freq(f / n));
+                c += p * (TAU * (fx * (kx - sx) + fy * (ky - sy)) / n as f64).cos();
+            }
+            c
+        })
+        .collect()
+}
+
+#[test]
+fn the_smoothed_fit_is_not_locked_on_a_narrow_non_gaussian_peak() {
+    use tecpiv::kernels_cpu::peak_fit::{gauss3, smoothed_peak, SMOOTH_N, SMOOTH_RADIUS};
+    let n = 16;
+    let (mut worst_smooth, mut worst_gauss3) = (0.0f64, 0.0f64);
+    for (i, &s) in [(0.12, -0.31), (0.27, 0.41), (-0.45, 0.05), (0.38, -0.18)]
+        .iter()
+        .enumerate()
+    {
+        let c = shifted_autocorrelation(n, s, 77 + i as u64);
+        let r = SMOOTH_RADIUS as i64;
+        let at = |dx: i64, dy: i64| {
+            c[((dy + n as i64) as usize % n) * n + (dx + n as i64) as usize % n] as f32
+        };
+        let mut wide = [[0.0f32; SMOOTH_N]; SMOOTH_N];
+        let mut nb = [[0.0f32; 3]; 3];
+        for j in 0..SMOOTH_N as i64 {
+            for i in 0..SMOOTH_N as i64 {
+                wide[j as usize][i as usize] = at(i - r, j - r);
+            }
+        }
+        for j in 0..3i64 {
+            for i in 0..3i64 {
+                nb[j as usize][i as usize] = at(i - 1, j - 1);
+            }
+        }
+        let (gx, gy) = gauss3(&nb);
+        let (hx, hy) = smoothed_peak(&wide, (gx, gy)).unwrap();
+        let err = |x: f32, y: f32| (x as f64 - s.0).abs().max((y as f64 - s.1).abs());
+        println!("shift {s:?}: smoothed ({hx:.4}, {hy:.4}), gauss3 ({gx:.4}, {gy:.4})");
+        worst_smooth = worst_smooth.max(err(hx, hy));
+        worst_gauss3 = worst_gauss3.max(err(gx, gy));
+    }
+    println!("worst error: smoothed {worst_smooth:.4} px, gauss3 {worst_gauss3:.4} px");
+    // The three-point fit of this peak is drawn to whole pixels by hundredths of a pixel.
+    assert!(worst_gauss3 > 0.03, "{worst_gauss3}");
+    assert!(worst_smooth < 0.005, "{worst_smooth}");
 }

@@ -112,7 +112,7 @@ fn gpu_equals_cpu_for_every_window_size() {
         };
         let (a, b) = pair(width, height, &flow, w + s, 11 + i as u64);
         let grid = Grid::new(&GridSpec::square(w, s), width, height).unwrap();
-        for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
+        for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d, SubPixel::Smooth] {
             let settings = CorrelationSettings {
                 subpixel,
                 ..CorrelationSettings::default()
@@ -273,7 +273,7 @@ fn linear_correlation_equals_cpu_whole_and_chunked() {
         };
         let (a, b) = pair(208, 160, &flow, 40, 13);
         let grid = Grid::new(&GridSpec::square(w, s), a.width, a.height).unwrap();
-        for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d] {
+        for subpixel in [SubPixel::Gauss3, SubPixel::Gauss2d, SubPixel::Smooth] {
             let settings = CorrelationSettings {
                 subpixel,
                 linear: true,

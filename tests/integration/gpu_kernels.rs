@@ -220,7 +220,11 @@ fn peak_fit_matches_twin() {
             n
         ];
         stats[2].var_b = 0.0;
-        for subpixel in [peak_fit::SUBPIXEL_GAUSS3, peak_fit::SUBPIXEL_GAUSS2D] {
+        for subpixel in [
+            peak_fit::SUBPIXEL_GAUSS3,
+            peak_fit::SUBPIXEL_GAUSS2D,
+            peak_fit::SUBPIXEL_SMOOTH,
+        ] {
             for max_shift in [0u32, 6] {
                 let p = PeakParams {
                     nx: nx as u32,

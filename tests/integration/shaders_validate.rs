@@ -332,6 +332,10 @@ fn shader_constants_equal_their_twins() {
             "peak_fit",
             vec![
                 ("SUBPIXEL_GAUSS2D", peak_fit::SUBPIXEL_GAUSS2D as f64),
+                ("SUBPIXEL_SMOOTH", peak_fit::SUBPIXEL_SMOOTH as f64),
+                ("SMOOTH_RADIUS", peak_fit::SMOOTH_RADIUS as f64),
+                ("SMOOTH_SIGMA", peak_fit::SMOOTH_SIGMA as f64),
+                ("SMOOTH_STEPS", peak_fit::SMOOTH_STEPS as f64),
                 ("MAX_SUBPIXEL", peak_fit::MAX_SUBPIXEL as f64),
                 ("LOWEST", f32::MIN as f64),
                 ("F32_MIN_POSITIVE", f32::MIN_POSITIVE as f64),
@@ -357,6 +361,10 @@ fn shader_constants_equal_their_twins() {
             "peak",
             vec![
                 ("SUBPIXEL_GAUSS2D", peak_fit::SUBPIXEL_GAUSS2D as f64),
+                ("SUBPIXEL_SMOOTH", peak_fit::SUBPIXEL_SMOOTH as f64),
+                ("SMOOTH_RADIUS", peak_fit::SMOOTH_RADIUS as f64),
+                ("SMOOTH_SIGMA", peak_fit::SMOOTH_SIGMA as f64),
+                ("SMOOTH_STEPS", peak_fit::SMOOTH_STEPS as f64),
                 ("MAX_SUBPIXEL", peak_fit::MAX_SUBPIXEL as f64),
                 ("LOWEST", f32::MIN as f64),
                 ("F32_MIN_POSITIVE", f32::MIN_POSITIVE as f64),
