@@ -6,7 +6,7 @@
 use crate::texture_common::{photo, smooth_field as exact};
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
-use tecpiv::correlate::{self, CorrelationSettings};
+use tecpiv::correlate::{self, CorrelationSettings, SubPixel};
 use tecpiv::enhance::{self, EnhanceSettings};
 use tecpiv::field::{Status, VectorField};
 use tecpiv::grid::{Grid, GridSpec};
@@ -103,7 +103,9 @@ pub fn rms(field: &VectorField) -> f64 {
     (s2 / n as f64).sqrt()
 }
 
-/// Errors of (multi-pass 64 → 32 at 50 %, single pass w = 32 step 16) after `chain`.
+/// Errors of (multi-pass 64 → 32 at 50 %, single pass w = 32 step 16 with the smoothed
+/// sub-pixel fit, which the three-point fit's locking on this texture would hide: 0.108 px
+/// under even light, BENCHMARKS.md) after `chain`.
 pub fn errors((a, b): &(Image, Image), chain: &str) -> (f64, f64) {
     let settings = EnhanceSettings {
         steps: enhance::parse_chain(chain).unwrap(),
@@ -118,7 +120,11 @@ pub fn errors((a, b): &(Image, Image), chain: &str) -> (f64, f64) {
     let m = MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap();
     let multi = multipass::run(&engine, &a, &b, &m, &corr).unwrap().0;
     let grid = Grid::new(&GridSpec::square(32, 16), a.width, a.height).unwrap();
-    let single = correlate::run(&engine, &a, &b, &grid, &corr).unwrap();
+    let smooth = CorrelationSettings {
+        subpixel: SubPixel::Smooth,
+        ..corr
+    };
+    let single = correlate::run(&engine, &a, &b, &grid, &smooth).unwrap();
     (rms(&multi), rms(&single))
 }
 
@@ -137,12 +143,11 @@ fn localnorm_measures_real_texture_under_uneven_light() {
         none_multi >= 2.5 * multi,
         "uneven light without pre-processing {none_multi}"
     );
-    // The single pass's error on this texture is the peak fit's locking at the fractional
-    // displacements (0.108 px under even light without any step), not the light: localnorm
-    // must take the light's share away entirely.
+    // The bound; localnorm must also take the light's share away entirely.
+    assert!(single <= 0.06, "localnorm single pass {single}");
     assert!(
         single <= 1.02 * even_single,
-        "localnorm single pass {single}"
+        "localnorm single pass {single} vs even light {even_single}"
     );
     assert!(single < none_single);
 }
