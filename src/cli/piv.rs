@@ -130,18 +130,20 @@ pub struct PassArgs {
     pub jump_threshold: f64,
     /// Correlation-based correction of the last pass (Hart 2000): each window's correlation
     /// plane multiplied by its overlapping neighbours' before the peak fit, which suppresses
-    /// the noise peaks of grains that moved on their own; only on a field whose scatter at the
-    /// final window exceeds --noise-gate (docs/noise.md). For real sand: wide.
+    /// the noise peaks of grains that moved on their own; only on a field that --noise-gate
+    /// reads as noisy (docs/noise.md).
     #[arg(long, value_name = "MODE", value_enum, default_value_t = HartCorrection::default())]
     pub hart: HartCorrection,
     /// Noise-adaptive low-pass of the final window's predictors, σ as a fraction of that
     /// window (0: none): blended in by the field's measured noise, behind --noise-gate, kept
-    /// off jumps (docs/noise.md). For real sand: 1.
+    /// off jumps (docs/noise.md).
     #[arg(long, value_name = "FRACTION", default_value_t = multipass::DEFAULT_PREDICTOR_DENOISE)]
     pub predictor_denoise: f64,
     /// Scatter (px, curvature removed) of the final window's first predictor at or below
     /// which --hart and --predictor-denoise do nothing, so that clean fields are measured as
-    /// without them (0: always on).
+    /// without them; above it they run only where that scatter rises from the coarser
+    /// window's (noise grows as windows shrink, a curved flow's residue does not) (0: always
+    /// on).
     #[arg(long, value_name = "PX", default_value_t = multipass::DEFAULT_NOISE_GATE)]
     pub noise_gate: f64,
 }

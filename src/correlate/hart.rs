@@ -30,16 +30,16 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum HartCorrection {
-    /// Each window's own plane (the default: docs/noise.md says why).
-    #[default]
+    /// Each window's own plane.
     Off,
     /// The four neighbours sharing an edge of the grid (left, right, up, down).
     Cross,
     /// The eight neighbours of the 3 × 3 block of the grid.
     Square,
-    /// The 24 neighbours of the 5 × 5 block of the grid: the best measured under grain-scale
-    /// decorrelation (docs/noise.md), gated by the field's noise
+    /// The 24 neighbours of the 5 × 5 block of the grid (the default): the best measured
+    /// under grain-scale decorrelation (docs/noise.md), gated by the field's noise
     /// ([`super::multipass::MultipassSettings::noise_gate`]).
+    #[default]
     Wide,
 }
 

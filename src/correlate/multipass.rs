@@ -149,17 +149,17 @@ pub struct MultipassSettings {
     /// above [`Self::noise_gate`] ([`denoise`]) and kept off its jumps.
     #[serde(default = "default_denoise")]
     pub predictor_denoise: f64,
-    /// Residual noise (px, [`noise_level`] of a predictor measured with the final window)
-    /// at or below which the noise methods do nothing ([`denoise_weight`]), so that a clean
-    /// field is measured exactly as without them (0: always on at the final window).
+    /// Scatter (px, [`scatter_level`] of the first predictor measured with the final window)
+    /// at or below which the noise methods do nothing, so that a clean field is measured
+    /// exactly as without them, and where it does not rise from the coarser window's
+    /// ([`gate_opens`]; 0: always on at the final window).
     #[serde(default = "default_noise_gate")]
     pub noise_gate: f64,
 }
 
-/// No predictor denoising by default: 1.0 is the best measured under grain-scale
-/// decorrelation, but the noise gate's decision misreads small, strongly curved vortices on
-/// coarse grids as noisy (docs/noise.md).
-pub const DEFAULT_PREDICTOR_DENOISE: f64 = 0.0;
+/// Predictor denoising at one final window by default, behind the noise gate: the best
+/// measured under grain-scale decorrelation (docs/noise.md).
+pub const DEFAULT_PREDICTOR_DENOISE: f64 = 1.0;
 
 /// The noise gate chosen by measurement (docs/noise.md): above the residual noise of clean
 /// particles and texture at the final window (0.005–0.03 px at w = 16 to 32), below that of
@@ -326,7 +326,7 @@ pub fn run(
         ..*correlation
     };
     let last = settings.passes.len() - 1;
-    let mut methods = NoiseMethods::Undecided;
+    let mut methods = NoiseMethods::Undecided(None);
     for (i, pass) in settings.passes.iter().enumerate().skip(1) {
         let predictor = predictor(&field, settings, &mut methods)?;
         let c;
@@ -387,7 +387,7 @@ fn remeasure_jumps(
     methods: NoiseMethods,
 ) -> Result<()> {
     let p = predictor(field, settings, &mut methods.decided())?;
-    let jumps = jumps_of(&p, settings);
+    let jumps = jumps_of(&p, settings, methods);
     let g = field.grid;
     // Bands of rows, each correlated over the columns its jumps span: a fault costs a few
     // narrow strips, not another pass over the whole grid.
@@ -524,25 +524,38 @@ impl<'a> Frames<'a> {
 
 /// Whether the noise methods (correlation-based correction, predictor denoising) run. It is
 /// decided once per run, from the scatter ([`scatter_level`]) of the first predictor measured
-/// with the final window, and then holds for the final pass and all its repeats: a corrected
-/// field is smoother than its texture's noise, and deciding again on it would switch the
-/// methods off every other repeat.
+/// with the final window against that of the coarser window's predictor before it
+/// ([`gate_opens`]), and then holds for the final pass and all its repeats: a corrected field
+/// is smoother than its texture's noise, and deciding again on it would switch the methods off
+/// every other repeat.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum NoiseMethods {
-    Undecided,
+    /// Not decided yet; the scatter (px) of the latest coarser predictor, once there is one.
+    Undecided(Option<f64>),
     Off,
-    /// On, for a field of this scatter (px).
-    On(f64),
+    /// On, for a final-window predictor of this scatter (px) after a coarser one of that.
+    On(f64, Option<f64>),
 }
 
 impl NoiseMethods {
     /// As decided, Off while undecided.
     fn decided(self) -> Self {
         match self {
-            NoiseMethods::Undecided => NoiseMethods::Off,
+            NoiseMethods::Undecided(_) => NoiseMethods::Off,
             m => m,
         }
     }
+}
+
+/// The noise gate's decision for a final-window predictor of scatter `scatter` after a coarser
+/// one of scatter `coarser` (px): above the gate, and rising from the coarser window. Noise
+/// grows as the window shrinks (a window averages its grains' own motion over its area: about
+/// twice the scatter at half the window), while what a smooth flow leaves in the scatter (the
+/// curvature the second differences do not cancel: a vortex's kink on a coarse grid) shrinks
+/// as the grid refines. So a field whose scatter falls from the coarser window to the final
+/// one is read as signal, whatever its level. A gate of 0 is always open.
+fn gate_opens(scatter: f64, coarser: Option<f64>, gate: f64) -> bool {
+    gate == 0.0 || (scatter > gate && coarser.is_none_or(|c| scatter > c))
 }
 
 /// The field made usable as a predictor: outliers rejected and every hole filled (zero where
@@ -570,10 +583,12 @@ fn predictor(
     }
     let final_window = at_final_window(&field.grid, settings);
     let configured = settings.hart != HartCorrection::Off || settings.predictor_denoise > 0.0;
-    if *methods == NoiseMethods::Undecided && final_window {
-        let scatter = scatter_level(&p);
-        *methods = if configured && scatter > settings.noise_gate {
-            NoiseMethods::On(scatter)
+    if let NoiseMethods::Undecided(coarser) = *methods {
+        let scatter = if configured { scatter_level(&p) } else { 0.0 };
+        *methods = if !final_window {
+            NoiseMethods::Undecided(Some(scatter))
+        } else if configured && gate_opens(scatter, coarser, settings.noise_gate) {
+            NoiseMethods::On(scatter, coarser)
         } else {
             NoiseMethods::Off
         };
@@ -583,9 +598,15 @@ fn predictor(
         crate::smooth::smoothn(&mut p, None)?;
     }
     let window = p.grid.window_x.min(p.grid.window_y) as f64;
-    let denoising = matches!(methods, NoiseMethods::On(_)) && final_window;
+    let denoising = matches!(methods, NoiseMethods::On(..)) && final_window;
     if settings.predictor_denoise > 0.0 && denoising {
-        denoise(&mut p, noise, settings.predictor_denoise * window, settings);
+        denoise(
+            &mut p,
+            noise,
+            settings.predictor_denoise * window,
+            settings,
+            *methods,
+        );
     }
     if settings.predictor_lowpass > 0.0 {
         conditioning::lowpass(&mut p, settings.predictor_lowpass * window);
@@ -605,12 +626,16 @@ fn at_final_window(grid: &Grid, settings: &MultipassSettings) -> bool {
 }
 
 /// The vectors of `p` at jumps ([`conditioning::near_jumps`]): above the settings' threshold,
-/// or, with a noise method on (correction or denoising), in a noisy field above
-/// [`JUMP_NOISE_FACTOR`] × its residual noise, so that the scatter of decorrelated texture is
-/// not taken for faults.
-fn jumps_of(p: &VectorField, settings: &MultipassSettings) -> Vec<bool> {
-    let noise_methods = settings.hart != HartCorrection::Off || settings.predictor_denoise > 0.0;
-    let noise = if noise_methods { noise_level(p) } else { 0.0 };
+/// or, where the noise methods run (`methods` on), above [`JUMP_NOISE_FACTOR`] × the field's
+/// residual noise, so that the scatter of decorrelated texture is not taken for faults. Where
+/// they do not run (the passes before the gate's decision, a gate that stays shut) the
+/// threshold is the settings', so that a run the gate keeps shut is the run without them.
+fn jumps_of(p: &VectorField, settings: &MultipassSettings, methods: NoiseMethods) -> Vec<bool> {
+    let noise = if matches!(methods, NoiseMethods::On(..)) {
+        noise_level(p)
+    } else {
+        0.0
+    };
     let threshold = settings.jump_threshold.max(JUMP_NOISE_FACTOR * noise);
     conditioning::near_jumps(p, threshold)
 }
@@ -627,13 +652,19 @@ pub fn denoise_weight(noise: f64) -> f64 {
 /// jumps. A deformation along a noisy predictor feeds its scatter back into the next pass,
 /// which a top-hat window only partly removes (Schrijer & Scarano 2008), so noise grows from
 /// pass to pass instead of averaging out.
-fn denoise(p: &mut VectorField, noise: f64, sigma_px: f64, settings: &MultipassSettings) {
+fn denoise(
+    p: &mut VectorField,
+    noise: f64,
+    sigma_px: f64,
+    settings: &MultipassSettings,
+    methods: NoiseMethods,
+) {
     let weight = denoise_weight(noise) as f32;
     if weight.is_nan() || weight <= 1e-3 {
         return;
     }
     let keep = if settings.jump_threshold > 0.0 {
-        jumps_of(p, settings)
+        jumps_of(p, settings, methods)
     } else {
         vec![false; p.len()]
     };
@@ -656,6 +687,7 @@ fn on_grid(
     predictor: &VectorField,
     grid: &Grid,
     settings: &MultipassSettings,
+    methods: NoiseMethods,
 ) -> Result<VectorField> {
     let sampler = Sampler::new(predictor)?;
     let g = &predictor.grid;
@@ -666,7 +698,7 @@ fn on_grid(
         1.0,
         Interpolation::Bilinear,
     );
-    let jumps = (settings.jump_threshold > 0.0).then(|| jumps_of(predictor, settings));
+    let jumps = (settings.jump_threshold > 0.0).then(|| jumps_of(predictor, settings, methods));
     let mut out = VectorField::zeros(*grid);
     for k in 0..grid.len() {
         let (x, y) = (grid.x(k % grid.nx), grid.y(k / grid.nx));
@@ -729,7 +761,7 @@ fn correlate_pass(
     predictor: &VectorField,
     methods: NoiseMethods,
 ) -> Result<VectorField> {
-    let NoiseMethods::On(scatter) = methods else {
+    let NoiseMethods::On(scatter, coarser) = methods else {
         return engine.correlate_shifted(a, b, grid, correlation, offsets);
     };
     if settings.hart == HartCorrection::Off {
@@ -738,15 +770,19 @@ fn correlate_pass(
     super::check_pair(a, b, grid)?;
     super::check_offsets(grid, offsets)?;
     let excluded = if settings.jump_threshold > 0.0 {
-        jumps_of(predictor, settings)
+        jumps_of(predictor, settings, methods)
     } else {
         vec![]
     };
     let mut info = engine.info();
     info.adapter += &format!(
-        "; correlation-based correction (scatter {scatter:.3} px above the noise gate {} px)",
+        "; correlation-based correction (scatter {scatter:.3} px above the noise gate {} px",
         settings.noise_gate
     );
+    if let Some(c) = coarser {
+        info.adapter += &format!(" and the coarser window's {c:.3} px");
+    }
+    info.adapter += ")";
     if info.engine != "cpu" {
         info.adapter += " on the CPU";
     }
@@ -777,7 +813,7 @@ fn refine_pass(
     let predictor = if predictor.grid == *grid {
         predictor
     } else {
-        resampled = on_grid(predictor, grid, settings)?;
+        resampled = on_grid(predictor, grid, settings, methods)?;
         &resampled
     };
     let base = deform_params(predictor, w, h, 1.0, frames.interpolation);

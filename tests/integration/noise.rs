@@ -4,26 +4,26 @@
 
 use crate::texture_common::{photo, quantised, smooth_field, warp};
 use std::path::Path;
+use tecpiv::accuracy::{compare, one_window_border};
+use tecpiv::cli::advise::piv_settings;
 use tecpiv::cli::{main_with_args, EXIT_OK};
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::hart::HartCorrection;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
-use tecpiv::correlate::CorrelationSettings;
+use tecpiv::correlate::{CorrelationSettings, Engine};
 use tecpiv::field::{Status, VectorField};
 use tecpiv::image::Image;
 use tecpiv::image_io::read_image;
-use tecpiv::synth::{render_pair, render_series, Flow, Jitter, JitterField, ParticleSettings};
+use tecpiv::synth::{
+    exact_field, render_pair, render_series, Flow, Jitter, JitterField, ParticleSettings,
+};
 use tecpiv::validate::{validate, Filter, ValidationSettings};
 
-/// Passes 64 → 32 → 16 at 50 % (final window 16, step 8) with the correlation-based
-/// correction over 5 × 5 windows and the predictor denoising at one window, both behind the
-/// default noise gate (docs/noise.md).
+/// Passes 64 → 32 → 16 at 50 % (final window 16, step 8) with the defaults: the
+/// correlation-based correction over 5 × 5 windows and the predictor denoising at one window,
+/// both behind the noise gate (docs/noise.md).
 fn passes() -> MultipassSettings {
-    MultipassSettings {
-        hart: HartCorrection::Wide,
-        predictor_denoise: 1.0,
-        ..MultipassSettings::from_windows(&[64, 32, 16], 50.0, Predictors::Coarse).unwrap()
-    }
+    MultipassSettings::from_windows(&[64, 32, 16], 50.0, Predictors::Coarse).unwrap()
 }
 
 /// The same passes without either noise method.
@@ -245,6 +245,109 @@ fn clean_particles_stay_under_the_noise_gate_and_measure_as_without_the_methods(
             .adapter
             .contains("correlation-based correction (scatter"));
     }
+}
+
+/// RMS error (px) of a field against a flow's exact field, one window in from the edges.
+fn error_of(field: &VectorField, flow: &Flow) -> f64 {
+    compare(
+        field,
+        &exact_field(flow, &field.grid),
+        one_window_border(field),
+    )
+    .rms
+}
+
+#[test]
+fn small_curved_vortices_stay_under_the_noise_gate_and_measure_as_without_the_methods() {
+    // Clean Rankine vortices whose kink, sampled at the final window's first grid, reads as
+    // scatter above the gate (0.06–0.09 px at 32-px steps): that scatter falls from the
+    // coarser window's, so the gate stays shut. Forced on, the methods made the first of
+    // them worse than a single pass (docs/noise.md).
+    let cases = [
+        (256, 256, (128.0, 128.0), 96.0, 4.0, 17, vec![64, 32]),
+        (256, 256, (128.0, 128.0), 50.0, 3.0, 7, vec![64, 32, 16]),
+        (304, 288, (152.0, 144.0), 70.0, 5.0, 61, vec![64, 32, 16]),
+    ];
+    for (w, h, centre, radius, speed, seed, windows) in cases {
+        let flow = Flow::rankine(centre, radius, speed);
+        let (a, b) = render_pair(w, h, &ParticleSettings::default(), &flow, seed);
+        let gated_settings =
+            MultipassSettings::from_windows(&windows, 50.0, Predictors::Coarse).unwrap();
+        let gated = measure(&a, &b, &gated_settings);
+        let plain = measure(
+            &a,
+            &b,
+            &MultipassSettings {
+                hart: HartCorrection::Off,
+                predictor_denoise: 0.0,
+                ..gated_settings.clone()
+            },
+        );
+        assert_eq!(gated.u, plain.u, "radius {radius}");
+        assert_eq!(gated.v, plain.v, "radius {radius}");
+        assert!(!gated.provenance.adapter.contains("correction"));
+        let last = *windows.last().unwrap();
+        let grid = tecpiv::grid::Grid::new(
+            &tecpiv::grid::GridSpec::square(last, last / 2),
+            a.width,
+            a.height,
+        )
+        .unwrap();
+        let single = CpuEngine::new()
+            .correlate(&a, &b, &grid, &CorrelationSettings::default())
+            .unwrap();
+        let (e_multi, e_single) = (error_of(&gated, &flow), error_of(&single, &flow));
+        let forced = measure(
+            &a,
+            &b,
+            &MultipassSettings {
+                noise_gate: 0.0,
+                ..gated_settings
+            },
+        );
+        println!(
+            "radius {radius} px in {w}×{h}: multi-pass {e_multi:.4} px, single pass {e_single:.4} \
+             px, methods forced on {:.4} px",
+            error_of(&forced, &flow)
+        );
+        assert!(
+            e_multi < e_single,
+            "radius {radius}: {e_multi} ≥ {e_single}"
+        );
+    }
+}
+
+#[test]
+fn tecpiv_piv_and_the_project_file_run_the_noise_methods_by_default() {
+    let expect = |m: &MultipassSettings, what: &str| {
+        assert_eq!(m.hart, HartCorrection::Wide, "{what}");
+        assert_eq!(m.predictor_denoise, 1.0, "{what}");
+        assert_eq!(m.noise_gate, multipass::DEFAULT_NOISE_GATE, "{what}");
+    };
+    expect(&MultipassSettings::default(), "library");
+    let cli = piv_settings(&["--passes".into(), "64,32,16".into()]).unwrap();
+    expect(&cli.multipass.unwrap(), "tecpiv piv");
+    let project = tecpiv::project::Project::parse(
+        "[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, 32, 16]\n",
+        Path::new("/data/project.toml"),
+    )
+    .unwrap();
+    expect(&project.settings.multipass.unwrap(), "project file");
+    let off = piv_settings(&[
+        "--passes".into(),
+        "64,32,16".into(),
+        "--hart".into(),
+        "off".into(),
+        "--predictor-denoise".into(),
+        "0".into(),
+    ])
+    .unwrap()
+    .multipass
+    .unwrap();
+    assert_eq!(
+        (off.hart, off.predictor_denoise),
+        (HartCorrection::Off, 0.0)
+    );
 }
 
 #[test]
