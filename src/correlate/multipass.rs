@@ -928,6 +928,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_gate_opens_only_above_its_level_and_on_a_rising_scatter() {
+        // Jittered sand (0.114 px after 0.046 px) opens it; the GPU test's clean vortex
+        // (0.129 px after 0.174 px) and a clean field below the gate do not.
+        assert!(gate_opens(0.114, Some(0.046), 0.05));
+        assert!(!gate_opens(0.129, Some(0.174), 0.05));
+        assert!(!gate_opens(0.04, Some(0.01), 0.05));
+        // A single-window run has no coarser predictor: the level alone decides.
+        assert!(gate_opens(0.06, None, 0.05));
+        assert!(!gate_opens(0.05, None, 0.05));
+        // A gate of 0 is always open.
+        assert!(gate_opens(0.0, Some(0.3), 0.0));
+    }
+
+    #[test]
     fn the_denoising_weight_is_wiener_like() {
         assert_eq!(denoise_weight(0.0), 0.0);
         // n = 0.1 px: 0.01 / (0.01 + 0.0025).
