@@ -93,8 +93,13 @@ pub fn correlate(
         .into_par_iter()
         .with_min_len(8)
         .map_init(
-            || vec![Complex32::new(0.0, 0.0); px * py],
-            |combined, k| {
+            || {
+                (
+                    vec![Complex32::new(0.0, 0.0); px * py],
+                    vec![0.0f32; px * py],
+                )
+            },
+            |(combined, product), k| {
                 let (ix, iy) = ((k % grid.nx) as i64, (k / grid.nx) as i64);
                 let members: Vec<usize> = if usable(k) {
                     neighbours
@@ -115,12 +120,19 @@ pub fn correlate(
                         *c = Complex32::new(v, 0.0);
                     }
                 } else {
+                    // Plane by plane, so that the products vectorise; the root only where
+                    // no member's plane was clipped to zero.
+                    product.fill(1.0);
+                    for &j in &members {
+                        let s = scale[j];
+                        for (p, &v) in product.iter_mut().zip(&planes[j].0) {
+                            *p *= (v * s).max(0.0);
+                        }
+                    }
                     let root = 1.0 / members.len() as f32;
-                    for (i, c) in combined.iter_mut().enumerate() {
-                        let product = members
-                            .iter()
-                            .fold(1.0f32, |acc, &j| acc * (planes[j].0[i] * scale[j]).max(0.0));
-                        *c = Complex32::new(product.powf(root), 0.0);
+                    for (c, &p) in combined.iter_mut().zip(product.iter()) {
+                        let mean = if p > 0.0 { p.powf(root) } else { 0.0 };
+                        *c = Complex32::new(mean, 0.0);
                     }
                 }
                 peak_fit::fit_window(&pp, combined, &planes[k].1, 0)
