@@ -93,6 +93,27 @@ fn main() {
         // The clean vortex stays below the noise gate; without it the correlation-based
         // correction and the predictor denoising run as they do on decorrelating texture.
         (
+            "deformation predictor on a 4-px grid",
+            MultipassSettings {
+                deform_predictor_step: 4,
+                ..settings.clone()
+            },
+        ),
+        (
+            "--window-weight gauss",
+            MultipassSettings {
+                window_weight: tecpiv::correlate::WindowWeight::Gauss,
+                ..settings.clone()
+            },
+        ),
+        (
+            "--interp bspline5",
+            MultipassSettings {
+                interpolation: multipass::Interpolation::Bspline5,
+                ..settings.clone()
+            },
+        ),
+        (
             "--noise-gate 0",
             MultipassSettings {
                 noise_gate: 0.0,

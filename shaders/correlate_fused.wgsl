@@ -43,7 +43,7 @@ fn value(i: u32) -> f32 {
     return plane[i].x;
 }
 
-// Window `local` of both frames, each minus its mean, into the plane as a + i·b; its statistics
+// Window `local` of both frames, each minus its (weighted) mean and weighted, into the plane as a + i·b; its statistics
 // (f32 sums reduced as extract_windows reduces them).
 fn extract(t: u32, local: u32) -> WindowStats {
     let ep = params.extract;
@@ -54,12 +54,12 @@ fn extract(t: u32, local: u32) -> WindowStats {
     for (var i = t; i < size; i += THREADS) {
         let v = pixel_pair(ep, w, i / wx, i % wx);
         plane[i] = v;
-        sum += v;
+        sum += pixel_weight(ep, i / wx, i % wx) * v;
     }
-    let mean = vec2<f32>(reduce_sum(t, sum.x), reduce_sum(t, sum.y)) / f32(size);
+    let mean = vec2<f32>(reduce_sum(t, sum.x), reduce_sum(t, sum.y)) / weight_sum(ep);
     var ss = vec2<f32>(0.0, 0.0);
     for (var i = t; i < size; i += THREADS) {
-        let d = plane[i] - mean;
+        let d = pixel_weight(ep, i / wx, i % wx) * (plane[i] - mean);
         ss += d * d;
         plane[i] = d;
     }

@@ -1,4 +1,5 @@
-// Cuts window pairs out of frames A and B, subtracts each window's mean and packs them as one
+// Cuts window pairs out of frames A and B, subtracts each window's (weighted) mean, multiplies
+// it by its weighting window (none, Gaussian or Blackman) and packs them as one
 // complex plane z = a + i·b (twin: src/kernels_cpu/extract_windows.rs). With `use_offsets`,
 // frame B's window `local` is shifted by `offsets[local]` pixels; the host guarantees every
 // shifted window lies inside the band. Each window is written into the top-left corner of a
@@ -46,11 +47,12 @@ fn main(inv: Invocation) {
     let size = wx * params.window_y;
     let w = window_at(params, local);
 
+    // Weighted means (plain ones for top-hat windows, whose weights are all 1).
     var sum = vec2<f32>(0.0, 0.0);
     for (var i = t; i < size; i += THREADS) {
-        sum += pixel_pair(params, w, i / wx, i % wx);
+        sum += pixel_weight(params, i / wx, i % wx) * pixel_pair(params, w, i / wx, i % wx);
     }
-    let mean = reduce(t, sum) / f32(size);
+    let mean = reduce(t, sum) / weight_sum(params);
 
     let px = max(params.plane_x, wx);
     let py = max(params.plane_y, params.window_y);
@@ -61,7 +63,7 @@ fn main(inv: Invocation) {
         let c = i % px;
         var d = vec2<f32>(0.0, 0.0);
         if (r < params.window_y && c < wx) {
-            d = pixel_pair(params, w, r, c) - mean;
+            d = pixel_weight(params, r, c) * (pixel_pair(params, w, r, c) - mean);
             ss += d * d;
         }
         windows[out + i] = d;

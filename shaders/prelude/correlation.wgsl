@@ -20,7 +20,8 @@ struct ExtractParams {
     // 0: the window size.
     plane_x: u32,
     plane_y: u32,
-    _pad0: u32,
+    // 0 top-hat, 1 Gaussian, 2 Blackman (window_weight in shaders/prelude/window.wgsl).
+    weight: u32,
     _pad1: u32,
 }
 

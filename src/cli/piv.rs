@@ -8,7 +8,7 @@ use crate::correlate::multipass::{
     self, Deformation, Interpolation, MultipassSettings, Predictors,
 };
 use crate::correlate::predictor::PredictorInterpolation;
-use crate::correlate::{CorrelationSettings, SubPixel};
+use crate::correlate::{CorrelationSettings, SubPixel, WindowWeight};
 use crate::engine::Runtime;
 use crate::enhance::{Background, EnhanceSettings, Step};
 use crate::error::Result;
@@ -144,6 +144,11 @@ pub struct PassArgs {
     /// without them (0: always on).
     #[arg(long, value_name = "PX", default_value_t = multipass::DEFAULT_NOISE_GATE)]
     pub noise_gate: f64,
+    /// Weighting of the refinement passes' windows (Astarita 2007): `none` (top-hat),
+    /// `gauss` (σ a quarter of the window) or `blackman`; the first pass is never weighted
+    /// (docs/sharp-features.md) [default: none].
+    #[arg(long, value_name = "MODE", value_parser = WindowWeight::parse)]
+    pub window_weight: Option<WindowWeight>,
 }
 
 /// Passes as given on the command line: (window, explicit step).
@@ -178,6 +183,12 @@ impl PassArgs {
         roi: Option<Roi>,
     ) -> Result<Option<MultipassSettings>> {
         let Some(passes) = &self.passes else {
+            if self.window_weight.is_some() {
+                return Err(crate::error::Error::Settings(
+                    "--window-weight weights the refinement passes of a multi-pass: give --passes"
+                        .into(),
+                ));
+            }
             return Ok(None);
         };
         let overlap = overlap.unwrap_or(50.0);
@@ -199,6 +210,9 @@ impl PassArgs {
             hart: self.hart,
             predictor_denoise: self.predictor_denoise,
             noise_gate: self.noise_gate,
+            window_weight: self
+                .window_weight
+                .unwrap_or(multipass::DEFAULT_WINDOW_WEIGHT),
             ..MultipassSettings::default()
         };
         settings.check()?;
@@ -308,6 +322,7 @@ impl CorrelationArgs {
             window_offset_where_large: !self.no_window_offset,
             max_shift: 0,
             linear: self.linear,
+            ..CorrelationSettings::default()
         }
     }
 }

@@ -19,6 +19,43 @@ pub enum SubPixel {
     Gauss2d,
 }
 
+/// Weighting of the interrogation windows before they are correlated (Astarita 2007).
+/// A weighted window biases a displacement towards zero in proportion to it, so the
+/// multi-pass weights only its refinements, whose residual is a fraction of a pixel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WindowWeight {
+    /// Top-hat: every pixel of the window counts the same.
+    #[default]
+    None,
+    /// Gaussian of σ a quarter of the window.
+    Gauss,
+    /// Blackman window.
+    Blackman,
+}
+
+impl WindowWeight {
+    /// `none`, `gauss` or `blackman`.
+    pub fn parse(text: &str) -> std::result::Result<Self, String> {
+        match text.trim() {
+            "none" => Ok(WindowWeight::None),
+            "gauss" => Ok(WindowWeight::Gauss),
+            "blackman" => Ok(WindowWeight::Blackman),
+            _ => Err(format!("'{text}': expected none, gauss or blackman")),
+        }
+    }
+
+    /// The extraction kernel's code ([`crate::kernels_cpu::extract_windows::WEIGHT_NONE`] …).
+    pub fn code(self) -> u32 {
+        use crate::kernels_cpu::extract_windows as k;
+        match self {
+            WindowWeight::None => k::WEIGHT_NONE,
+            WindowWeight::Gauss => k::WEIGHT_GAUSS,
+            WindowWeight::Blackman => k::WEIGHT_BLACKMAN,
+        }
+    }
+}
+
 /// Settings of the correlation stage.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -45,6 +82,9 @@ pub struct CorrelationSettings {
     /// then holds shifts up to a whole window, at four times the cost.
     #[serde(default)]
     pub linear: bool,
+    /// Weighting of both frames' windows ([`WindowWeight`]).
+    #[serde(default)]
+    pub window_weight: WindowWeight,
 }
 
 impl Default for CorrelationSettings {
@@ -56,6 +96,7 @@ impl Default for CorrelationSettings {
             window_offset_where_large: false,
             max_shift: 0,
             linear: false,
+            window_weight: WindowWeight::None,
         }
     }
 }

@@ -6,7 +6,7 @@
 
 use super::hart::{self, HartCorrection};
 use super::predictor::{self as conditioning, PredictorInterpolation};
-use super::{CorrelationSettings, Engine, Job};
+use super::{CorrelationSettings, Engine, Job, WindowWeight};
 use crate::cumulative::{Interpolation as SampleInterpolation, Sample, Sampler};
 use crate::error::{Error, Result};
 use crate::field::{Status, VectorField};
@@ -15,6 +15,7 @@ use crate::image::Image;
 use crate::kernels_cpu::deform::{self, DeformParams};
 use crate::replace::{replace, Replacement};
 use crate::validate::{noise_level, scatter_level, validate, Filter, ValidationSettings};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Window size and step of one pass.
@@ -154,6 +155,33 @@ pub struct MultipassSettings {
     /// field is measured exactly as without them (0: always on at the final window).
     #[serde(default = "default_noise_gate")]
     pub noise_gate: f64,
+    /// Weighting of the refinement passes' windows (Astarita 2007), whose residual is a
+    /// fraction of a pixel; the first pass, which measures the whole displacement, is not
+    /// weighted (a weighted window biases a displacement towards zero).
+    #[serde(default = "default_window_weight")]
+    pub window_weight: WindowWeight,
+    /// Step (px) of the grid the predictor is resampled onto for the deformation in the
+    /// passes at the final window ([`deformation_grid`]; 0: the pass's own grid).
+    #[serde(default = "default_deform_predictor_step")]
+    pub deform_predictor_step: usize,
+}
+
+/// Top-hat windows by default: Gaussian weighting has a quarter to a half less error on
+/// curved flows and sharper faults, but its weighted passes take the multi-pass past three
+/// single passes (docs/sharp-features.md).
+pub const DEFAULT_WINDOW_WEIGHT: WindowWeight = WindowWeight::None;
+
+fn default_window_weight() -> WindowWeight {
+    DEFAULT_WINDOW_WEIGHT
+}
+
+/// The pass's own grid by default. A 4-px grid removes the chord error at a vortex's radius
+/// (2 px changes nothing more, 8 px leaves half), but it moves the shear strain of the
+/// 300-pair cumulative series past its 1 % bound (docs/sharp-features.md).
+pub const DEFAULT_DEFORM_PREDICTOR_STEP: usize = 0;
+
+fn default_deform_predictor_step() -> usize {
+    DEFAULT_DEFORM_PREDICTOR_STEP
 }
 
 /// No predictor denoising by default: 1.0 is the best measured under grain-scale
@@ -219,6 +247,8 @@ impl Default for MultipassSettings {
             hart: HartCorrection::default(),
             predictor_denoise: DEFAULT_PREDICTOR_DENOISE,
             noise_gate: DEFAULT_NOISE_GATE,
+            window_weight: DEFAULT_WINDOW_WEIGHT,
+            deform_predictor_step: DEFAULT_DEFORM_PREDICTOR_STEP,
         }
     }
 }
@@ -323,6 +353,7 @@ pub fn run(
     let refine = CorrelationSettings {
         max_shift: settings.refine_max_shift,
         window_offset: false,
+        window_weight: settings.window_weight,
         ..*correlation
     };
     let last = settings.passes.len() - 1;
@@ -667,10 +698,14 @@ fn on_grid(
         Interpolation::Bilinear,
     );
     let jumps = (settings.jump_threshold > 0.0).then(|| jumps_of(predictor, settings));
-    let mut out = VectorField::zeros(*grid);
-    for k in 0..grid.len() {
+    let separable = sampler.bicubic_on_grid(grid);
+    let at = |k: usize| {
         let (x, y) = (grid.x(k % grid.nx), grid.y(k / grid.nx));
-        let (u, v) = match sampler.sample(x, y, SampleInterpolation::Bicubic) {
+        let sample = match separable[k] {
+            Some((u, v)) => Sample::Value(u, v),
+            None => sampler.sample(x, y, SampleInterpolation::Bicubic),
+        };
+        match sample {
             Sample::Value(u, v) => {
                 let corners = conditioning::cell(predictor, x, y);
                 let at_jump = jumps
@@ -683,12 +718,28 @@ fn on_grid(
                 }
             }
             _ => deform::predictor_at(&kernel, &predictor.u, &predictor.v, x as f32, y as f32),
-        };
-        out.u[k] = u;
-        out.v[k] = v;
-        out.status[k] = Status::Valid;
-    }
+        }
+    };
+    // In parallel: a deformation grid (every 4 px) has a sixteenth as many vectors as pixels.
+    let values: Vec<(f32, f32)> = (0..grid.len()).into_par_iter().map(at).collect();
+    let mut out = VectorField::zeros(*grid);
+    (out.u, out.v) = values.into_iter().unzip();
+    out.status.fill(Status::Valid);
     Ok(out)
+}
+
+/// The grid of `step` px over the whole frame onto which a predictor on `grid` is resampled
+/// (Keys' cubic, [`on_grid`]) before the deformation kernel interpolates it bilinearly to every
+/// pixel; none (the predictor's own grid) for a step of 0 or one no finer than the grid's. On
+/// the pass's own grid the bilinear chord of a kinked profile (a vortex's radius) lies below it
+/// between two vectors, and the passes settle where the vectors are too high by as much
+/// (docs/sharp-features.md).
+fn deformation_grid(grid: &Grid, step: usize) -> Result<Option<Grid>> {
+    if step == 0 || step >= grid.step_x.min(grid.step_y) {
+        return Ok(None);
+    }
+    let spec = GridSpec::square(step, step);
+    Grid::new(&spec, grid.image_width, grid.image_height).map(Some)
 }
 
 /// The deformation kernel's parameters for resampling a `width`×`height` frame along
@@ -780,7 +831,21 @@ fn refine_pass(
         resampled = on_grid(predictor, grid, settings)?;
         &resampled
     };
-    let base = deform_params(predictor, w, h, 1.0, frames.interpolation);
+    let dense;
+    // Only at the final window, whose passes decide where the result settles.
+    let dense_step = if at_final_window(grid, settings) {
+        settings.deform_predictor_step
+    } else {
+        0
+    };
+    let deform_along = match deformation_grid(&predictor.grid, dense_step)? {
+        Some(grid) => {
+            dense = on_grid(predictor, &grid, settings)?;
+            &dense
+        }
+        None => predictor,
+    };
+    let base = deform_params(deform_along, w, h, 1.0, frames.interpolation);
     let at_vectors: Vec<(f32, f32)> = predictor
         .u
         .iter()
@@ -810,7 +875,11 @@ fn refine_pass(
         }
         Deformation::SecondFrame => {
             let (_, sb) = frames.samples();
-            let b2 = Image::from_vec(w, h, engine.deform(&base, sb, &predictor.u, &predictor.v)?)?;
+            let b2 = Image::from_vec(
+                w,
+                h,
+                engine.deform(&base, sb, &deform_along.u, &deform_along.v)?,
+            )?;
             let frames = (frames.a, &b2);
             correlate_pass(
                 engine,
@@ -834,8 +903,8 @@ fn refine_pass(
                 ..base
             };
             let (a2, b2) = rayon::join(
-                || engine.deform(&pa, sa, &predictor.u, &predictor.v),
-                || engine.deform(&pb, sb, &predictor.u, &predictor.v),
+                || engine.deform(&pa, sa, &deform_along.u, &deform_along.v),
+                || engine.deform(&pb, sb, &deform_along.u, &deform_along.v),
             );
             let (a2, b2) = (Image::from_vec(w, h, a2?)?, Image::from_vec(w, h, b2?)?);
             correlate_pass(

@@ -51,6 +51,7 @@ pub fn extract_params_for(
     ExtractParams {
         plane_x: px as u32,
         plane_y: py as u32,
+        weight: settings.window_weight.code(),
         ..extract_params(grid, first, n_windows, band_row0)
     }
 }

@@ -8,6 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::field::{Status, VectorField};
+use crate::grid::Grid;
 use serde::{Deserialize, Serialize};
 
 /// How a field is sampled between vectors.
@@ -126,6 +127,65 @@ impl<'a> Sampler<'a> {
         self.bilinear(ix, iy, fx, fy)
     }
 
+    /// The bicubic value at each vector position of `grid` where [`Sampler::sample`] would
+    /// interpolate bicubically (None elsewhere: outside, in the outermost cells, or anywhere
+    /// when some vector is unusable), evaluated separably — along x for every row of the
+    /// field, then along y — with four taps a point per axis instead of sixteen: for grids much
+    /// finer than the field's.
+    pub fn bicubic_on_grid(&self, grid: &Grid) -> Vec<Option<(f64, f64)>> {
+        let g = &self.field.grid;
+        if !self.usable.iter().all(|&u| u) {
+            return vec![None; grid.len()];
+        }
+        let taps = |positions: Vec<f64>, first: f64, step: usize, n: usize| -> Vec<_> {
+            positions
+                .into_iter()
+                .map(|p| {
+                    let (c, t) = cell((p - first) / step as f64, n)?;
+                    (c >= 1 && c + 2 < n).then(|| (c - 1, keys(t)))
+                })
+                .collect()
+        };
+        let cols = taps(
+            (0..grid.nx).map(|i| grid.x(i)).collect(),
+            g.x(0),
+            g.step_x,
+            g.nx,
+        );
+        let rows = taps(
+            (0..grid.ny).map(|j| grid.y(j)).collect(),
+            g.y(0),
+            g.step_y,
+            g.ny,
+        );
+        let along_x = |values: &[f32]| {
+            let mut out = vec![0.0f64; g.ny * grid.nx];
+            for (row, dst) in values.chunks_exact(g.nx).zip(out.chunks_exact_mut(grid.nx)) {
+                for (d, &(c0, w)) in dst
+                    .iter_mut()
+                    .zip(&cols)
+                    .filter_map(|(d, c)| Some((d, c.as_ref()?)))
+                {
+                    *d = (0..4).map(|a| w[a] * f64::from(row[c0 + a])).sum();
+                }
+            }
+            out
+        };
+        let (ru, rv) = (along_x(&self.field.u), along_x(&self.field.v));
+        let mut out = vec![None; grid.len()];
+        for (j, &(r0, wy)) in rows
+            .iter()
+            .enumerate()
+            .filter_map(|(j, r)| Some((j, r.as_ref()?)))
+        {
+            for (i, _) in cols.iter().enumerate().filter(|(_, c)| c.is_some()) {
+                let at = |r: &[f64]| (0..4).map(|b| wy[b] * r[(r0 + b) * grid.nx + i]).sum();
+                out[j * grid.nx + i] = Some((at(&ru), at(&rv)));
+            }
+        }
+        out
+    }
+
     fn bilinear(&self, ix: usize, iy: usize, fx: f64, fy: f64) -> Sample {
         let g = &self.field.grid;
         let (ix1, iy1) = ((ix + 1).min(g.nx - 1), (iy + 1).min(g.ny - 1));
@@ -202,6 +262,30 @@ mod tests {
             Sample::Value(u, v) => (u, v),
             other => panic!("expected a value, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn the_separable_bicubic_on_a_finer_grid_is_the_pointwise_one() {
+        let f = field_of(|x, y| ((0.05 * x).sin() + 1e-3 * y * y, (0.07 * y).cos() * x * 1e-2));
+        let s = Sampler::new(&f).unwrap();
+        let fine = Grid::new(&GridSpec::square(3, 3), 96, 80).unwrap();
+        let fast = s.bicubic_on_grid(&fine);
+        let mut inside = 0;
+        for (k, got) in fast.iter().enumerate() {
+            let (x, y) = (fine.x(k % fine.nx), fine.y(k / fine.nx));
+            let (gx, gy) = s.grid_coords(x, y);
+            let bicubic = (1.0..(f.grid.nx - 2) as f64).contains(&gx)
+                && (1.0..(f.grid.ny - 2) as f64).contains(&gy);
+            match (got, s.sample(x, y, Interpolation::Bicubic)) {
+                (Some((u, v)), Sample::Value(eu, ev)) => {
+                    assert!((u - eu).abs() < 1e-9 && (v - ev).abs() < 1e-9, "{x},{y}");
+                    inside += 1;
+                }
+                (None, _) => assert!(!bicubic, "{x},{y} has a bicubic value"),
+                (got, want) => panic!("{x},{y}: {got:?} vs {want:?}"),
+            }
+        }
+        assert!(inside > fine.len() / 2, "{inside} of {}", fine.len());
     }
 
     #[test]

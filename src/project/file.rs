@@ -146,6 +146,8 @@ pub struct PivSection {
     pub predictor_denoise: f64,
     #[serde(default = "default_noise_gate")]
     pub noise_gate: f64,
+    /// Weighting of the refinement passes' windows (default: the library's).
+    pub window_weight: Option<crate::correlate::WindowWeight>,
 }
 
 fn default_predictor_denoise() -> f64 {

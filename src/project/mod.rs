@@ -430,10 +430,17 @@ fn piv_settings(
                 hart: piv.hart,
                 predictor_denoise: piv.predictor_denoise,
                 noise_gate: piv.noise_gate,
+                window_weight: piv
+                    .window_weight
+                    .unwrap_or(multipass::DEFAULT_WINDOW_WEIGHT),
                 ..MultipassSettings::default()
             };
             Ok((grid, Some(m)))
         }
+        None if piv.window_weight.is_some() => Err(bad(
+            "piv.window_weight",
+            "weights the refinement passes of a multi-pass: give `passes`".into(),
+        )),
         None => {
             let window = piv.window.ok_or_else(|| {
                 bad(

@@ -46,16 +46,22 @@ fn fused_kernel_matches_its_twin() {
         return;
     };
     let (a, b) = rankine(160, 128, 3);
-    for &(wx, wy, shifted) in &[
-        (32, 32, false),
-        (16, 16, true),
-        (64, 16, false),
-        (32, 64, true),
+    use tecpiv::correlate::WindowWeight::{Blackman, Gauss, None as TopHat};
+    for &(wx, wy, shifted, window_weight) in &[
+        (32, 32, false, TopHat),
+        (16, 16, true, TopHat),
+        (64, 16, false, TopHat),
+        (32, 64, true, TopHat),
+        (32, 32, true, Gauss),
+        (16, 32, false, Blackman),
     ] {
         let spec = GridSpec::new((wx, wy), (wx / 2, wy / 2));
         let grid = Grid::new(&spec, a.width, a.height).unwrap();
         let n = grid.len();
-        let settings = CorrelationSettings::default();
+        let settings = CorrelationSettings {
+            window_weight,
+            ..CorrelationSettings::default()
+        };
         let mut p = FusedParams {
             extract: extract_params_for(&grid, &settings, 0, n, 0),
             peak: peak_params(&grid, &settings, n),
@@ -105,7 +111,7 @@ fn fused_kernel_matches_its_twin() {
         }
         let valid = twin.iter().filter(|t| t.status == 0).count();
         println!(
-            "{wx}×{wy} (offsets {shifted}): {valid}/{n} valid, max |kernel − twin| {worst:.1e} px"
+            "{wx}×{wy} (offsets {shifted}, {window_weight:?}): {valid}/{n} valid, max |kernel − twin| {worst:.1e} px"
         );
         assert!(valid * 10 >= n * 8, "{valid} of {n} valid");
         assert!(worst < 1e-4, "{wx}×{wy}: {worst}");

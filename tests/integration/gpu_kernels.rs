@@ -25,6 +25,7 @@ fn complex(len: usize, seed: u64, scale: f32) -> Vec<Complex32> {
         .collect()
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_extract(
     ctx: &tecpiv::gpu::GpuContext,
     grid: &Grid,
@@ -33,10 +34,12 @@ fn run_extract(
     band_row0: usize,
     band: (&[f32], &[f32]),
     offsets: &[[i32; 2]],
+    weight: u32,
 ) {
     let pipeline = Pipeline::new(ctx, Kernel::ExtractWindows).unwrap();
     let mut p = extract_params(grid, first, n, band_row0);
     p.use_offsets = u32::from(!offsets.is_empty());
+    p.weight = weight;
     let size = grid.window_x * grid.window_y;
     let params = buffers::uniform(ctx, "params", &p);
     let a = buffers::storage_init(ctx, "a", band.0);
@@ -79,7 +82,7 @@ fn run_extract(
     }
     let err = gpu_common::max_diff(&gpu_windows, &twin_windows);
     println!(
-        "extract {n} windows of {}×{}: max |gpu − twin| = {err:.2e}",
+        "extract {n} windows of {}×{} (weight {weight}): max |gpu − twin| = {err:.2e}",
         grid.window_x, grid.window_y
     );
     assert!(err < 1e-3, "{err}");
@@ -99,7 +102,17 @@ fn extract_windows_matches_twin_on_a_band() {
     let (_, r0) = grid.window_origin(first);
     let (_, r1) = grid.window_origin(first + n - 1);
     let rows = r0 * w..(r1 + grid.window_y) * w;
-    run_extract(&ctx, &grid, first, n, r0, (&a[rows.clone()], &b[rows]), &[]);
+    let band = (&a[rows.clone()], &b[rows]);
+    run_extract(
+        &ctx,
+        &grid,
+        first,
+        n,
+        r0,
+        band,
+        &[],
+        extract_windows::WEIGHT_NONE,
+    );
 }
 
 #[test]
@@ -116,7 +129,37 @@ fn extract_windows_matches_twin_with_offsets() {
     let offsets: Vec<[i32; 2]> = (0..n)
         .map(|i| [(i % 7) as i32 - 3, (i % 5) as i32 - 2])
         .collect();
-    run_extract(&ctx, &grid, first, n, 0, (&a, &b), &offsets);
+    run_extract(
+        &ctx,
+        &grid,
+        first,
+        n,
+        0,
+        (&a, &b),
+        &offsets,
+        extract_windows::WEIGHT_NONE,
+    );
+}
+
+#[test]
+fn weighted_extract_windows_matches_twin() {
+    let Some(ctx) = gpu_common::context("weighted_extract_windows_matches_twin") else {
+        return;
+    };
+    let (w, h) = (120, 100);
+    let grid = Grid::new(&GridSpec::new((32, 16), (12, 10)), w, h).unwrap();
+    let (a, b) = (image(w * h, 5), image(w * h, 6));
+    let first = grid.nx + 1;
+    let n = grid.nx - 2;
+    let offsets: Vec<[i32; 2]> = (0..n)
+        .map(|i| [(i % 5) as i32 - 2, (i % 3) as i32 - 1])
+        .collect();
+    for weight in [
+        extract_windows::WEIGHT_GAUSS,
+        extract_windows::WEIGHT_BLACKMAN,
+    ] {
+        run_extract(&ctx, &grid, first, n, 0, (&a, &b), &offsets, weight);
+    }
 }
 
 #[test]

@@ -6,7 +6,7 @@ use crate::gpu_common;
 use tecpiv::accuracy::{compare, one_window_border};
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, Deformation, Interpolation, MultipassSettings};
-use tecpiv::correlate::{CorrelationSettings, Engine};
+use tecpiv::correlate::{CorrelationSettings, Engine, WindowWeight};
 use tecpiv::gpu::GpuEngine;
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
@@ -35,14 +35,33 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
         one_window_border(&single),
     );
     println!("single pass w=32 (cpu): {e1}");
-    for (deformation, interpolation) in [
-        (Deformation::Symmetric, Interpolation::Bspline),
-        (Deformation::SecondFrame, Interpolation::Bicubic),
+    for (deformation, interpolation, window_weight) in [
+        (
+            Deformation::Symmetric,
+            Interpolation::Bspline,
+            WindowWeight::None,
+        ),
+        (
+            Deformation::SecondFrame,
+            Interpolation::Bicubic,
+            WindowWeight::None,
+        ),
+        (
+            Deformation::SecondFrame,
+            Interpolation::Bspline,
+            WindowWeight::Gauss,
+        ),
+        (
+            Deformation::SecondFrame,
+            Interpolation::Bspline,
+            WindowWeight::Blackman,
+        ),
     ] {
         let mut s = MultipassSettings::from_windows(&[64, 32], 50.0, multipass::Predictors::Coarse)
             .unwrap();
         s.deformation = deformation;
         s.interpolation = interpolation;
+        s.window_weight = window_weight;
         let before = gpu.deformations();
         let (fg, rg) = multipass::run(&gpu, &a, &b, &s, &corr).unwrap();
         let after = gpu.deformations();
@@ -73,7 +92,7 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
         let border = one_window_border(&fg);
         let (eg, ec) = (compare(&fg, &exact, border), compare(&fc, &exact, border));
         println!(
-            "{deformation:?}/{interpolation:?}: max |gpu − cpu| = {worst:.2e} px; \
+            "{deformation:?}/{interpolation:?}/{window_weight:?}: max |gpu − cpu| = {worst:.2e} px; \
              gpu {eg}; cpu {ec}; {} deformations on the device",
             after.0 - before.0
         );
