@@ -881,7 +881,7 @@ fn refine_pass(
     };
     let deform_along = match deformation_grid(&predictor.grid, dense_step)? {
         Some(grid) => {
-            dense = on_grid(predictor, &grid, settings)?;
+            dense = on_grid(predictor, &grid, settings, methods)?;
             &dense
         }
         None => predictor,

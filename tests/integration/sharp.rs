@@ -3,7 +3,7 @@
 
 use std::process::Command;
 use tecpiv::accuracy::{
-    column_profile, compare, one_window_border, ring_speed_errors, step_response,
+    column_profile, compare, one_window_border, ring_speed_errors, step_response, StepResponse,
 };
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
@@ -12,9 +12,9 @@ use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::image_io::{write_image, BitDepth};
 use tecpiv::synth::{exact_field, render_pair, Flow, ParticleSettings};
 
-#[test]
-fn the_default_multipass_renders_a_3_px_fault_without_overshoot() {
-    // A strike-slip step of 3 px between −1.2 and +1.8 px, its trace off the pixel grid.
+/// The step response of the along-strike mean profile after the passes `s` on a strike-slip
+/// step of 3 px between −1.2 and +1.8 px, its trace off the pixel grid (384 × 256 pair).
+fn fault_response(s: &MultipassSettings) -> StepResponse {
     let (low, high, centre) = (-1.2, 1.8, 192.3);
     let flow = Flow::Fault {
         cx: centre,
@@ -26,25 +26,27 @@ fn the_default_multipass_renders_a_3_px_fault_without_overshoot() {
     };
     let (a, b) = render_pair(384, 256, &ParticleSettings::default(), &flow, 61);
     let corr = CorrelationSettings::default();
+    let (field, _) = multipass::run(&CpuEngine::new(), &a, &b, s, &corr).unwrap();
+    step_response(
+        &column_profile(&field, one_window_border(&field)),
+        low,
+        high,
+        centre,
+    )
+}
+
+#[test]
+fn the_default_multipass_renders_a_3_px_fault_without_overshoot() {
     let s = MultipassSettings::from_windows(&[64, 32, 32], 75.0, Predictors::Coarse).unwrap();
     assert_eq!(s.passes.last().unwrap().step, (8, 8));
-    let response = |s: &MultipassSettings| {
-        let (field, _) = multipass::run(&CpuEngine::new(), &a, &b, s, &corr).unwrap();
-        step_response(
-            &column_profile(&field, one_window_border(&field)),
-            low,
-            high,
-            centre,
-        )
-    };
-    let r = response(&s);
+    let r = fault_response(&s);
     println!("default multi-pass: {r}");
     assert!(
         r.overshoot_low <= 0.01 && r.overshoot_high <= 0.01 && r.rise_10_90 <= 24.0,
         "{r}"
     );
     // Without the re-measurement at jumps the same passes ring on both flanks.
-    let ringing = response(&MultipassSettings {
+    let ringing = fault_response(&MultipassSettings {
         jump_threshold: 0.0,
         ..s
     });
@@ -154,27 +156,10 @@ fn weighted_windows_sharpen_the_rankine_radius_and_keep_the_fault() {
         assert!(ring_g <= 0.003 && rms_g <= 0.7 * rms_t, "seed {seed}");
     }
     // The 3-px fault of the first test: still no overshoot, no wider rise.
-    let (low, high, centre) = (-1.2, 1.8, 192.3);
-    let fault = Flow::Fault {
-        cx: centre,
-        cy: 128.0,
-        angle_rad: 0.0,
-        width: 0.0,
-        slip_left: low,
-        slip_right: high,
-    };
-    let (a, b) = render_pair(384, 256, &ParticleSettings::default(), &fault, 61);
-    let s = MultipassSettings {
+    let r = fault_response(&MultipassSettings {
         window_weight: WindowWeight::Gauss,
         ..MultipassSettings::from_windows(&[64, 32, 32], 75.0, Predictors::Coarse).unwrap()
-    };
-    let (field, _) = multipass::run(&CpuEngine::new(), &a, &b, &s, &corr).unwrap();
-    let r = step_response(
-        &column_profile(&field, one_window_border(&field)),
-        low,
-        high,
-        centre,
-    );
+    });
     println!("Gaussian windows at the fault: {r}");
     assert!(
         r.overshoot_low <= 0.01 && r.overshoot_high <= 0.01 && r.rise_10_90 <= 24.0,
