@@ -270,12 +270,13 @@ mod tests {
         let s = Sampler::new(&f).unwrap();
         let fine = Grid::new(&GridSpec::square(3, 3), 96, 80).unwrap();
         let fast = s.bicubic_on_grid(&fine);
-        let mut inside = 0;
+        let (mut inside, mut bicubic_points) = (0, 0);
         for (k, got) in fast.iter().enumerate() {
             let (x, y) = (fine.x(k % fine.nx), fine.y(k / fine.nx));
             let (gx, gy) = s.grid_coords(x, y);
             let bicubic = (1.0..(f.grid.nx - 2) as f64).contains(&gx)
                 && (1.0..(f.grid.ny - 2) as f64).contains(&gy);
+            bicubic_points += usize::from(bicubic);
             match (got, s.sample(x, y, Interpolation::Bicubic)) {
                 (Some((u, v)), Sample::Value(eu, ev)) => {
                     assert!((u - eu).abs() < 1e-9 && (v - ev).abs() < 1e-9, "{x},{y}");
@@ -285,7 +286,13 @@ mod tests {
                 (got, want) => panic!("{x},{y}: {got:?} vs {want:?}"),
             }
         }
-        assert!(inside > fine.len() / 2, "{inside} of {}", fine.len());
+        // Every point with a full 4 × 4 neighbourhood (7 × 5 of the 10 × 8 cells, about 30 %
+        // of the fine grid) has its value.
+        assert!(
+            bicubic_points > fine.len() / 4 && inside >= bicubic_points,
+            "{inside} values, {bicubic_points} bicubic points of {}",
+            fine.len()
+        );
     }
 
     #[test]
