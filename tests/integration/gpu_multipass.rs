@@ -5,6 +5,7 @@ use crate::gpu_common;
 
 use tecpiv::accuracy::{compare, one_window_border};
 use tecpiv::correlate::cpu::CpuEngine;
+use tecpiv::correlate::hart::HartCorrection;
 use tecpiv::correlate::multipass::{self, Deformation, Interpolation, MultipassSettings};
 use tecpiv::correlate::{CorrelationSettings, Engine, WindowWeight};
 use tecpiv::gpu::GpuEngine;
@@ -62,6 +63,14 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
         s.deformation = deformation;
         s.interpolation = interpolation;
         s.window_weight = window_weight;
+        if window_weight != WindowWeight::None {
+            // A weighted final window scatters more than the unweighted coarser one even on
+            // this clean vortex, which opens the noise gate (docs/noise.md), and the 5 × 5
+            // correction then spans most of the 15 × 15 grid: the weighted kernels are
+            // compared without the noise methods.
+            s.hart = HartCorrection::Off;
+            s.predictor_denoise = 0.0;
+        }
         let before = gpu.deformations();
         let (fg, rg) = multipass::run(&gpu, &a, &b, &s, &corr).unwrap();
         let after = gpu.deformations();
