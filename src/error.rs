@@ -28,6 +28,9 @@ pub enum Error {
     /// No usable GPU adapter, or the GPU failed.
     #[error("GPU: {0}")]
     Gpu(String),
+    /// A data file (not an image) was read but its content is not what it should hold.
+    #[error("{path}: unreadable data: {reason}")]
+    BadData { path: PathBuf, reason: String },
     /// Writing an output file failed for a reason other than I/O.
     #[error("{path}: cannot write output: {reason}")]
     Output { path: PathBuf, reason: String },

@@ -200,15 +200,17 @@ impl PeerRun {
             height,
         };
         for (i, line) in text.lines().enumerate().skip(1) {
-            let vals: Vec<f64> = line
+            let bad = || Error::BadData {
+                path: path.to_path_buf(),
+                reason: format!("line {}: expected x,y,u,v numbers, found `{line}`", i + 1),
+            };
+            let vals = line
                 .split(',')
-                .map(|c| c.trim().parse().unwrap_or(f64::NAN))
-                .collect();
+                .map(|c| c.trim().parse::<f64>())
+                .collect::<std::result::Result<Vec<f64>, _>>()
+                .map_err(|_| bad())?;
             if vals.len() != 4 {
-                return Err(Error::Output {
-                    path: path.to_path_buf(),
-                    reason: format!("line {}: expected x,y,u,v", i + 1),
-                });
+                return Err(bad());
             }
             r.x.push(vals[0]);
             r.y.push(vals[1]);
@@ -290,8 +292,17 @@ mod tests {
             peers.describe(),
             "OpenPIV windef 0.27.1; fluidimage not run (`No module named 'fluidimage'`) through `py`"
         );
-        std::fs::write(&path, "x,y,u,v\n1,2,3\n").unwrap();
-        let e = PeerRun::read(&path, 300, 300).err().unwrap().to_string();
-        assert!(e.contains("line 2: expected x,y,u,v"), "{e}");
+        for (text, found) in [
+            ("x,y,u,v\n1,2,3\n", "`1,2,3`"),
+            ("x,y,u,v\n1,2,3,oops\n", "`1,2,3,oops`"),
+        ] {
+            std::fs::write(&path, text).unwrap();
+            let e = PeerRun::read(&path, 300, 300).err().unwrap().to_string();
+            assert!(
+                e.contains("unreadable data: line 2: expected x,y,u,v"),
+                "{e}"
+            );
+            assert!(e.contains(found) && e.contains("p.csv"), "{e}");
+        }
     }
 }
