@@ -10,6 +10,10 @@ use rayon::prelude::*;
 /// Rows a thread slides its neighbourhood sums over.
 const BAND: usize = 64;
 
+/// Up to this n a row's horizontal sums add the n column sums directly (vectorised);
+/// beyond, a running sum slides along the row.
+const DIRECT: usize = 8;
+
 pub fn apply(img: &mut Image, n: usize) {
     let (w, h) = (img.width, img.height);
     let total: f64 = (0..h.div_ceil(BAND))
@@ -37,47 +41,101 @@ pub fn apply(img: &mut Image, n: usize) {
     img.data = out;
 }
 
-/// Calls `f(row, local mean, local variance)` for each row of band `b` (rows b·BAND …), the
-/// n × n sums slid down the band column by column (f64: exact for integer 16-bit frames).
-fn band_moments(img: &Image, n: usize, b: usize, mut f: impl FnMut(usize, &[f64], &[f64])) {
+/// Calls `f(row, local mean, local variance)` for each row of band `b` (rows b·BAND …): column
+/// sums of v and v² over the n rows slid down the band, then summed along the row (f64: exact
+/// for integer 16-bit frames, in any order).
+fn band_moments(img: &Image, n: usize, b: usize, f: impl FnMut(usize, &[f64], &[f64])) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { band_moments_avx2(img, n, b, f) };
+    }
+    band_moments_in(img, n, b, f)
+}
+
+/// `band_moments` compiled for AVX2: four f64 lanes to a vector, the same operations.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn band_moments_avx2(img: &Image, n: usize, b: usize, f: impl FnMut(usize, &[f64], &[f64])) {
+    band_moments_in(img, n, b, f)
+}
+
+#[inline(always)]
+fn band_moments_in(img: &Image, n: usize, b: usize, mut f: impl FnMut(usize, &[f64], &[f64])) {
     let (w, h) = (img.width, img.height);
     let ahead = n / 2;
     let behind = n - 1 - ahead;
-    let area = (n * n) as f64;
+    let per_area = 1.0 / (n * n) as f64;
     let (y0, y1) = (b * BAND, ((b + 1) * BAND).min(h));
-    let mut sum = vec![0.0f64; w];
-    let mut sq = vec![0.0f64; w];
-    let add = |sum: &mut [f64], sq: &mut [f64], y: usize, sign: f64| {
-        for ((s, q), &v) in sum.iter_mut().zip(sq.iter_mut()).zip(img.row(y)) {
-            let v = v as f64;
-            *s += sign * v;
-            *q += sign * v * v;
-        }
-    };
+    // Column x of the frame at x + behind, zeros beyond the frame's edges.
+    let mut sum = vec![0.0f64; w + n - 1];
+    let mut sq = vec![0.0f64; w + n - 1];
     for y in y0.saturating_sub(behind)..(y0 + ahead + 1).min(h) {
-        add(&mut sum, &mut sq, y, 1.0);
+        let cols = sum[behind..].iter_mut().zip(&mut sq[behind..]);
+        for ((s, q), &v) in cols.zip(img.row(y)) {
+            let v = v as f64;
+            *s += v;
+            *q += v * v;
+        }
     }
     let (mut mean, mut var) = (vec![0.0; w], vec![0.0; w]);
-    let (mut ps, mut pq) = (vec![0.0; w + 1], vec![0.0; w + 1]);
     for y in y0..y1 {
         if y > y0 {
-            if y + ahead < h {
-                add(&mut sum, &mut sq, y + ahead, 1.0);
-            }
-            if y > behind {
-                add(&mut sum, &mut sq, y - behind - 1, -1.0);
+            let incoming = (y + ahead < h).then(|| img.row(y + ahead));
+            let outgoing = (y > behind).then(|| img.row(y - behind - 1));
+            let cols = sum[behind..].iter_mut().zip(&mut sq[behind..]);
+            match (incoming, outgoing) {
+                (Some(a), Some(r)) => {
+                    for (((s, q), &a), &r) in cols.zip(a).zip(r) {
+                        let (a, r) = (a as f64, r as f64);
+                        *s += a - r;
+                        *q += a * a - r * r;
+                    }
+                }
+                (Some(a), None) => {
+                    for ((s, q), &a) in cols.zip(a) {
+                        let a = a as f64;
+                        *s += a;
+                        *q += a * a;
+                    }
+                }
+                (None, Some(r)) => {
+                    for ((s, q), &r) in cols.zip(r) {
+                        let r = r as f64;
+                        *s -= r;
+                        *q -= r * r;
+                    }
+                }
+                (None, None) => {}
             }
         }
-        for x in 0..w {
-            ps[x + 1] = ps[x] + sum[x];
-            pq[x + 1] = pq[x] + sq[x];
-        }
-        for x in 0..w {
-            let (lo, hi) = (x.saturating_sub(behind), (x + ahead + 1).min(w));
-            let m = (ps[hi] - ps[lo]) / area;
-            mean[x] = m;
-            var[x] = ((pq[hi] - pq[lo]) / area - m * m).max(0.0);
+        box_row(&sum, n, &mut mean);
+        box_row(&sq, n, &mut var);
+        for (m, v) in mean.iter_mut().zip(var.iter_mut()) {
+            *m *= per_area;
+            *v = (*v * per_area - *m * *m).max(0.0);
         }
         f(y, &mean, &var);
+    }
+}
+
+/// out[x] = cols[x] + … + cols[x + n − 1].
+#[inline(always)]
+fn box_row(cols: &[f64], n: usize, out: &mut [f64]) {
+    let w = out.len();
+    if n <= DIRECT {
+        out.copy_from_slice(&cols[..w]);
+        for k in 1..n {
+            for (o, &c) in out.iter_mut().zip(&cols[k..]) {
+                *o += c;
+            }
+        }
+    } else {
+        let mut s: f64 = cols[..n - 1].iter().sum();
+        for (x, o) in out.iter_mut().enumerate() {
+            s += cols[x + n - 1];
+            *o = s;
+            s -= cols[x];
+        }
     }
 }
