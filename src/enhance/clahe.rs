@@ -12,7 +12,8 @@
 //!   `clipLimit` is the same limit in units of the mean bin count N/256:
 //!   clipLimit_OpenCV ≈ 1 + clip·255 (0.01 → 3.55).
 //! - Between tile centres the four neighbouring mappings are blended bilinearly; beyond the
-//!   outermost centres the nearest tile's mapping holds.
+//!   outermost centres the nearest tile's mapping holds. The histograms count in whole
+//!   numbers; the blend runs in f32, eight pixels at a time where the CPU has AVX2.
 
 use crate::image::Image;
 use rayon::prelude::*;
@@ -20,14 +21,14 @@ use rayon::prelude::*;
 pub const BINS: usize = 256;
 
 pub fn apply(img: &mut Image, tile: usize, clip: f64) {
-    let (lo, hi) = img.min_max();
+    let (lo, hi, whole) = range(img);
     if hi <= lo || img.data.is_empty() {
         return;
     }
-    let levels = Levels::of(img, lo, hi);
+    let levels = Levels::new(lo, hi, whole);
     let tx = Tiles::new(img.width, tile);
     let ty = Tiles::new(img.height, tile);
-    let cdfs: Vec<Vec<f64>> = (0..ty.count * tx.count)
+    let maps: Vec<Map> = (0..ty.count * tx.count)
         .into_par_iter()
         .map(|k| {
             tile_cdf(
@@ -37,21 +38,183 @@ pub fn apply(img: &mut Image, tile: usize, clip: f64) {
                 ty.span(k / tx.count),
                 clip,
             )
+            .into()
         })
         .collect();
     let w = img.width;
-    let columns: Vec<(usize, usize, f64)> = (0..w).map(|x| tx.blend(x)).collect();
+    let weights: Vec<f32> = (0..w).map(|x| tx.blend(x).2 as f32).collect();
+    let columns = runs(&tx, w);
+    let blend = Blend {
+        lo,
+        quantum: levels.quantum as f32,
+        per_width: levels.per_width as f32,
+        bins: levels.bins as i32,
+        scale: hi - lo,
+    };
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
     img.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (y0, y1, fy) = ty.blend(y);
-        for (v, &(x0, x1, fx)) in row.iter_mut().zip(&columns) {
-            let pos = levels.position(*v);
-            let at = |i: usize, j: usize| eval(&cdfs[i * tx.count + j], pos);
-            let top = at(y0, x0) * (1.0 - fx) + at(y0, x1) * fx;
-            let bottom = at(y1, x0) * (1.0 - fx) + at(y1, x1) * fx;
-            let f = top * (1.0 - fy) + bottom * fy;
-            *v = (lo as f64 + (hi - lo) as f64 * f) as f32;
+        let fy = fy as f32;
+        let tile = |i: usize, j: usize| &maps[i * tx.count + j];
+        for &(a, b, x0, x1) in &columns {
+            let four = [tile(y0, x0), tile(y0, x1), tile(y1, x0), tile(y1, x1)];
+            let (row, fx) = (&mut row[a..b], &weights[a..b]);
+            let mut done = 0;
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU has AVX2; `Blend::split` keeps every index below `bins`,
+                // the length of each map's halves.
+                done = unsafe { avx2::map(&blend, four, fy, row, fx) };
+            }
+            for (v, &fx) in row.iter_mut().zip(fx).skip(done) {
+                *v = blend.one(four, fx, fy, *v);
+            }
         }
     });
+}
+
+/// A tile's mapping in f32: the cumulative histogram at each bin's lower edge, then each
+/// bin's rise to the next edge.
+struct Map {
+    cdf: Vec<f32>,
+    rise: Vec<f32>,
+}
+
+impl From<Vec<f64>> for Map {
+    fn from(edges: Vec<f64>) -> Map {
+        Map {
+            cdf: edges[..edges.len() - 1].iter().map(|&c| c as f32).collect(),
+            rise: edges.windows(2).map(|c| (c[1] - c[0]) as f32).collect(),
+        }
+    }
+}
+
+/// The mapping of a value blended from four tiles, in f32, the same operations in the same
+/// order on the scalar and the vector path (no fused multiply-adds), so both give the same
+/// bits.
+struct Blend {
+    lo: f32,
+    quantum: f32,
+    per_width: f32,
+    bins: i32,
+    scale: f32,
+}
+
+impl Blend {
+    /// The value's position on the cumulative histogram's axis, in bins, as its bin and the
+    /// fraction of that bin below it: the top of the level's quantum, so that a level counts
+    /// itself (MATLAB's mapping of an 8-bit level is the sum up to and including its bin).
+    fn split(&self, v: f32) -> (usize, f32) {
+        let pos = ((v - self.lo + self.quantum) * self.per_width)
+            .max(0.0)
+            .min(self.bins as f32);
+        let k = (pos as i32).min(self.bins - 1);
+        (k as usize, pos - k as f32)
+    }
+
+    /// Tiles (top left, top right, bottom left, bottom right), weights of the right and
+    /// bottom ones.
+    fn one(&self, four: [&Map; 4], fx: f32, fy: f32, v: f32) -> f32 {
+        let (k, f) = self.split(v);
+        let [a, b, c, d] = four.map(|m| m.cdf[k] + f * m.rise[k]);
+        let top = a * (1.0 - fx) + b * fx;
+        let bottom = c * (1.0 - fx) + d * fx;
+        self.lo + self.scale * (top * (1.0 - fy) + bottom * fy)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Blend, Map};
+    use std::arch::x86_64::*;
+
+    /// `Blend::one` eight values at a time; returns the values done (the rest is shorter
+    /// than eight).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, each map's halves must hold `blend.bins` values.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn map(
+        blend: &Blend,
+        four: [&Map; 4],
+        fy: f32,
+        row: &mut [f32],
+        fx: &[f32],
+    ) -> usize {
+        let n = row.len().min(fx.len()) / 8 * 8;
+        let lo = _mm256_set1_ps(blend.lo);
+        let quantum = _mm256_set1_ps(blend.quantum);
+        let per_width = _mm256_set1_ps(blend.per_width);
+        let top_bin = _mm256_set1_epi32(blend.bins - 1);
+        let bins = _mm256_set1_ps(blend.bins as f32);
+        let scale = _mm256_set1_ps(blend.scale);
+        let one = _mm256_set1_ps(1.0);
+        let (wy, wy1) = (_mm256_set1_ps(fy), _mm256_set1_ps(1.0 - fy));
+        for x in (0..n).step_by(8) {
+            let v = _mm256_loadu_ps(row.as_ptr().add(x));
+            let pos = _mm256_mul_ps(_mm256_add_ps(_mm256_sub_ps(v, lo), quantum), per_width);
+            // max with the value first: a NaN position becomes 0, as `f32::max` makes it.
+            let pos = _mm256_min_ps(_mm256_max_ps(pos, _mm256_setzero_ps()), bins);
+            let k = _mm256_min_epi32(_mm256_cvttps_epi32(pos), top_bin);
+            let f = _mm256_sub_ps(pos, _mm256_cvtepi32_ps(k));
+            let at = |m: &Map| {
+                let c = _mm256_i32gather_ps::<4>(m.cdf.as_ptr(), k);
+                let r = _mm256_i32gather_ps::<4>(m.rise.as_ptr(), k);
+                _mm256_add_ps(c, _mm256_mul_ps(f, r))
+            };
+            let [a, b, c, d] = four.map(at);
+            let wx = _mm256_loadu_ps(fx.as_ptr().add(x));
+            let wx1 = _mm256_sub_ps(one, wx);
+            let top = _mm256_add_ps(_mm256_mul_ps(a, wx1), _mm256_mul_ps(b, wx));
+            let bottom = _mm256_add_ps(_mm256_mul_ps(c, wx1), _mm256_mul_ps(d, wx));
+            let t = _mm256_add_ps(_mm256_mul_ps(top, wy1), _mm256_mul_ps(bottom, wy));
+            _mm256_storeu_ps(
+                row.as_mut_ptr().add(x),
+                _mm256_add_ps(lo, _mm256_mul_ps(scale, t)),
+            );
+        }
+        n
+    }
+}
+
+/// The runs of pixels along an axis that blend the same two tiles: (start, end, first tile,
+/// second tile).
+fn runs(tiles: &Tiles, len: usize) -> Vec<(usize, usize, usize, usize)> {
+    let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
+    for p in 0..len {
+        let (t0, t1, _) = tiles.blend(p);
+        match runs.last_mut() {
+            Some(r) if (r.2, r.3) == (t0, t1) => r.1 = p + 1,
+            _ => runs.push((p, p + 1, t0, t1)),
+        }
+    }
+    runs
+}
+
+/// The frame's least and greatest value and whether every value is a whole number, in one
+/// parallel pass.
+fn range(img: &Image) -> (f32, f32, bool) {
+    // `fract` would call libm's `trunc` for each value.
+    let whole = |v: f32| v.is_finite() && (v.abs() >= 8_388_608.0 || v as i32 as f32 == v);
+    img.data
+        .par_chunks(1 << 16)
+        .map(|c| {
+            c.iter().fold(
+                (f32::INFINITY, f32::NEG_INFINITY, true),
+                |(lo, hi, w), &v| {
+                    (
+                        if v < lo { v } else { lo },
+                        if v > hi { v } else { hi },
+                        w & whole(v),
+                    )
+                },
+            )
+        })
+        .reduce(
+            || (f32::INFINITY, f32::NEG_INFINITY, true),
+            |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 && b.2),
+        )
 }
 
 /// Where grey levels fall among the bins. For an integer frame a bin holds a whole number of
@@ -60,16 +223,16 @@ pub fn apply(img: &mut Image, tile: usize, clip: f64) {
 struct Levels {
     lo: f64,
     width: f64,
+    per_width: f64,
+    /// ⌊2³² / width⌋ + 1 for integer frames of at most 2²⁰ levels: ⌊d · this / 2³²⌋ is
+    /// ⌊d / width⌋ for every level d < 256 · width, since d · width < 2³².
+    divider: Option<u64>,
     bins: usize,
     /// One grey level for integer frames, 0 otherwise.
     quantum: f64,
 }
 
 impl Levels {
-    fn of(img: &Image, lo: f32, hi: f32) -> Levels {
-        Levels::new(lo, hi, img.data.par_iter().all(|v| v.fract() == 0.0))
-    }
-
     fn new(lo: f32, hi: f32, integer: bool) -> Levels {
         let range = (hi - lo) as f64;
         if integer {
@@ -78,6 +241,8 @@ impl Levels {
             Levels {
                 lo: lo as f64,
                 width,
+                per_width: 1.0 / width,
+                divider: (levels <= (1 << 20) as f64).then(|| (1u64 << 32) / width as u64 + 1),
                 bins: (levels / width).ceil() as usize,
                 quantum: 1.0,
             }
@@ -85,21 +250,31 @@ impl Levels {
             Levels {
                 lo: lo as f64,
                 width: range / BINS as f64,
+                per_width: BINS as f64 / range,
+                divider: None,
                 bins: BINS,
                 quantum: 0.0,
             }
         }
     }
 
+    /// ⌊(v − lo) / width⌋, the division done only where the reciprocal's product lies
+    /// within 1e-9 of a whole number (its error, below 1e-13 over 256 bins, could move it
+    /// across), so every value gets exactly the bin the division gives.
     fn bin(&self, v: f32) -> usize {
-        (((v as f64 - self.lo) / self.width) as usize).min(self.bins - 1)
-    }
-
-    /// Position on the cumulative histogram's axis, in bins: the top of the level's quantum,
-    /// so that a level counts itself (MATLAB's mapping of an 8-bit level is the sum up to and
-    /// including its bin).
-    fn position(&self, v: f32) -> f64 {
-        ((v as f64 - self.lo + self.quantum) / self.width).clamp(0.0, self.bins as f64)
+        let d = v as f64 - self.lo;
+        if let Some(m) = self.divider {
+            return ((d as u32 as u64 * m) >> 32).min(self.bins as u64 - 1) as usize;
+        }
+        let q = d * self.per_width;
+        let k = q as i32;
+        let frac = q - k as f64;
+        let k = if frac > 1e-9 && frac < 1.0 - 1e-9 {
+            k as usize
+        } else {
+            (d / self.width) as usize
+        };
+        k.min(self.bins - 1)
     }
 }
 
@@ -111,16 +286,17 @@ fn tile_cdf(
     ys: (usize, usize),
     clip: f64,
 ) -> Vec<f64> {
-    let mut hist = vec![0.0f64; levels.bins];
+    let mut counts = vec![0u32; levels.bins];
     for y in ys.0..ys.1 {
         for &v in &img.row(y)[xs.0..xs.1] {
-            hist[levels.bin(v)] += 1.0;
+            counts[levels.bin(v)] += 1;
         }
     }
+    let hist = counts.into_iter().map(f64::from);
     let n = ((xs.1 - xs.0) * (ys.1 - ys.0)) as f64;
     let min_limit = (n / BINS as f64).ceil();
     let limit = min_limit + (clip * (n - min_limit)).round();
-    let excess: f64 = hist.iter().map(|&h| (h - limit).max(0.0)).sum();
+    let excess: f64 = hist.clone().map(|h| (h - limit).max(0.0)).sum();
     let share = excess / levels.bins as f64;
     let mut cdf = Vec::with_capacity(levels.bins + 1);
     cdf.push(0.0);
@@ -130,13 +306,6 @@ fn tile_cdf(
         cdf.push(total / n);
     }
     cdf
-}
-
-/// The cumulative histogram at a fractional bin position, linear between bin edges.
-fn eval(cdf: &[f64], pos: f64) -> f64 {
-    let k = (pos as usize).min(cdf.len() - 2);
-    let f = pos - k as f64;
-    cdf[k] + f * (cdf[k + 1] - cdf[k])
 }
 
 /// The tiles along one axis: count, spans and centres.
