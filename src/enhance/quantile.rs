@@ -1,37 +1,138 @@
 //! Order statistics of a frame's grey levels, for the steps that set levels by rank.
 
+use rayon::prelude::*;
+
 /// The q-quantile (0 ≤ q ≤ 1) of the finite values, linear between neighbouring order
 /// statistics (the convention of numpy's default); 0 for an image without finite values.
 pub fn quantile(data: &[f32], q: f64) -> f32 {
     quantiles(data, [q])[0]
 }
 
-/// Several quantiles from one copy of the data, each found by selection in the part the
-/// previous one left (`qs` ascending).
+/// Several quantiles (`qs` ascending) from two parallel passes over the data: a histogram of
+/// the upper 16 bits of each finite value's order-preserving bit pattern finds the buckets of
+/// the order statistics needed, a histogram of the lower 16 bits within those buckets finds
+/// them exactly.
 pub fn quantiles<const N: usize>(data: &[f32], qs: [f64; N]) -> [f32; N] {
-    let mut v: Vec<f32> = data.iter().copied().filter(|x| x.is_finite()).collect();
-    let mut out = [0.0; N];
-    if v.is_empty() {
-        return out;
+    let upper = histogram(data, 1, |key| Some((key >> 16) as usize));
+    let count: usize = upper.iter().sum();
+    if count == 0 {
+        return [0.0; N];
     }
-    let last = (v.len() - 1) as f64;
-    let mut start = 0;
-    for (o, q) in out.iter_mut().zip(qs) {
+    let last = (count - 1) as f64;
+    let picks = qs.map(|q| {
         let pos = q.clamp(0.0, 1.0) * last;
-        let k = (pos.floor() as usize).max(start);
-        let (_, &mut below, upper) = v[start..].select_nth_unstable_by(k - start, f32::total_cmp);
-        let frac = pos - k as f64;
-        *o = if frac <= 0.0 || upper.is_empty() {
+        let k = pos.floor() as usize;
+        (k, pos - k as f64)
+    });
+    // The ranks wanted: each pick's order statistic, and the next one where it interpolates.
+    let mut ranks: Vec<usize> = picks
+        .iter()
+        .flat_map(|&(k, frac)| [Some(k), (frac > 0.0 && k < count - 1).then_some(k + 1)])
+        .flatten()
+        .collect();
+    ranks.sort_unstable();
+    ranks.dedup();
+    let values = order_statistics(data, &upper, &ranks);
+    let value = |k: usize| values[ranks.binary_search(&k).expect("a rank wanted")];
+    picks.map(|(k, frac)| {
+        let below = value(k);
+        if frac <= 0.0 || k == count - 1 {
             below
         } else {
-            let above = upper.iter().copied().fold(f32::INFINITY, f32::min);
-            (below as f64 + frac * (above as f64 - below as f64)) as f32
-        };
-        start = k;
-    }
-    out
+            (below as f64 + frac * (value(k + 1) as f64 - below as f64)) as f32
+        }
+    })
 }
 
+/// The values of the given ranks (ascending, 0 the least) among the finite values, whose
+/// upper-16-bit histogram is `upper`.
+fn order_statistics(data: &[f32], upper: &[usize], ranks: &[usize]) -> Vec<f32> {
+    // Each rank's bucket and its rank within the bucket.
+    let mut at = Vec::with_capacity(ranks.len());
+    let (mut bucket, mut below) = (0, 0);
+    for &r in ranks {
+        while below + upper[bucket] <= r {
+            below += upper[bucket];
+            bucket += 1;
+        }
+        at.push((bucket, r - below));
+    }
+    let mut buckets: Vec<usize> = at.iter().map(|a| a.0).collect();
+    buckets.dedup();
+    let mut slot = vec![usize::MAX; upper.len()];
+    for (i, &b) in buckets.iter().enumerate() {
+        slot[b] = i;
+    }
+    let lower = histogram(data, buckets.len(), |key| {
+        let s = slot[(key >> 16) as usize];
+        (s != usize::MAX).then(|| s << 16 | (key & 0xFFFF) as usize)
+    });
+    at.iter()
+        .map(|&(b, mut r)| {
+            let s = slot[b];
+            let counts = &lower[s << 16..(s + 1) << 16];
+            let mut low = 0;
+            while counts[low] <= r {
+                r -= counts[low];
+                low += 1;
+            }
+            from_key((b << 16 | low) as u32)
+        })
+        .collect()
+}
+
+/// Counts of `index(key)` (`buckets` · 65 536 slots) over the finite values, in parallel.
+fn histogram(
+    data: &[f32],
+    buckets: usize,
+    index: impl Fn(u32) -> Option<usize> + Sync,
+) -> Vec<usize> {
+    let slots = buckets << 16;
+    data.par_chunks(1 << 20)
+        .map(|chunk| {
+            let mut counts = vec![0u32; slots];
+            for &v in chunk.iter().filter(|v| v.is_finite()) {
+                if let Some(i) = index(key(v)) {
+                    counts[i] += 1;
+                }
+            }
+            counts
+        })
+        .fold(
+            || vec![0usize; slots],
+            |mut sum, counts| {
+                sum.iter_mut()
+                    .zip(counts)
+                    .for_each(|(s, c)| *s += c as usize);
+                sum
+            },
+        )
+        .reduce(
+            || vec![0usize; slots],
+            |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+                a
+            },
+        )
+}
+
+/// The bit pattern of `v` as an unsigned integer that orders as `f32::total_cmp` does.
+fn key(v: f32) -> u32 {
+    let bits = v.to_bits();
+    if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 1 << 31
+    }
+}
+
+fn from_key(key: u32) -> f32 {
+    f32::from_bits(if key >> 31 == 1 {
+        key & !(1 << 31)
+    } else {
+        !key
+    })
+}
 /// Mean and population standard deviation of the finite values, in f64 (16-bit squares).
 pub fn mean_std(data: &[f32]) -> (f64, f64) {
     let (mut n, mut s, mut s2) = (0usize, 0.0f64, 0.0f64);
@@ -63,5 +164,54 @@ mod tests {
             quantiles(&data, [0.1, 0.5, 0.5, 1.0]),
             [quantile(&data, 0.1), 3.0, 3.0, 5.0]
         );
+    }
+
+    /// Exact order statistics against sorting, on values of every kind: NaN, ±0, ±∞, repeats
+    /// and random bit patterns (subnormals and extremes included).
+    #[test]
+    fn quantiles_equal_sorting_bit_for_bit() {
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for trial in 0..200 {
+            let n = (rnd() % 3000) as usize;
+            let data: Vec<f32> = (0..n)
+                .map(|_| match rnd() % 20 {
+                    0 => f32::NAN,
+                    1 => -0.0,
+                    2 => 0.0,
+                    3 => f32::INFINITY,
+                    4 => f32::NEG_INFINITY,
+                    5..=9 => (rnd() % 50) as f32,
+                    _ => f32::from_bits(rnd() as u32),
+                })
+                .collect();
+            let mut sorted: Vec<f32> = data.iter().copied().filter(|v| v.is_finite()).collect();
+            sorted.sort_by(f32::total_cmp);
+            let qs = [0.0, 0.013 * (trial % 7) as f64, 0.5, 0.97, 1.0];
+            let got = quantiles(&data, qs);
+            for (q, g) in qs.into_iter().zip(got) {
+                let want = if sorted.is_empty() {
+                    0.0
+                } else {
+                    let pos = q * (sorted.len() - 1) as f64;
+                    let (k, frac) = (pos.floor() as usize, pos - pos.floor());
+                    if frac == 0.0 || k + 1 == sorted.len() {
+                        sorted[k]
+                    } else {
+                        let (a, b) = (sorted[k] as f64, sorted[k + 1] as f64);
+                        (a + frac * (b - a)) as f32
+                    }
+                };
+                assert!(
+                    g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+                    "trial {trial}, q {q}: {g} != {want}"
+                );
+            }
+        }
     }
 }
