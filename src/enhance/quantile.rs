@@ -65,7 +65,7 @@ fn order_statistics(data: &[f32], upper: &[usize], ranks: &[usize]) -> Vec<f32> 
     }
     let lower = histogram(data, buckets.len(), |key| {
         let s = slot[(key >> 16) as usize];
-        (s != usize::MAX).then(|| s << 16 | (key & 0xFFFF) as usize)
+        (s != usize::MAX).then_some(s << 16 | (key & 0xFFFF) as usize)
     });
     at.iter()
         .map(|&(b, mut r)| {
