@@ -73,11 +73,11 @@ pub fn correlate(
     info: &EngineInfo,
 ) -> VectorField {
     let grid = job.grid;
-    let planes = window_planes(job);
+    let mut planes = window_planes(job);
     let (px, py) = plane_size(grid, job.settings);
     let pp = peak_params(grid, job.settings, grid.len());
     let scale: Vec<f32> = planes
-        .iter()
+        .par_iter()
         .map(|(p, stats)| {
             let max = p.iter().copied().fold(0.0f32, f32::max);
             if stats.is_blank() || max <= 0.0 {
@@ -89,6 +89,32 @@ pub fn correlate(
         .collect();
     let neighbours = correction.neighbours();
     let usable = |k: usize| scale[k] > 0.0 && !excluded.get(k).copied().unwrap_or(false);
+    let members_of = |k: usize| -> Vec<usize> {
+        if !usable(k) {
+            return vec![k];
+        }
+        let (ix, iy) = ((k % grid.nx) as i64, (k / grid.nx) as i64);
+        neighbours
+            .iter()
+            .map(|&(dx, dy)| (ix + dx, iy + dy))
+            .filter(|&(x, y)| (0..grid.nx as i64).contains(&x) && (0..grid.ny as i64).contains(&y))
+            .map(|(x, y)| y as usize * grid.nx + x as usize)
+            .filter(|&j| usable(j))
+            .collect()
+    };
+    // The planes that enter products (a usable window's with a usable neighbour: the
+    // neighbours are symmetric, so it is not alone either) normalised and clipped once, in
+    // place, instead of once per window they lend to.
+    planes
+        .par_iter_mut()
+        .enumerate()
+        .filter(|(j, _)| members_of(*j).len() > 1)
+        .for_each(|(j, (plane, _))| {
+            let s = scale[j];
+            for v in plane.iter_mut() {
+                *v = (*v * s).max(0.0);
+            }
+        });
     let peaks: Vec<PeakResult> = (0..grid.len())
         .into_par_iter()
         .with_min_len(8)
@@ -100,20 +126,7 @@ pub fn correlate(
                 )
             },
             |(combined, product), k| {
-                let (ix, iy) = ((k % grid.nx) as i64, (k / grid.nx) as i64);
-                let members: Vec<usize> = if usable(k) {
-                    neighbours
-                        .iter()
-                        .map(|&(dx, dy)| (ix + dx, iy + dy))
-                        .filter(|&(x, y)| {
-                            (0..grid.nx as i64).contains(&x) && (0..grid.ny as i64).contains(&y)
-                        })
-                        .map(|(x, y)| y as usize * grid.nx + x as usize)
-                        .filter(|&j| usable(j))
-                        .collect()
-                } else {
-                    vec![k]
-                };
+                let members = members_of(k);
                 if members.len() == 1 {
                     // A window alone keeps its plane exactly as the engine fits it.
                     for (c, &v) in combined.iter_mut().zip(&planes[k].0) {
@@ -124,9 +137,8 @@ pub fn correlate(
                     // no member's plane was clipped to zero.
                     product.fill(1.0);
                     for &j in &members {
-                        let s = scale[j];
                         for (p, &v) in product.iter_mut().zip(&planes[j].0) {
-                            *p *= (v * s).max(0.0);
+                            *p *= v;
                         }
                     }
                     let root = 1.0 / members.len() as f32;

@@ -332,7 +332,6 @@ pub fn run(
 ) -> Result<(VectorField, Vec<PassReport>)> {
     settings.check()?;
     super::check_pair_sizes(a, b)?;
-    let frames = Frames::new(a, b, settings);
     let grid_of = |p: &Pass| {
         Grid::new(
             &GridSpec {
@@ -347,7 +346,13 @@ pub fn run(
         )
     };
     let first = &settings.passes[0];
-    let mut field = engine.correlate(a, b, &grid_of(first)?, correlation)?;
+    let first_grid = grid_of(first)?;
+    // The prefilter beside the first pass, so that neither waits for the other's last thread.
+    let (frames, field) = rayon::join(
+        || Frames::new(a, b, settings),
+        || engine.correlate(a, b, &first_grid, correlation),
+    );
+    let mut field = field?;
     let mut reports = vec![report(first, &field, None)];
     let mut change = None;
     let refine = CorrelationSettings {
@@ -363,10 +368,12 @@ pub fn run(
     };
     let last = settings.passes.len() - 1;
     let mut methods = NoiseMethods::Undecided(None);
+    // The filled predictor of the latest field, where the pass that measured it had it already.
+    let mut filled_field = None;
     for (i, pass) in settings.passes.iter().enumerate().skip(1) {
-        let predictor = predictor(&field, settings, &mut methods)?;
+        let predictor = predictor_of(&field, filled_field.take(), settings, &mut methods)?;
         let c;
-        (field, c) = refine_pass(
+        (field, c, filled_field) = refine_pass(
             engine,
             &frames,
             &predictor,
@@ -393,10 +400,10 @@ pub fn run(
         if change.is_some_and(|c| c < settings.tolerance) {
             break;
         }
-        let predictor = predictor(&field, settings, &mut methods)?;
+        let predictor = predictor_of(&field, filled_field.take(), settings, &mut methods)?;
         let c;
         let grid = field.grid;
-        (field, c) = refine_pass(
+        (field, c, filled_field) = refine_pass(
             engine, &frames, &predictor, &grid, settings, &refine, methods,
         )?;
         change = Some(c);
@@ -412,7 +419,8 @@ pub fn run(
 /// each side of a window with a residual that varies across it, and the peak follows the
 /// wrong side's part too: the passes overshoot on both flanks. An offset window sees each
 /// side's particles move together, and the peak of the side that fills most of the window
-/// wins, without overshoot. So vectors at jumps are measured again that way.
+/// wins, without overshoot. So vectors at jumps are measured again that way. Returns the filled
+/// field ([`filled`]) where no vector was at a jump: the field is unchanged, and so is that.
 fn remeasure_jumps(
     engine: &dyn Engine,
     a: &Image,
@@ -421,9 +429,13 @@ fn remeasure_jumps(
     settings: &MultipassSettings,
     correlation: &CorrelationSettings,
     methods: NoiseMethods,
-) -> Result<()> {
-    let p = predictor(field, settings, &mut methods.decided())?;
+) -> Result<Option<VectorField>> {
+    let unchanged = filled(field, settings)?;
+    let p = condition(unchanged.clone(), settings, &mut methods.decided())?;
     let jumps = jumps_of(&p, settings, methods);
+    if !jumps.contains(&true) {
+        return Ok(Some(unchanged));
+    }
     let g = field.grid;
     // Bands of rows, each correlated over the columns its jumps span: a fault costs a few
     // narrow strips, not another pass over the whole grid.
@@ -465,7 +477,7 @@ fn remeasure_jumps(
             field.peak_ratio[k] = plain.peak_ratio[j];
         }
     }
-    Ok(())
+    Ok(None)
 }
 
 /// Symmetric deformation measures, at each vector position x, the displacement of the particle
@@ -594,14 +606,31 @@ fn gate_opens(scatter: f64, coarser: Option<f64>, gate: f64) -> bool {
     gate == 0.0 || (scatter > gate && coarser.is_none_or(|c| scatter > c))
 }
 
-/// The field made usable as a predictor: outliers rejected and every hole filled (zero where
-/// nothing can be filled), optionally smoothed and, where the noise methods run, denoised.
-/// The first predictor measured with the final window decides `methods`.
+/// The field made usable as a predictor: [`filled`], then [`condition`]ed.
 fn predictor(
     field: &VectorField,
     settings: &MultipassSettings,
     methods: &mut NoiseMethods,
 ) -> Result<VectorField> {
+    condition(filled(field, settings)?, settings, methods)
+}
+
+/// [`predictor`] of `field`, from its filled field where that is known already.
+fn predictor_of(
+    field: &VectorField,
+    filled_field: Option<VectorField>,
+    settings: &MultipassSettings,
+    methods: &mut NoiseMethods,
+) -> Result<VectorField> {
+    match filled_field {
+        Some(p) => condition(p, settings, methods),
+        None => predictor(field, settings, methods),
+    }
+}
+
+/// `field` with its outliers rejected and every hole filled (zero where nothing can be
+/// filled), every vector valid.
+fn filled(field: &VectorField, settings: &MultipassSettings) -> Result<VectorField> {
     let mut p = field.clone();
     validate(&mut p, &settings.predictor_validation)?;
     if p.valid_count() > 0 && p.valid_count() < p.len() {
@@ -617,7 +646,17 @@ fn predictor(
         }
         p.status[k] = Status::Valid;
     }
-    let final_window = at_final_window(&field.grid, settings);
+    Ok(p)
+}
+
+/// A [`filled`] field optionally smoothed and, where the noise methods run, denoised. The
+/// first predictor measured with the final window decides `methods`.
+fn condition(
+    mut p: VectorField,
+    settings: &MultipassSettings,
+    methods: &mut NoiseMethods,
+) -> Result<VectorField> {
+    let final_window = at_final_window(&p.grid, settings);
     let configured = settings.hart != HartCorrection::Off || settings.predictor_denoise > 0.0;
     if let NoiseMethods::Undecided(coarser) = *methods {
         let scatter = if configured { scatter_level(&p) } else { 0.0 };
@@ -629,13 +668,14 @@ fn predictor(
             NoiseMethods::Off
         };
     }
-    let noise = noise_level(&p);
+    let denoising = matches!(methods, NoiseMethods::On(..)) && final_window;
+    // Measured before any smoothing, and only where it is used.
+    let noise = (settings.predictor_denoise > 0.0 && denoising).then(|| noise_level(&p));
     if settings.smooth_predictor && p.len() > 1 {
         crate::smooth::smoothn(&mut p, None)?;
     }
     let window = p.grid.window_x.min(p.grid.window_y) as f64;
-    let denoising = matches!(methods, NoiseMethods::On(..)) && final_window;
-    if settings.predictor_denoise > 0.0 && denoising {
+    if let Some(noise) = noise {
         denoise(
             &mut p,
             noise,
@@ -853,7 +893,8 @@ fn correlate_pass(
 }
 
 /// One refinement pass on `grid`: predictor + the residual measured between deformed frames,
-/// and the mean change it made to the predictor, with the noise methods where `methods` says.
+/// the mean change it made to the predictor, with the noise methods where `methods` says, and
+/// the field's [`filled`] field where the jump search made it already.
 fn refine_pass(
     engine: &dyn Engine,
     frames: &Frames,
@@ -862,7 +903,7 @@ fn refine_pass(
     settings: &MultipassSettings,
     correlation: &CorrelationSettings,
     methods: NoiseMethods,
-) -> Result<(VectorField, f64)> {
+) -> Result<(VectorField, f64, Option<VectorField>)> {
     let (w, h) = (frames.a.width, frames.a.height);
     // A repeat on the same grid uses the predictor as it is.
     let resampled;
@@ -912,7 +953,7 @@ fn refine_pass(
                 methods,
             )?;
             let change = mean_change(&field, &at_vectors);
-            return Ok((field, change));
+            return Ok((field, change, None));
         }
         Deformation::SecondFrame => {
             let (_, sb) = frames.samples();
@@ -965,8 +1006,9 @@ fn refine_pass(
         field.v[k] += pv;
     }
     // Every pass, so that no later predictor inherits a flank's overshoot.
+    let mut filled_field = None;
     if settings.jump_threshold > 0.0 {
-        remeasure_jumps(
+        filled_field = remeasure_jumps(
             engine,
             frames.a,
             frames.b,
@@ -977,7 +1019,7 @@ fn refine_pass(
         )?;
     }
     let change = mean_change(&field, &at_vectors);
-    Ok((field, change))
+    Ok((field, change, filled_field))
 }
 
 /// Mean length of the change a pass made to its predictor (given at the vectors), over its

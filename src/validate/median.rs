@@ -12,6 +12,7 @@
 //! field's noise stays below the floor and the test is the literature's.
 
 use crate::field::{Status, VectorField};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// How the residuals of u and v decide.
@@ -78,30 +79,41 @@ pub(super) fn apply(
 /// to the neighbours' median — a standard deviation that outliers (a minority) do not move.
 pub fn noise_level(field: &VectorField) -> f64 {
     let (nx, ny) = (field.grid.nx, field.grid.ny);
-    let mut residuals = Vec::with_capacity(2 * field.len());
-    let mut nu = Vec::with_capacity(8);
-    let mut nv = Vec::with_capacity(8);
-    for k in 0..field.len() {
-        if field.status[k] != Status::Valid {
-            continue;
-        }
-        let (ix, iy) = (k % nx, k / nx);
-        nu.clear();
-        nv.clear();
-        for jy in iy.saturating_sub(1)..(iy + 2).min(ny) {
-            for jx in ix.saturating_sub(1)..(ix + 2).min(nx) {
-                let j = jy * nx + jx;
-                if j != k && field.status[j] == Status::Valid {
-                    nu.push(f64::from(field.u[j]));
-                    nv.push(f64::from(field.v[j]));
+    let pairs: Vec<Option<(f64, f64)>> = (0..field.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .map_init(
+            || (Vec::with_capacity(8), Vec::with_capacity(8)),
+            |(nu, nv), k| {
+                if field.status[k] != Status::Valid {
+                    return None;
                 }
-            }
-        }
-        if nu.len() >= MIN_NEIGHBOURS {
-            residuals.push((f64::from(field.u[k]) - median_in_place(&mut nu)).abs());
-            residuals.push((f64::from(field.v[k]) - median_in_place(&mut nv)).abs());
-        }
-    }
+                let (ix, iy) = (k % nx, k / nx);
+                nu.clear();
+                nv.clear();
+                for jy in iy.saturating_sub(1)..(iy + 2).min(ny) {
+                    for jx in ix.saturating_sub(1)..(ix + 2).min(nx) {
+                        let j = jy * nx + jx;
+                        if j != k && field.status[j] == Status::Valid {
+                            nu.push(f64::from(field.u[j]));
+                            nv.push(f64::from(field.v[j]));
+                        }
+                    }
+                }
+                (nu.len() >= MIN_NEIGHBOURS).then(|| {
+                    (
+                        (f64::from(field.u[k]) - median_in_place(nu)).abs(),
+                        (f64::from(field.v[k]) - median_in_place(nv)).abs(),
+                    )
+                })
+            },
+        )
+        .collect();
+    let mut residuals: Vec<f64> = pairs
+        .into_iter()
+        .flatten()
+        .flat_map(|(u, v)| [u, v])
+        .collect();
     if residuals.is_empty() {
         return 0.0;
     }
@@ -157,7 +169,12 @@ pub fn scatter_level(field: &VectorField) -> f64 {
 fn one_pass(field: &VectorField, test: &MedianTest) -> Vec<usize> {
     let (nx, ny) = (field.grid.nx, field.grid.ny);
     let r = test.radius;
-    let score: Vec<f64> = (0..field.len()).map(|k| score(field, test, k)).collect();
+    // In parallel: between the passes of a multi-pass run this is the largest serial step.
+    let score: Vec<f64> = (0..field.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|k| score(field, test, k))
+        .collect();
     let fails = |k: usize| score[k] > test.threshold;
     (0..field.len())
         .filter(|&k| fails(k))
