@@ -437,22 +437,7 @@ fn remeasure_jumps(
         return Ok(Some(unchanged));
     }
     let g = field.grid;
-    // Bands of rows, each correlated over the columns its jumps span: a fault costs a few
-    // narrow strips, not another pass over the whole grid.
-    const BAND_ROWS: usize = 16;
-    for band in (0..g.ny).step_by(BAND_ROWS) {
-        let rows = band..(band + BAND_ROWS).min(g.ny);
-        let flagged = || {
-            rows.clone()
-                .flat_map(move |iy| (0..g.nx).map(move |ix| (ix, iy)))
-                .filter(|&(ix, iy)| jumps[iy * g.nx + ix])
-        };
-        let Some(((x0, y0), (x1, y1))) = flagged().fold(None, |bounds, (ix, iy)| {
-            let ((x0, y0), (x1, y1)) = bounds.unwrap_or(((ix, iy), (ix, iy)));
-            Some(((x0.min(ix), y0.min(iy)), (x1.max(ix), y1.max(iy))))
-        }) else {
-            continue;
-        };
+    for ((x0, y0), (x1, y1)) in jump_boxes(&jumps, g.nx, g.ny) {
         let strip = Grid {
             nx: x1 - x0 + 1,
             ny: y1 - y0 + 1,
@@ -479,6 +464,42 @@ fn remeasure_jumps(
     }
     Ok(None)
 }
+
+/// The boxes of grid cells, `((x0, y0), (x1, y1))` inclusive, that cover the flagged vectors
+/// of `jumps` (`nx` × `ny`, row-major) for their re-measurement: in each band of rows, the
+/// flagged columns grouped into runs whose gaps are at most [`JUMP_BOX_GAP`] columns, each run
+/// boxed from its first to its last flagged row. A fault costs a few narrow strips and a ring
+/// its arcs, not the grid its bounding box spans; a box correlates its few unflagged cells
+/// rather than a call per vector.
+fn jump_boxes(jumps: &[bool], nx: usize, ny: usize) -> Vec<((usize, usize), (usize, usize))> {
+    const BAND_ROWS: usize = 8;
+    let mut boxes = Vec::new();
+    for band in (0..ny).step_by(BAND_ROWS) {
+        let rows = band..(band + BAND_ROWS).min(ny);
+        let flagged_rows = |ix: usize| rows.clone().filter(move |&iy| jumps[iy * nx + ix]);
+        let mut run: Option<((usize, usize), (usize, usize))> = None;
+        for ix in 0..nx {
+            let Some(first) = flagged_rows(ix).next() else {
+                continue;
+            };
+            let last = flagged_rows(ix).last().unwrap_or(first);
+            run = match run {
+                Some(((x0, y0), (x1, y1))) if ix - x1 <= JUMP_BOX_GAP + 1 => {
+                    Some(((x0, y0.min(first)), (ix, y1.max(last))))
+                }
+                done => {
+                    boxes.extend(done);
+                    Some(((ix, first), (ix, last)))
+                }
+            };
+        }
+        boxes.extend(run);
+    }
+    boxes
+}
+
+/// Unflagged columns a box of [`jump_boxes`] may bridge rather than split in two.
+const JUMP_BOX_GAP: usize = 2;
 
 /// Symmetric deformation measures, at each vector position x, the displacement of the particle
 /// that is at x halfway between the frames: d_m(x) = d(x − d_m(x)/2). The convention (DESIGN
@@ -1041,6 +1062,49 @@ fn mean_change(field: &VectorField, predicted: &[(f32, f32)]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn jump_boxes_cover_every_flagged_vector_with_few_unflagged_ones() {
+        let (nx, ny) = (40usize, 20usize);
+        // A ring of flagged vectors and a fault line: every flagged cell in exactly one box,
+        // no box reaching a flagged cell's band-mate more than the gap away.
+        let mut jumps = vec![false; nx * ny];
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let r = ((ix as f64 - 15.0).powi(2) + (iy as f64 - 10.0).powi(2)).sqrt();
+                jumps[iy * nx + ix] = (r - 7.0).abs() < 0.75 || ix == 33;
+            }
+        }
+        let boxes = super::jump_boxes(&jumps, nx, ny);
+        let inside = |ix: usize, iy: usize| {
+            boxes
+                .iter()
+                .filter(|((x0, y0), (x1, y1))| {
+                    (*x0..=*x1).contains(&ix) && (*y0..=*y1).contains(&iy)
+                })
+                .count()
+        };
+        let mut covered = 0;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if jumps[iy * nx + ix] {
+                    assert_eq!(inside(ix, iy), 1, "({ix}, {iy})");
+                }
+                covered += inside(ix, iy);
+            }
+        }
+        let flagged = jumps.iter().filter(|&&j| j).count();
+        // The bounding box of each band (the ring's and the fault's columns at once) would
+        // correlate 28 columns × 20 rows; the boxes take the arcs and the line.
+        assert!(
+            covered < 3 * flagged,
+            "{covered} cells for {flagged} flagged"
+        );
+        assert!(boxes
+            .iter()
+            .all(|((x0, y0), (x1, y1))| x0 <= x1 && y0 <= y1 && y1 - y0 < 8));
+        assert!(super::jump_boxes(&vec![false; nx * ny], nx, ny).is_empty());
+    }
+
     use super::*;
 
     #[test]
