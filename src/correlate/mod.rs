@@ -252,6 +252,7 @@ pub mod hart;
 pub mod multipass;
 pub mod offset;
 pub mod params;
+pub mod points;
 pub mod predictor;
 pub mod reference;
 

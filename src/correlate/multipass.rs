@@ -350,17 +350,7 @@ pub fn run(
     let mut field = engine.correlate(a, b, &grid_of(first)?, correlation)?;
     let mut reports = vec![report(first, &field, None)];
     let mut change = None;
-    let refine = CorrelationSettings {
-        max_shift: settings.refine_max_shift,
-        window_offset: false,
-        subpixel: if settings.deformation == Deformation::None {
-            correlation.subpixel
-        } else {
-            correlation.subpixel.for_residual()
-        },
-        window_weight: settings.window_weight,
-        ..*correlation
-    };
+    let refine = refinement_settings(settings, correlation);
     let last = settings.passes.len() - 1;
     let mut methods = NoiseMethods::Undecided(None);
     for (i, pass) in settings.passes.iter().enumerate().skip(1) {
@@ -406,6 +396,41 @@ pub fn run(
         to_frame_a(&mut field, settings, methods)?;
     }
     Ok((field, reports))
+}
+
+/// The correlation settings of the refinement passes: their own peak-search radius and
+/// window weighting, no window offset, and the residual's sub-pixel fit where frames are
+/// deformed.
+pub(super) fn refinement_settings(
+    settings: &MultipassSettings,
+    correlation: &CorrelationSettings,
+) -> CorrelationSettings {
+    CorrelationSettings {
+        max_shift: settings.refine_max_shift,
+        window_offset: false,
+        subpixel: if settings.deformation == Deformation::None {
+            correlation.subpixel
+        } else {
+            correlation.subpixel.for_residual()
+        },
+        window_weight: settings.window_weight,
+        ..*correlation
+    }
+}
+
+/// The predictor a further repeat of the last pass would deform frame B along, made from that
+/// pass's result `field`: validated and filled (the noise methods off), on the grid the
+/// deformation kernel interpolates bilinearly (the field's own, or the finer
+/// [`deformation_grid`]).
+pub(super) fn final_deformation(
+    field: &VectorField,
+    settings: &MultipassSettings,
+) -> Result<VectorField> {
+    let p = predictor(field, settings, &mut NoiseMethods::Off)?;
+    match deformation_grid(&p.grid, settings.deform_predictor_step)? {
+        Some(grid) => on_grid(&p, &grid, settings, NoiseMethods::Off),
+        None => Ok(p),
+    }
 }
 
 /// Deformation along a predictor that has smoothed a step into a ramp leaves the particles of
@@ -515,16 +540,16 @@ fn report(pass: &Pass, field: &VectorField, mean_change: Option<f64>) -> PassRep
 
 /// Both frames, as pixels and, for B-spline sampling, as coefficients of the frames that are
 /// deformed (computed once, and only when some pass will deform).
-struct Frames<'a> {
-    a: &'a Image,
-    b: &'a Image,
+pub(super) struct Frames<'a> {
+    pub(super) a: &'a Image,
+    pub(super) b: &'a Image,
     coeffs_a: Option<Vec<f32>>,
     coeffs_b: Option<Vec<f32>>,
     interpolation: Interpolation,
 }
 
 impl<'a> Frames<'a> {
-    fn new(a: &'a Image, b: &'a Image, settings: &MultipassSettings) -> Self {
+    pub(super) fn new(a: &'a Image, b: &'a Image, settings: &MultipassSettings) -> Self {
         let refines = settings.passes.len() > 1 || settings.max_repeats > 0;
         let prefilter = match settings.interpolation {
             Interpolation::Bspline => Some(deform::bspline_coefficients as fn(&[f32], _, _) -> _),
@@ -550,7 +575,7 @@ impl<'a> Frames<'a> {
         }
     }
 
-    fn samples(&self) -> (&[f32], &[f32]) {
+    pub(super) fn samples(&self) -> (&[f32], &[f32]) {
         (
             self.coeffs_a.as_deref().unwrap_or(&self.a.data),
             self.coeffs_b.as_deref().unwrap_or(&self.b.data),

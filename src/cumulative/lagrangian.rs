@@ -70,14 +70,44 @@ impl Lagrangian {
 
     /// Moves every tracked point by the increment sampled at its current position.
     pub fn advance(&mut self, increment: &VectorField) -> Result<()> {
+        self.advance_measured(increment, &[])
+    }
+
+    /// As [`Lagrangian::advance`], with the displacements measured at the points' current
+    /// positions ([`crate::correlate::points::measure_at_points`]) where `measured[k]` has one:
+    /// interpolation between the increment's vectors misses a kink of the profile by about
+    /// the slope's jump × step / 4 in every pair, which a point followed next to it sums up.
+    /// `measured` is empty or has one entry per point; points without one sample the increment.
+    pub fn advance_measured(
+        &mut self,
+        increment: &VectorField,
+        measured: &[Option<(f64, f64)>],
+    ) -> Result<()> {
         check_lengths(increment)?;
+        if !measured.is_empty() && measured.len() != self.pos.len() {
+            return Err(Error::Mismatch(format!(
+                "{} displacements measured for {} material points",
+                measured.len(),
+                self.pos.len()
+            )));
+        }
         let sampler = Sampler::new(increment)?;
         let pair = self.increments;
-        for ((p, len), track) in self.pos.iter_mut().zip(&mut self.path).zip(&mut self.track) {
+        for (k, ((p, len), track)) in self
+            .pos
+            .iter_mut()
+            .zip(&mut self.path)
+            .zip(&mut self.track)
+            .enumerate()
+        {
             if *track != Track::Tracking {
                 continue;
             }
-            match sampler.sample(p.0, p.1, self.interpolation) {
+            let sample = match measured.get(k).copied().flatten() {
+                Some((u, v)) => Sample::Value(u, v),
+                None => sampler.sample(p.0, p.1, self.interpolation),
+            };
+            match sample {
                 Sample::Value(u, v) => {
                     p.0 += u;
                     p.1 += v;

@@ -27,10 +27,14 @@ use super::strain::{add_finite_strain_with, board_deformation_gradients, set_fin
 use super::units::{board_long_name, IncrementUnits, Units};
 use crate::calibration::physical::physical_derivatives_with;
 use crate::calibration::Calibration;
+use crate::correlate::multipass::{self, MultipassSettings};
+use crate::correlate::points::measure_at_points;
+use crate::correlate::{CorrelationSettings, Engine};
 use crate::derivatives::Scheme;
 use crate::error::{Error, Result};
 use crate::field::{ExtraField, Status, VectorField};
 use crate::grid::Grid;
+use crate::image::Image;
 use crate::output::{write_series_of_pairs, PairRecord};
 use std::path::Path;
 
@@ -139,11 +143,11 @@ impl Cumulative {
         let units = self.units.check(&increment)?;
         let cumulative = match &units {
             Units::Rectified(m) => self
-                .cumulative_fields(&m.to_pixels(&increment))?
+                .cumulative_fields(&m.to_pixels(&increment), &[])?
                 .into_iter()
                 .map(|e| m.to_board(e))
                 .collect(),
-            Units::Pixels => self.cumulative_fields(&increment)?,
+            Units::Pixels => self.cumulative_fields(&increment, &[])?,
             Units::Source => self.source_fields(&increment)?,
         };
         for e in cumulative {
@@ -152,10 +156,43 @@ impl Cumulative {
         Ok(increment)
     }
 
-    /// The cumulative fields after adding the pixel increment `increment`.
-    fn cumulative_fields(&mut self, increment: &VectorField) -> Result<Vec<ExtraField>> {
+    /// The pair's multi-pass field, pushed with the material points moved by the
+    /// displacements measured at their current positions
+    /// ([`crate::correlate::points::measure_at_points`]) instead of interpolated between the
+    /// vectors: points followed next to a kink of the profile (a vortex's radius) stay on
+    /// their paths (docs/sharp-features.md). Pixel frames only; the points must be known
+    /// before the pair is correlated, so the pairs of a series go through one at a time.
+    pub fn push_pair(
+        &mut self,
+        engine: &dyn Engine,
+        (a, b): (&Image, &Image),
+        settings: &MultipassSettings,
+        correlation: &CorrelationSettings,
+    ) -> Result<VectorField> {
+        let (mut increment, _) = multipass::run(engine, a, b, settings, correlation)?;
+        let measured = measure_at_points(
+            engine,
+            (a, b),
+            &increment,
+            self.lagrangian.positions(),
+            settings,
+            correlation,
+        )?;
+        for e in self.cumulative_fields(&increment, &measured)? {
+            increment.set_extra(&e.name, &e.units, &e.long_name, e.values);
+        }
+        Ok(increment)
+    }
+
+    /// The cumulative fields after adding the pixel increment `increment`, the points moved by
+    /// `measured` where it has a displacement ([`Lagrangian::advance_measured`]).
+    fn cumulative_fields(
+        &mut self,
+        increment: &VectorField,
+        measured: &[Option<(f64, f64)>],
+    ) -> Result<Vec<ExtraField>> {
         self.eulerian.add(increment)?;
-        self.lagrangian.advance(increment)?;
+        self.lagrangian.advance_measured(increment, measured)?;
         let mut out: Vec<ExtraField> = Vec::new();
         let mut eul = self.eulerian.total();
         // Strain of the total, not a rate over the summed time.

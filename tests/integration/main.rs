@@ -62,6 +62,7 @@ mod status_limits;
 mod synth;
 mod temporal_background;
 mod threads;
+mod tracked_points;
 mod tutorial;
 mod validate_report;
 mod view;
