@@ -7,7 +7,8 @@ use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{self, MultipassSettings, Predictors};
 use tecpiv::correlate::points::{measure_at_points, measure_at_points_with, PointSettings};
 use tecpiv::correlate::CorrelationSettings;
-use tecpiv::cumulative::{Lagrangian, Track};
+use tecpiv::cumulative::{Cumulative, Lagrangian, SeriesOptions, Track};
+use tecpiv::grid::Grid;
 use tecpiv::synth::{render_pair, render_series, Flow, ParticleSettings};
 
 const SIZE: usize = 512;
@@ -142,4 +143,81 @@ fn points_next_to_the_radius_drift_less_measured_than_interpolated() {
             "seed {seed}: measured {measured:?}, interpolated {interpolated:?}"
         );
     }
+}
+
+#[test]
+fn a_series_pushed_pair_by_pair_moves_its_points_by_the_measured_shift() {
+    let flow = Flow::Uniform { u: 1.3, v: -0.7 };
+    let s = MultipassSettings::from_windows(&[64, 32], 50.0, Predictors::Coarse).unwrap();
+    let corr = CorrelationSettings::default();
+    let engine = CpuEngine::new();
+    let last = s.passes.last().unwrap();
+    let spec = tecpiv::grid::GridSpec::new(last.window, last.step);
+    let grid = Grid::new(&spec, 256, 256).unwrap();
+    let mut series = Cumulative::new(&grid, &SeriesOptions::default());
+    let frames: Vec<_> = render_series(256, 256, &ParticleSettings::default(), &flow, 5, 4)
+        .unwrap()
+        .collect();
+    let mut last_frame = None;
+    for pair in frames.windows(2) {
+        last_frame = Some(
+            series
+                .push_pair(&engine, (&pair[0], &pair[1]), &s, &corr)
+                .unwrap(),
+        );
+    }
+    let frame = last_frame.unwrap();
+    let (u, v) = (frame.extra("u_lag").unwrap(), frame.extra("v_lag").unwrap());
+    // The same points moved one pair at a time by the library's two steps.
+    let mut points = Lagrangian::on_grid(&grid);
+    let mut vectors = (0.0, 0.0);
+    for pair in frames.windows(2) {
+        let (field, _) = multipass::run(&engine, &pair[0], &pair[1], &s, &corr).unwrap();
+        for k in 0..grid.len() {
+            vectors.0 += (field.u[k] as f64 - 1.3) / grid.len() as f64;
+            vectors.1 += (field.v[k] as f64 + 0.7) / grid.len() as f64;
+        }
+        let at = measure_at_points(
+            &engine,
+            (&pair[0], &pair[1]),
+            &field,
+            points.positions(),
+            &s,
+            &corr,
+        );
+        points.advance_measured(&field, &at.unwrap()).unwrap();
+    }
+    let steps = points.displacements();
+    // Points two vectors from the edges, which no window leaves and no particle gap reaches,
+    // each within the noise of three half-size windows, on average as the vectors.
+    let inner: Vec<usize> = (0..grid.len())
+        .filter(|&k| {
+            let (ix, iy) = (k % grid.nx, k / grid.nx);
+            (2..grid.nx - 2).contains(&ix) && (2..grid.ny - 2).contains(&iy)
+        })
+        .collect();
+    let (mut mean, mut sq) = ((0.0, 0.0), 0.0);
+    for &k in &inner {
+        assert_eq!(
+            (u.values[k], v.values[k]),
+            (steps[k].0 as f32, steps[k].1 as f32)
+        );
+        let (du, dv) = (u.values[k] as f64 - 3.9, v.values[k] as f64 + 2.1);
+        mean = (mean.0 + du, mean.1 + dv);
+        sq += du * du + dv * dv;
+    }
+    let n = inner.len() as f64;
+    let rms = (sq / n).sqrt();
+    println!(
+        "uniform shift, 3 pairs: points' mean error ({:+.4}, {:+.4}) px, RMS {rms:.4} px over \
+         {n} points; the vectors' mean error summed over the pairs ({:+.4}, {:+.4}) px",
+        mean.0 / n,
+        mean.1 / n,
+        vectors.0,
+        vectors.1
+    );
+    assert!(rms < 0.05, "{rms}");
+    // What bias there is, is the correlation's own, which the vectors share.
+    let off = (mean.0 / n - vectors.0).hypot(mean.1 / n - vectors.1);
+    assert!(off < 0.005, "{off}");
 }
