@@ -507,7 +507,7 @@ fn jump_boxes(jumps: &[bool], nx: usize, ny: usize) -> Vec<((usize, usize), (usi
             let Some(first) = flagged_rows(ix).next() else {
                 continue;
             };
-            let last = flagged_rows(ix).last().unwrap_or(first);
+            let last = flagged_rows(ix).next_back().unwrap_or(first);
             run = match run {
                 Some(((x0, y0), (x1, y1))) if ix - x1 <= JUMP_BOX_GAP + 1 => {
                     Some(((x0, y0.min(first)), (ix, y1.max(last))))
