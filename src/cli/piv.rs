@@ -151,6 +151,12 @@ pub struct PassArgs {
     /// (docs/sharp-features.md) [default: none].
     #[arg(long, value_name = "MODE", value_parser = WindowWeight::parse)]
     pub window_weight: Option<WindowWeight>,
+    /// Step (px) of a grid onto which the predictor is resampled (Keys' cubic) before the
+    /// final window's passes deform along it, so that they do not follow the chord between
+    /// vectors across a kink (a vortex's radius): 4 keeps its speed within 0.3 % (0: the
+    /// pass's own grid; docs/sharp-features.md).
+    #[arg(long, value_name = "PX", default_value_t = multipass::DEFAULT_DEFORM_PREDICTOR_STEP)]
+    pub deform_predictor_step: usize,
 }
 
 /// Passes as given on the command line: (window, explicit step).
@@ -215,6 +221,7 @@ impl PassArgs {
             window_weight: self
                 .window_weight
                 .unwrap_or(multipass::DEFAULT_WINDOW_WEIGHT),
+            deform_predictor_step: self.deform_predictor_step,
             ..MultipassSettings::default()
         };
         settings.check()?;

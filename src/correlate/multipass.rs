@@ -178,7 +178,8 @@ fn default_window_weight() -> WindowWeight {
 
 /// The pass's own grid by default. A 4-px grid removes the chord error at a vortex's radius
 /// (2 px changes nothing more, 8 px leaves half), but it moves the shear strain of the
-/// 300-pair cumulative series past its 1 % bound (docs/sharp-features.md).
+/// 300-pair cumulative series past its 1 % bound, and so does every resampling measured
+/// (8 or 4 px, Keys' cubic, limited to each cell's range or monotone: docs/sharp-features.md).
 pub const DEFAULT_DEFORM_PREDICTOR_STEP: usize = 0;
 
 fn default_deform_predictor_step() -> usize {

@@ -148,6 +148,13 @@ pub struct PivSection {
     pub noise_gate: f64,
     /// Weighting of the refinement passes' windows (default: the library's).
     pub window_weight: Option<crate::correlate::WindowWeight>,
+    /// Step (px) of the deformation's predictor grid at the final window (0: the pass's own).
+    #[serde(default = "default_deform_predictor_step")]
+    pub deform_predictor_step: usize,
+}
+
+fn default_deform_predictor_step() -> usize {
+    crate::correlate::multipass::DEFAULT_DEFORM_PREDICTOR_STEP
 }
 
 fn default_predictor_denoise() -> f64 {

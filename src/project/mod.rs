@@ -433,6 +433,7 @@ fn piv_settings(
                 window_weight: piv
                     .window_weight
                     .unwrap_or(multipass::DEFAULT_WINDOW_WEIGHT),
+                deform_predictor_step: piv.deform_predictor_step,
                 ..MultipassSettings::default()
             };
             Ok((grid, Some(m)))

@@ -264,10 +264,25 @@ fn tecpiv_piv_offsets_by_default_and_records_it() {
         !weighted.status.success() && stderr.contains("--passes"),
         "{stderr}"
     );
+    // The multi-pass records the step of its deformation's predictor grid.
+    let passes = ["--passes", "64,32"];
+    let default = run(&passes, "multi.nc");
+    let step = multipass::DEFAULT_DEFORM_PREDICTOR_STEP;
+    let recorded = |f: &tecpiv::field::VectorField, step: usize| {
+        f.provenance
+            .settings
+            .contains(&format!("deform_predictor_step = {step}\n"))
+    };
+    assert!(recorded(&default, step), "{}", default.provenance.settings);
+    let fine = run(
+        &[&passes[..], &["--deform-predictor-step", "4"]].concat(),
+        "fine.nc",
+    );
+    assert!(recorded(&fine, 4), "{}", fine.provenance.settings);
 }
 
 #[test]
-fn a_project_sets_the_jump_threshold_the_predictor_low_pass_and_the_window_weight() {
+fn a_project_sets_the_jump_threshold_the_predictor_low_pass_the_window_weight_and_step() {
     let parse = |extra: &str| {
         let text = format!("[images]\nlist = [\"a\", \"b\"]\n[piv]\npasses = [64, 32]\n{extra}");
         tecpiv::project::Project::parse(&text, std::path::Path::new("/data/p/project.toml"))
@@ -281,6 +296,15 @@ fn a_project_sets_the_jump_threshold_the_predictor_low_pass_and_the_window_weigh
     let e = parse("jump_threshold = -1\n").unwrap_err();
     assert!(e.contains("jump threshold"), "{e}");
     assert_eq!(parse("").unwrap().window_weight, WindowWeight::None);
+    let step = parse("").unwrap().deform_predictor_step;
+    assert_eq!(step, multipass::DEFAULT_DEFORM_PREDICTOR_STEP);
+    assert_eq!(
+        parse("deform_predictor_step = 8\n")
+            .unwrap()
+            .deform_predictor_step,
+        8
+    );
+    assert!(parse("deform_predictor_step = -4\n").is_err());
     let m = parse("window_weight = \"blackman\"\n").unwrap();
     assert_eq!(m.window_weight, WindowWeight::Blackman);
     assert!(parse("window_weight = \"hann\"\n").is_err());
