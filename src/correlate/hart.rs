@@ -141,11 +141,7 @@ pub fn correlate(
                             *p *= v;
                         }
                     }
-                    let root = 1.0 / members.len() as f32;
-                    for (c, &p) in combined.iter_mut().zip(product.iter()) {
-                        let mean = if p > 0.0 { p.powf(root) } else { 0.0 };
-                        *c = Complex32::new(mean, 0.0);
-                    }
+                    super::root::roots_into(product, members.len(), combined);
                 }
                 peak_fit::fit_window(&pp, combined, &planes[k].1, 0)
             },

@@ -255,6 +255,7 @@ pub mod params;
 pub mod points;
 pub mod predictor;
 pub mod reference;
+mod root;
 
 /// Both frames must have the same size and consistent buffers.
 pub fn check_pair_sizes(a: &Image, b: &Image) -> Result<()> {
