@@ -10,9 +10,10 @@ pub fn to_py(e: Error) -> PyErr {
     let message = e.to_string();
     match e {
         Error::Settings(_) | Error::Mismatch(_) => PyValueError::new_err(message),
-        Error::Io { .. } | Error::BadImage { .. } | Error::Unsupported { .. } => {
-            PyOSError::new_err(message)
-        }
+        Error::Io { .. }
+        | Error::BadImage { .. }
+        | Error::BadData { .. }
+        | Error::Unsupported { .. } => PyOSError::new_err(message),
         Error::Output { .. } => PyOSError::new_err(message),
         Error::Gpu(_) => PyRuntimeError::new_err(message),
     }
