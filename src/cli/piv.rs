@@ -191,11 +191,17 @@ impl PassArgs {
         roi: Option<Roi>,
     ) -> Result<Option<MultipassSettings>> {
         let Some(passes) = &self.passes else {
-            if self.window_weight.is_some() {
-                return Err(crate::error::Error::Settings(
-                    "--window-weight weights the refinement passes of a multi-pass: give --passes"
-                        .into(),
-                ));
+            let multipass_only = if self.window_weight.is_some() {
+                Some("--window-weight weights the refinement passes")
+            } else if self.deform_predictor_step != multipass::DEFAULT_DEFORM_PREDICTOR_STEP {
+                Some("--deform-predictor-step resamples the predictor")
+            } else {
+                None
+            };
+            if let Some(what) = multipass_only {
+                return Err(crate::error::Error::Settings(format!(
+                    "{what} of a multi-pass: give --passes"
+                )));
             }
             return Ok(None);
         };

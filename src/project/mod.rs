@@ -442,6 +442,10 @@ fn piv_settings(
             "piv.window_weight",
             "weights the refinement passes of a multi-pass: give `passes`".into(),
         )),
+        None if piv.deform_predictor_step != multipass::DEFAULT_DEFORM_PREDICTOR_STEP => Err(bad(
+            "piv.deform_predictor_step",
+            "resamples the predictor of a multi-pass: give `passes`".into(),
+        )),
         None => {
             let window = piv.window.ok_or_else(|| {
                 bad(

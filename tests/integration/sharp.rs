@@ -264,6 +264,22 @@ fn tecpiv_piv_offsets_by_default_and_records_it() {
         !weighted.status.success() && stderr.contains("--passes"),
         "{stderr}"
     );
+    // So is the predictor's grid.
+    let resampled = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+        .arg("piv")
+        .args([&fa, &fb])
+        .args(["--window", "32", "--deform-predictor-step", "4", "-o"])
+        .arg(dir.path().join("r.nc"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&resampled.stderr);
+    assert!(
+        !resampled.status.success()
+            && stderr.contains("--deform-predictor-step")
+            && stderr.contains("--passes"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("r.nc").exists());
     // The multi-pass records the step of its deformation's predictor grid.
     let passes = ["--passes", "64,32"];
     let default = run(&passes, "multi.nc");
@@ -314,4 +330,12 @@ fn a_project_sets_the_jump_threshold_the_predictor_low_pass_the_window_weight_an
         .unwrap_err()
         .to_string();
     assert!(e.contains("window_weight") && e.contains("passes"), "{e}");
+    let single = "[images]\nlist = [\"a\", \"b\"]\n[piv]\nwindow = 32\ndeform_predictor_step = 4\n";
+    let e = tecpiv::project::Project::parse(single, std::path::Path::new("/data/p/project.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("deform_predictor_step") && e.contains("passes"),
+        "{e}"
+    );
 }
