@@ -59,12 +59,26 @@ pub fn blur_map(
     pre: impl Fn(f32) -> f32 + Sync,
     post: impl Fn(f32, f32) -> f32 + Sync,
 ) -> Image {
+    let mut out = Image::zeros(img.width, img.height);
+    blur_map_into(img, bg, pre, post, &mut out);
+    out
+}
+
+/// [`blur_map`] into `out`, a frame of `img`'s size whose values are overwritten: a step that
+/// has a frame-sized buffer to spare saves the page faults of a new one (200 MB at 50 Mpixel).
+pub fn blur_map_into(
+    img: &Image,
+    bg: &Background,
+    pre: impl Fn(f32) -> f32 + Sync,
+    post: impl Fn(f32, f32) -> f32 + Sync,
+    out: &mut Image,
+) {
+    assert_eq!((out.width, out.height), (img.width, img.height));
     let kernel = gaussian_kernel(bg);
     let r = kernel.len() / 2;
     let (w, h) = (img.width, img.height);
-    let mut out = Image::zeros(w, h);
     if out.data.is_empty() {
-        return out;
+        return;
     }
     let tile_rows = TILE_ROWS.min(h);
     let tile_columns = TILE_COLUMNS.min(w);
@@ -108,7 +122,6 @@ pub fn blur_map(
                 }
             },
         );
-    out
 }
 
 /// A thread's buffers for one tile: a padded input row, the row pass, the column pass.

@@ -3,7 +3,7 @@
 //! shift its mean over distances much larger than a particle; dividing by the local standard
 //! deviation removes both, so the two frames of a pair correlate as if lit alike.
 
-use super::blur::{blur_map, gaussian_of};
+use super::blur::{blur_map, blur_map_into, gaussian_of};
 use crate::image::Image;
 use rayon::prelude::*;
 
@@ -12,8 +12,10 @@ use rayon::prelude::*;
 pub const VARIANCE_FLOOR: f64 = 1e-4;
 
 pub fn apply(img: &mut Image, sigma_mean: f64, sigma_var: f64) {
-    *img = blur_map(img, &gaussian_of(sigma_mean), |v| v, |v, m| v - m);
-    let var = blur_map(img, &gaussian_of(sigma_var), |h| h * h, |_, s| s);
+    // The frame's own buffer, free once h is made, takes the local variance.
+    let h = blur_map(img, &gaussian_of(sigma_mean), |v| v, |v, m| v - m);
+    let mut var = std::mem::replace(img, h);
+    blur_map_into(img, &gaussian_of(sigma_var), |h| h * h, |_, s| s, &mut var);
     let mean_var =
         var.data.par_iter().map(|&v| v as f64).sum::<f64>() / var.data.len().max(1) as f64;
     let floor = (VARIANCE_FLOOR * mean_var) as f32;
