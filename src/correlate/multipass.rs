@@ -1092,7 +1092,7 @@ mod tests {
     fn jump_boxes_cover_every_flagged_vector_with_few_unflagged_ones() {
         let (nx, ny) = (40usize, 20usize);
         // A ring of flagged vectors and a fault line: every flagged cell in exactly one box,
-        // no box reaching a flagged cell's band-mate more than the gap away.
+        // few unflagged cells boxed with them, no box taller than a band.
         let mut jumps = vec![false; nx * ny];
         for iy in 0..ny {
             for ix in 0..nx {
@@ -1119,8 +1119,8 @@ mod tests {
             }
         }
         let flagged = jumps.iter().filter(|&&j| j).count();
-        // The bounding box of each band (the ring's and the fault's columns at once) would
-        // correlate 28 columns × 20 rows; the boxes take the arcs and the line.
+        // A bounding box per band would take every column from the ring's left edge to the
+        // fault; the boxes take the arcs and the line.
         assert!(
             covered < 3 * flagged,
             "{covered} cells for {flagged} flagged"

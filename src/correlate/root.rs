@@ -1,7 +1,7 @@
 //! The m-th root of the correlation-based correction's plane products, element by element.
 //! `f32::powf` is not vectorised: over 5 × 5 planes at 32/16 it is a root per element of
 //! every window's plane. The root here is exp2(log2(p) / m) from a short series
-//! in plain arithmetic that the compiler vectorises (eight lanes with AVX2, 2–3 times faster), within 1e-6 of
+//! in plain arithmetic that the compiler vectorises (eight lanes with AVX2), within 1e-6 of
 //! `powf` relative, subnormal products included; the Gaussian fit reads logarithms, so such
 //! differences move a peak by about 1e-7 px.
 

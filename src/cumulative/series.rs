@@ -170,13 +170,9 @@ impl Cumulative {
         correlation: &CorrelationSettings,
     ) -> Result<VectorField> {
         let (mut increment, _) = multipass::run(engine, a, b, settings, correlation)?;
-        if !matches!(self.units.check(&increment)?, Units::Pixels) {
-            return Err(Error::Settings(
-                "displacements at the points are measured in pixels: a series of rectified or \
-                 calibrated increments is pushed field by field"
-                    .into(),
-            ));
-        }
+        // A field correlated from frames is in pixels: a series of rectified or calibrated
+        // increments refuses it here.
+        self.units.check(&increment)?;
         let measured = measure_at_points(
             engine,
             (a, b),

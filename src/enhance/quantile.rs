@@ -1,5 +1,7 @@
 //! Order statistics of a frame's grey levels, for the steps that set levels by rank.
 
+use crate::kernels_cpu::enhance_histogram::quantile_ranks;
+use crate::kernels_cpu::enhance_minmax::{key, value as from_key};
 use rayon::prelude::*;
 
 /// The q-quantile (0 ≤ q ≤ 1) of the finite values, linear between neighbouring order
@@ -18,28 +20,23 @@ pub fn quantiles<const N: usize>(data: &[f32], qs: [f64; N]) -> [f32; N] {
     if count == 0 {
         return [0.0; N];
     }
-    let last = (count - 1) as f64;
-    let picks = qs.map(|q| {
-        let pos = q.clamp(0.0, 1.0) * last;
-        let k = pos.floor() as usize;
-        (k, pos - k as f64)
-    });
+    let picks = qs.map(|q| quantile_ranks(count as u64, q));
     // The ranks wanted: each pick's order statistic, and the next one where it interpolates.
     let mut ranks: Vec<usize> = picks
         .iter()
-        .flat_map(|&(k, frac)| [Some(k), (frac > 0.0 && k < count - 1).then_some(k + 1)])
+        .flat_map(|&(k, next)| [Some(k), next.map(|(k1, _)| k1)])
         .flatten()
+        .map(|r| r as usize)
         .collect();
     ranks.sort_unstable();
     ranks.dedup();
     let values = order_statistics(data, &upper, &ranks);
-    let value = |k: usize| values[ranks.binary_search(&k).expect("a rank wanted")];
-    picks.map(|(k, frac)| {
+    let value = |k: u64| values[ranks.binary_search(&(k as usize)).expect("a rank wanted")];
+    picks.map(|(k, next)| {
         let below = value(k);
-        if frac <= 0.0 || k == count - 1 {
-            below
-        } else {
-            (below as f64 + frac * (value(k + 1) as f64 - below as f64)) as f32
+        match next {
+            None => below,
+            Some((k1, frac)) => (below as f64 + frac * (value(k1) as f64 - below as f64)) as f32,
         }
     })
 }
@@ -116,23 +113,6 @@ fn histogram(
         )
 }
 
-/// The bit pattern of `v` as an unsigned integer that orders as `f32::total_cmp` does.
-fn key(v: f32) -> u32 {
-    let bits = v.to_bits();
-    if bits >> 31 == 1 {
-        !bits
-    } else {
-        bits | 1 << 31
-    }
-}
-
-fn from_key(key: u32) -> f32 {
-    f32::from_bits(if key >> 31 == 1 {
-        key & !(1 << 31)
-    } else {
-        !key
-    })
-}
 /// Mean and population standard deviation of the finite values, in f64 (16-bit squares).
 pub fn mean_std(data: &[f32]) -> (f64, f64) {
     let (mut n, mut s, mut s2) = (0usize, 0.0f64, 0.0f64);

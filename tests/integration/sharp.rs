@@ -251,35 +251,27 @@ fn tecpiv_piv_offsets_by_default_and_records_it() {
     let (eo, ep) = (compare(&offset, &exact, 1), compare(&plain, &exact, 1));
     println!("offset: {eo}\nplain: {ep}");
     assert!(eo.rms < ep.rms);
-    // Window weighting is an option of the multi-pass's refinements only.
-    let weighted = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .arg("piv")
-        .args([&fa, &fb])
-        .args(["--window", "32", "--window-weight", "gauss", "-o"])
-        .arg(dir.path().join("w.nc"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&weighted.stderr);
-    assert!(
-        !weighted.status.success() && stderr.contains("--passes"),
-        "{stderr}"
-    );
-    // So is the predictor's grid.
-    let resampled = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
-        .arg("piv")
-        .args([&fa, &fb])
-        .args(["--window", "32", "--deform-predictor-step", "4", "-o"])
-        .arg(dir.path().join("r.nc"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&resampled.stderr);
-    assert!(
-        !resampled.status.success()
-            && stderr.contains("--deform-predictor-step")
-            && stderr.contains("--passes"),
-        "{stderr}"
-    );
-    assert!(!dir.path().join("r.nc").exists());
+    // Window weighting and the predictor's grid are options of the multi-pass's refinements
+    // only.
+    for (flag, value) in [
+        ("--window-weight", "gauss"),
+        ("--deform-predictor-step", "4"),
+    ] {
+        let out = dir.path().join("refused.nc");
+        let refused = Command::new(env!("CARGO_BIN_EXE_tecpiv"))
+            .arg("piv")
+            .args([&fa, &fb])
+            .args(["--window", "32", flag, value, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert!(
+            !refused.status.success() && stderr.contains(flag) && stderr.contains("--passes"),
+            "{stderr}"
+        );
+        assert!(!out.exists());
+    }
     // The multi-pass records the step of its deformation's predictor grid.
     let passes = ["--passes", "64,32"];
     let default = run(&passes, "multi.nc");
