@@ -7,10 +7,11 @@
 //!
 //! Rankine: the report's peak-locking statistic (worst bin of the fractional parts of the
 //! measured u and v against the exact field's at the same vectors, in units of √(exact count)),
-//! the bias b(t) per bin of the exact fractional part t, and that statistic's spread when the
-//! error has no link with t: the grid of measured errors moved cyclically by 200 random
-//! offsets (which keeps the correlation of neighbouring, overlapping windows) and added to the
-//! exact field. Uniform: the mean error of u = 1 + t and v = −2 − t for ten values of t.
+//! the bias b(t) per bin of the exact fractional part t, and a null with no link between the
+//! error and t: the errors of the valid components, in row order, moved cyclically by 200
+//! offsets (neighbours stay neighbours, so the correlation of overlapping windows is kept) and
+//! added to the exact displacements; the worst bin is also given against that null's mean and
+//! spread per bin. Uniform: the mean error of u = 1 + t and v = −2 − t for ten values of t.
 
 use tecpiv::accuracy::{compare, one_window_border};
 use tecpiv::correlate::cpu::CpuEngine;
@@ -20,6 +21,8 @@ use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::synth::{exact_field, try_render_pair, Flow, ParticleSettings};
 
 const BINS: usize = 10;
+/// Shifts of the error list in the null.
+const NULL_DRAWS: usize = 200;
 
 fn bin(t: f64) -> usize {
     ((t.rem_euclid(1.0) * BINS as f64) as usize).min(BINS - 1)
@@ -34,9 +37,9 @@ fn worst_sigma(measured: &[f64; BINS], exact: &[f64; BINS]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The (u, v) error and exact displacement of each vector inside a window's border (None
-/// where not valid), row by row, and the number of columns.
-fn interior(field: &VectorField, flow: &Flow) -> (Vec<Option<[[f64; 2]; 2]>>, usize) {
+/// Per component (u and v in turn) of the valid vectors inside a window's border, row by
+/// row: the exact displacement and the error.
+fn interior(field: &VectorField, flow: &Flow) -> Vec<(f64, f64)> {
     let exact = exact_field(flow, &field.grid);
     let g = &field.grid;
     let border = one_window_border(field);
@@ -44,31 +47,24 @@ fn interior(field: &VectorField, flow: &Flow) -> (Vec<Option<[[f64; 2]; 2]>>, us
     for iy in border..g.ny - border {
         for ix in border..g.nx - border {
             let k = field.index(ix, iy);
-            let (u, v) = (exact.u[k] as f64, exact.v[k] as f64);
-            out.push(
-                (field.status[k] == Status::Valid)
-                    .then(|| [[field.u[k] as f64 - u, field.v[k] as f64 - v], [u, v]]),
-            );
+            if field.status[k] == Status::Valid {
+                for (got, want) in [(field.u[k], exact.u[k]), (field.v[k], exact.v[k])] {
+                    out.push((want as f64, got as f64 - want as f64));
+                }
+            }
         }
     }
-    (out, g.nx - 2 * border)
+    out
 }
 
-/// Histograms of the fractional parts of exact + error and of exact, the error read at the
-/// vector `shift` places further on (cyclically).
-fn histograms(vectors: &[Option<[[f64; 2]; 2]>], shift: usize) -> ([f64; BINS], [f64; BINS]) {
-    let (mut m, mut x) = ([0.0; BINS], [0.0; BINS]);
-    let n = vectors.len();
-    for (k, v) in vectors.iter().enumerate() {
-        let (Some([_, exact]), Some([error, _])) = (v, vectors[(k + shift) % n]) else {
-            continue;
-        };
-        for c in 0..2 {
-            m[bin(exact[c] + error[c])] += 1.0;
-            x[bin(exact[c])] += 1.0;
-        }
+/// Histogram of the fractional parts of exact + error, the error read `shift` components
+/// further on (cyclically).
+fn histogram(c: &[(f64, f64)], shift: usize) -> [f64; BINS] {
+    let mut h = [0.0; BINS];
+    for (i, (exact, _)) in c.iter().enumerate() {
+        h[bin(exact + c[(i + shift) % c.len()].1)] += 1.0;
     }
-    (m, x)
+    h
 }
 
 fn rankine(n: usize, fits: &[SubPixel], particles: &ParticleSettings) {
@@ -91,39 +87,50 @@ fn rankine(n: usize, fits: &[SubPixel], particles: &ParticleSettings) {
             &exact_field(&flow, &field.grid),
             one_window_border(&field),
         );
-        let (vectors, nx) = interior(&field, &flow);
-        let (m, x) = histograms(&vectors, 0);
+        let c = interior(&field, &flow);
+        let m = histogram(&c, 0);
+        let mut x = [0.0; BINS];
         let mut bias = [(0.0, 0.0); BINS];
-        for [error, exact] in vectors.iter().flatten() {
-            for c in 0..2 {
-                bias[bin(exact[c])].0 += error[c];
-                bias[bin(exact[c])].1 += 1.0;
-            }
+        for &(exact, error) in &c {
+            x[bin(exact)] += 1.0;
+            bias[bin(exact)].0 += error;
+            bias[bin(exact)].1 += 1.0;
         }
-        // A cyclic shift of the row-major interior by a whole number of rows plus columns.
-        let mut seed = 777u64;
-        let mut null: Vec<f64> = (0..200)
-            .map(|_| {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                let shift = (seed >> 33) as usize % vectors.len();
-                let (m, x) = histograms(&vectors, shift.max(nx + 1));
-                worst_sigma(&m, &x)
-            })
+        // The null: even shifts (u stays with u) spread over the list; neighbours stay
+        // neighbours, so the correlation of overlapping windows is kept.
+        let draws: Vec<[f64; BINS]> = (1..=NULL_DRAWS)
+            .map(|j| histogram(&c, 2 * (j * (c.len() / 2) / (NULL_DRAWS + 1)).max(1)))
             .collect();
-        null.sort_by(f64::total_cmp);
+        let mut null_worst: Vec<f64> = draws.iter().map(|d| worst_sigma(d, &x)).collect();
+        null_worst.sort_by(f64::total_cmp);
+        let mut against_null: f64 = 0.0;
+        let (mut offsets, mut spreads) = (vec![], vec![]);
+        for b in 0..BINS {
+            let mean = draws.iter().map(|d| d[b]).sum::<f64>() / NULL_DRAWS as f64;
+            let sd = (draws.iter().map(|d| (d[b] - mean).powi(2)).sum::<f64>() / NULL_DRAWS as f64)
+                .sqrt();
+            against_null = against_null.max((m[b] - mean).abs() / sd.max(1.0));
+            offsets.push(format!("{:+.2}", (mean - x[b]) / x[b].sqrt()));
+            spreads.push(format!("{:.2}", sd / x[b].sqrt()));
+        }
+        let pick = |q: f64| null_worst[((NULL_DRAWS - 1) as f64 * q) as usize];
         println!(
-            "rankine {n} {subpixel:?}: {} vectors, RMS {:.4} px, worst bin {:.2} σ; \
-             no-link null median {:.2}, p95 {:.2}, p99 {:.2}, max {:.2} σ",
+            "rankine {n} {subpixel:?}: {} vectors, RMS {:.4} px, worst bin {:.2} σ (√N), \
+             {against_null:.2} σ against the null; the null's own worst bin (√N): median {:.2}, \
+             p95 {:.2}, p99 {:.2}, max {:.2}",
             e.count,
             e.rms,
             worst_sigma(&m, &x),
-            null[100],
-            null[190],
-            null[198],
-            null[199]
+            pick(0.5),
+            pick(0.95),
+            pick(0.99),
+            pick(1.0)
         );
+        println!(
+            "  null mean − exact count per bin (√N): {}",
+            offsets.join(" ")
+        );
+        println!("  null spread per bin (√N): {}", spreads.join(" "));
         let b: Vec<String> = bias.iter().map(|(s, c)| format!("{:+.4}", s / c)).collect();
         println!("  b(t) px: {}", b.join(" "));
     }
