@@ -3,7 +3,8 @@
 // linearly beyond the outermost ones, the image sampled bilinearly, by Keys' bicubic convolution (a = −½) or by
 // a cubic or quintic B-spline (the image buffer then holds B-spline coefficients). Samples
 // outside the frame take the edge value (twin: src/kernels_cpu/deform.rs). One invocation per
-// pixel.
+// pixel of the output rows row0 .. row0 + rows; the image buffer holds frame rows image_row0 ..
+// image_row0 + image_rows (a band of a frame larger than one binding, or the whole frame).
 
 struct DeformParams {
     width: u32,
@@ -16,6 +17,10 @@ struct DeformParams {
     grid_dy: f32,
     factor: f32,
     interpolation: u32,
+    row0: u32,
+    rows: u32,
+    image_row0: u32,
+    image_rows: u32,
     _pad0: u32,
     _pad1: u32,
 }
@@ -95,7 +100,7 @@ fn bspline5_weights(t: f32) -> array<f32, 6> {
 fn at(i: i32, j: i32) -> f32 {
     let w = i32(params.width);
     let h = i32(params.height);
-    return image[clamp(j, 0, h - 1) * w + clamp(i, 0, w - 1)];
+    return image[(clamp(j, 0, h - 1) - i32(params.image_row0)) * w + clamp(i, 0, w - 1)];
 }
 
 fn sample(x: f32, y: f32) -> f32 {
@@ -146,11 +151,11 @@ fn sample(x: f32, y: f32) -> f32 {
 @compute @workgroup_size(256)
 fn main(inv: Invocation) {
     let idx = group_of(inv) * 256u + inv.t;
-    if (idx >= params.width * params.height) {
+    if (idx >= params.width * params.rows) {
         return;
     }
     let x = f32(idx % params.width);
-    let y = f32(idx / params.width);
+    let y = f32(params.row0 + idx / params.width);
     let d = predictor_at(x, y);
     out[idx] = sample(x + params.factor * d.x, y + params.factor * d.y);
 }

@@ -151,18 +151,17 @@ fn model(args: &PlanArgs) -> Result<Model> {
         };
         let mut stages = Vec::new();
         if i > 0 {
-            let on_device = (width * height * 4) as u64 <= args.binding_limit;
             let previous = Grid::new(
                 &GridSpec::square(passes[i - 1].window.0, passes[i - 1].step.0),
                 width,
                 height,
             )?;
-            stages.extend(traffic::deformation(
+            stages.push(traffic::deformation(
                 width,
                 height,
                 previous.len(),
                 1,
-                on_device,
+                args.binding_limit,
             ));
         }
         let correlation = traffic::correlation(&grid, &plan, kernels, false);

@@ -876,19 +876,15 @@ pub fn deform_params(
     interp: Interpolation,
 ) -> DeformParams {
     let g = &predictor.grid;
-    DeformParams {
-        width: width as u32,
-        height: height as u32,
-        grid_nx: g.nx as u32,
-        grid_ny: g.ny as u32,
-        grid_x0: g.x(0) as f32,
-        grid_y0: g.y(0) as f32,
-        grid_dx: g.step_x as f32,
-        grid_dy: g.step_y as f32,
+    DeformParams::frame(
+        width,
+        height,
+        (g.nx, g.ny),
+        (g.x(0) as f32, g.y(0) as f32),
+        (g.step_x as f32, g.step_y as f32),
         factor,
-        interpolation: interp.code(),
-        _pad: [0; 2],
-    }
+        interp.code(),
+    )
 }
 
 /// The correlation of one pass, with the correlation-based correction where the noise methods

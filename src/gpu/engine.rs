@@ -20,7 +20,7 @@ use crate::field::VectorField;
 use crate::grid::Grid;
 use crate::image::Image;
 use crate::kernels_cpu::cross_spectrum::SpectrumParams;
-use crate::kernels_cpu::deform::{self, DeformParams};
+use crate::kernels_cpu::deform::DeformParams;
 use crate::kernels_cpu::extract_windows::ExtractParams;
 use crate::kernels_cpu::fft;
 use crate::kernels_cpu::peak_fit::{PeakParams, PeakResult};
@@ -36,9 +36,8 @@ pub struct GpuEngine {
     pipelines: Pipelines,
     /// Window deformation of multi-pass correlation, on the same device.
     deformer: GpuDeformer,
-    /// Frames deformed on the device / by the CPU twin (frames beyond the binding limit).
+    /// Frames deformed (all on the device, in bands where a frame exceeds one binding).
     deformed_on_device: AtomicUsize,
-    deformed_on_host: AtomicUsize,
     /// The pre-processing chain on the same device, compiled at the first frame that needs it.
     enhancer: Mutex<Option<Arc<GpuEnhancer>>>,
     enhanced_on_device: AtomicUsize,
@@ -71,7 +70,6 @@ impl GpuEngine {
             pipelines,
             deformer,
             deformed_on_device: AtomicUsize::new(0),
-            deformed_on_host: AtomicUsize::new(0),
             enhancer: Mutex::new(None),
             enhanced_on_device: AtomicUsize::new(0),
             resident: ResidentFrames::default(),
@@ -84,9 +82,11 @@ impl GpuEngine {
         })
     }
 
-    /// Plans as if the device could bind at most `bytes` per buffer.
+    /// Plans, pre-processes and deforms as if the device could bind at most `bytes` per
+    /// buffer (to force chunks and bands in tests).
     pub fn with_binding_limit(mut self, bytes: u64) -> Self {
         self.binding_limit = Some(bytes);
+        self.deformer = self.deformer.with_binding_limit(bytes);
         self
     }
 
@@ -150,11 +150,12 @@ impl GpuEngine {
         &self.ctx.adapter
     }
 
-    /// Frames deformed so far on the device and, for frames too large to bind, on the host.
+    /// Frames deformed so far (on the device), and the bands their dispatches covered (one
+    /// per frame that fits a binding).
     pub fn deformations(&self) -> (usize, usize) {
         (
             self.deformed_on_device.load(Ordering::Relaxed),
-            self.deformed_on_host.load(Ordering::Relaxed),
+            self.deformer.bands_run(),
         )
     }
 
@@ -317,16 +318,12 @@ impl Engine for GpuEngine {
         Ok(field_from_peaks(grid, &peaks, job.offsets, &self.info()))
     }
 
-    /// Where frames of `width × height` are pre-processed, deformed and correlated.
-    fn placement(&self, width: usize, height: usize) -> Placement {
-        let deform = if self.deformer.fits_frame(width, height) {
-            Place::Gpu
-        } else {
-            Place::Cpu
-        };
+    /// Frames of any size are pre-processed, deformed and correlated on the device (in bands
+    /// and chunks where they exceed one binding).
+    fn placement(&self, _width: usize, _height: usize) -> Placement {
         Placement {
             pre: Place::Gpu,
-            deform,
+            deform: Place::Gpu,
             correlate: Place::Gpu,
         }
     }
@@ -343,7 +340,7 @@ impl Engine for GpuEngine {
 
     /// Both frames pre-processed on the device and, where each fitted one band, left there
     /// while `f` correlates them; their host copies still come back for the stages that run
-    /// on the host (the B-spline prefilter, deformation of frames too large to bind).
+    /// on the host (the B-spline prefilter).
     fn with_enhanced(
         &self,
         (a, b): (&Image, &Image),
@@ -365,7 +362,7 @@ impl Engine for GpuEngine {
         f(&ea, &eb)
     }
 
-    /// On the device; a frame larger than the device can bind whole falls back to the twin.
+    /// On the device, in row bands where the frame exceeds one binding.
     fn deform(
         &self,
         p: &DeformParams,
@@ -373,18 +370,12 @@ impl Engine for GpuEngine {
         grid_u: &[f32],
         grid_v: &[f32],
     ) -> Result<Vec<f32>> {
-        if self.deformer.fits(p) {
-            let on_device = self.resident.buffer_of(image);
-            let out = self
-                .deformer
-                .deform_from(p, image, on_device.as_ref(), grid_u, grid_v)?;
-            self.deformed_on_device.fetch_add(1, Ordering::Relaxed);
-            Ok(out)
-        } else {
-            let out = deform::run_checked(p, image, grid_u, grid_v)?;
-            self.deformed_on_host.fetch_add(1, Ordering::Relaxed);
-            Ok(out)
-        }
+        let on_device = self.resident.buffer_of(image);
+        let out = self
+            .deformer
+            .deform_from(p, image, on_device.as_ref(), grid_u, grid_v)?;
+        self.deformed_on_device.fetch_add(1, Ordering::Relaxed);
+        Ok(out)
     }
 }
 

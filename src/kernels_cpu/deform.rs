@@ -9,11 +9,18 @@
 //!
 //! `factor` is 1 to deform frame B only, and −½ / +½ for frames A / B in symmetric deformation.
 //!
-//! Bindings: 0 `params` (uniform [`DeformParams`]), 1 `image` (storage f32, width × height),
-//! 2 `grid_u` and 3 `grid_v` (storage f32, grid_ny × grid_nx, x fastest), 4 `out` (storage f32).
+//! A frame larger than one storage binding is deformed in row bands: a dispatch writes output
+//! rows `row0 .. row0 + rows` and its image buffer holds only frame rows `image_row0 ..
+//! image_row0 + image_rows`, those the band reads ([`rows_read`]). Positions, the predictor and
+//! the edge clamping stay in frame coordinates, so a band's pixels equal the whole frame's.
+//!
+//! Bindings: 0 `params` (uniform [`DeformParams`]), 1 `image` (storage f32, width ×
+//! image_rows), 2 `grid_u` and 3 `grid_v` (storage f32, grid_ny × grid_nx, x fastest), 4 `out`
+//! (storage f32, width × rows).
 
 use bytemuck::{Pod, Zeroable};
 use rayon::prelude::*;
+use std::ops::Range;
 
 pub const INTERP_BILINEAR: u32 = 0;
 pub const INTERP_BICUBIC: u32 = 1;
@@ -37,7 +44,64 @@ pub struct DeformParams {
     pub grid_dy: f32,
     pub factor: f32,
     pub interpolation: u32,
+    /// The output rows `row0 .. row0 + rows` of the frame.
+    pub row0: u32,
+    pub rows: u32,
+    /// The frame rows `image_row0 .. image_row0 + image_rows` the image buffer holds.
+    pub image_row0: u32,
+    pub image_rows: u32,
     pub _pad: [u32; 2],
+}
+
+impl DeformParams {
+    /// The parameters of the whole `width × height` frame (one dispatch).
+    #[allow(clippy::too_many_arguments)]
+    pub fn frame(
+        width: usize,
+        height: usize,
+        (grid_nx, grid_ny): (usize, usize),
+        (grid_x0, grid_y0): (f32, f32),
+        (grid_dx, grid_dy): (f32, f32),
+        factor: f32,
+        interpolation: u32,
+    ) -> Self {
+        DeformParams {
+            width: width as u32,
+            height: height as u32,
+            grid_nx: grid_nx as u32,
+            grid_ny: grid_ny as u32,
+            grid_x0,
+            grid_y0,
+            grid_dx,
+            grid_dy,
+            factor,
+            interpolation,
+            row0: 0,
+            rows: height as u32,
+            image_row0: 0,
+            image_rows: height as u32,
+            _pad: [0; 2],
+        }
+    }
+
+    /// The same deformation restricted to output rows `out` read from an image buffer that
+    /// holds frame rows `image`.
+    pub fn band(&self, out: Range<usize>, image: Range<usize>) -> Self {
+        DeformParams {
+            row0: out.start as u32,
+            rows: out.len() as u32,
+            image_row0: image.start as u32,
+            image_rows: image.len() as u32,
+            ..*self
+        }
+    }
+
+    /// The frame rows the image buffer holds, as a signed range for the tap arithmetic.
+    #[inline(always)]
+    fn image_band(&self) -> (i64, i64) {
+        let r0 = self.image_row0 as i64;
+        (r0, r0 + self.image_rows as i64)
+    }
 }
 
 /// Cell of a position along one grid axis of `n` vectors: the two neighbouring vectors and the
@@ -158,14 +222,15 @@ fn spline_sample<const N: usize>(
     weights: impl Fn(f32) -> [f32; N],
 ) -> f32 {
     let (w, h) = (p.width as i64, p.height as i64);
+    let (lo, hi) = p.image_band();
     let before = (N / 2 - 1) as i64;
     let (i, tx) = split(x);
     let (j, ty) = split(y);
     let (wx, wy) = (weights(tx), weights(ty));
     let mut acc = [0.0f32; N];
     let after = N as i64 - before;
-    if i >= before && j >= before && i + after <= w && j + after <= h {
-        let o = ((j - before) * w + i - before) as usize;
+    if i >= before && j - before >= lo && i + after <= w && j + after <= hi {
+        let o = ((j - before - lo) * w + i - before) as usize;
         let w = w as usize;
         let taps = &image[o..o + (N - 1) * w + N];
         for (b, &wyb) in wy.iter().enumerate() {
@@ -176,7 +241,7 @@ fn spline_sample<const N: usize>(
         }
     } else {
         let at = |a: i64, b: i64| {
-            image[((j + b).clamp(0, h - 1) * w + (i + a).clamp(0, w - 1)) as usize]
+            image[(((j + b).clamp(0, h - 1) - lo) * w + (i + a).clamp(0, w - 1)) as usize]
         };
         for (b, &wyb) in wy.iter().enumerate() {
             for (a, acc) in acc.iter_mut().enumerate() {
@@ -201,12 +266,14 @@ fn sample_as<const INTERP: u32>(p: &DeformParams, image: &[f32], x: f32, y: f32)
         _ => return spline_sample(p, image, x, y, bspline_weights),
     }
     let (w, h) = (p.width as i64, p.height as i64);
+    let (lo, hi) = p.image_band();
     let (i, tx) = split(x);
     let (j, ty) = split(y);
-    let at =
-        |a: i64, b: i64| image[((j + b).clamp(0, h - 1) * w + (i + a).clamp(0, w - 1)) as usize];
-    let rows: [[f32; 2]; 2] = if i >= 0 && j >= 0 && i + 1 < w && j + 1 < h {
-        let o = (j * w + i) as usize;
+    let at = |a: i64, b: i64| {
+        image[(((j + b).clamp(0, h - 1) - lo) * w + (i + a).clamp(0, w - 1)) as usize]
+    };
+    let rows: [[f32; 2]; 2] = if i >= 0 && j >= lo && i + 1 < w && j + 1 < hi {
+        let o = ((j - lo) * w + i) as usize;
         let (w, image) = (w as usize, &image[o..]);
         [[image[0], image[1]], [image[w], image[w + 1]]]
     } else {
@@ -232,28 +299,83 @@ pub fn deform_pixel(
     sample(p, image, fx + p.factor * u, fy + p.factor * v)
 }
 
-/// The whole dispatch, rows in parallel: [`deform_pixel`] for every pixel, with the predictor's
-/// interpolation split by axis — between grid rows once per pixel row, then along the row over
-/// the spans of pixels that share a grid cell (found once per frame). Equal to
-/// [`deform_pixel`] up to f32 rounding.
-pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out: &mut [f32]) {
-    let w = p.width as usize;
-    assert!(
-        image.len() >= w * p.height as usize && out.len() == image.len(),
-        "deformation buffers smaller than the frame (see check_sizes)"
-    );
-    let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
-    let cells: Vec<(usize, usize, f32)> = (0..w)
-        .map(|x| grid_cell(x as f32, p.grid_x0, p.grid_dx, nx))
-        .collect();
-    let fx: Vec<f32> = cells.iter().map(|c| c.2).collect();
-    let mut spans: Vec<(usize, usize, std::ops::Range<usize>)> = Vec::new();
-    for (x, &(i0, i1, _)) in cells.iter().enumerate() {
+/// The pixels `pixels` along one axis grouped into spans that share a grid cell of
+/// [`grid_cell`]: (first vector, second vector, pixels), in order.
+fn cell_spans(
+    pixels: Range<usize>,
+    origin: f32,
+    step: f32,
+    n: usize,
+) -> Vec<(usize, usize, Range<usize>)> {
+    let mut spans: Vec<(usize, usize, Range<usize>)> = Vec::new();
+    for x in pixels {
+        let (i0, i1, _) = grid_cell(x as f32, origin, step, n);
         match spans.last_mut() {
             Some((j0, j1, r)) if (*j0, *j1) == (i0, i1) => r.end = x + 1,
             _ => spans.push((i0, i1, x..x + 1)),
         }
     }
+    spans
+}
+
+/// The frame rows the dispatch of `p` reads for its output rows (the taps of every sample,
+/// after the edge clamping), with one row of margin each way for rounding; the whole frame
+/// where the predictor is not finite. Within a grid cell the sample row y + factor·v(x, y) is
+/// bilinear in (x, y), so its extremes over a cell's pixels are at their corners: the bound
+/// costs four predictor evaluations per cell, not one per pixel.
+pub fn rows_read(p: &DeformParams, grid_u: &[f32], grid_v: &[f32]) -> Range<usize> {
+    let (w, h) = (p.width as usize, p.height as usize);
+    let out = p.row0 as usize..(p.row0 + p.rows) as usize;
+    if out.is_empty() {
+        return 0..0;
+    }
+    let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
+    let xs = cell_spans(0..w, p.grid_x0, p.grid_dx, nx);
+    let ys = cell_spans(out, p.grid_y0, p.grid_dy, ny);
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for (_, _, ry) in &ys {
+        for y in [ry.start, ry.end - 1] {
+            for (_, _, rx) in &xs {
+                for x in [rx.start, rx.end - 1] {
+                    let (_, v) = predictor_at(p, grid_u, grid_v, x as f32, y as f32);
+                    let sy = y as f32 + p.factor * v;
+                    lo = lo.min(sy);
+                    hi = hi.max(sy);
+                }
+            }
+        }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return 0..h;
+    }
+    let (before, taps) = match p.interpolation {
+        INTERP_BILINEAR => (0, 2),
+        INTERP_BSPLINE5 => (2, 6),
+        _ => (1, 4),
+    };
+    let first = lo.floor() as i64 - before - 1;
+    let last = hi.floor() as i64 - before + taps;
+    let clamp = |r: i64| r.clamp(0, h as i64 - 1) as usize;
+    clamp(first)..clamp(last) + 1
+}
+
+/// The whole dispatch, rows in parallel: [`deform_pixel`] for every pixel of the output rows,
+/// with the predictor's interpolation split by axis — between grid rows once per pixel row,
+/// then along the row over the spans of pixels that share a grid cell (found once per
+/// dispatch). Equal to [`deform_pixel`] up to f32 rounding.
+pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out: &mut [f32]) {
+    let w = p.width as usize;
+    assert!(
+        image.len() >= w * p.image_rows as usize
+            && out.len() == w * p.rows as usize
+            && p.image_row0 + p.image_rows <= p.height,
+        "deformation buffers smaller than the band (see check_sizes)"
+    );
+    let (nx, ny) = (p.grid_nx as usize, p.grid_ny as usize);
+    let fx: Vec<f32> = (0..w)
+        .map(|x| grid_cell(x as f32, p.grid_x0, p.grid_dx, nx).2)
+        .collect();
+    let spans = cell_spans(0..w, p.grid_x0, p.grid_dx, nx);
     out.par_chunks_mut(w)
         .enumerate()
         .with_min_len(4)
@@ -266,7 +388,8 @@ pub fn run(p: &DeformParams, image: &[f32], grid_u: &[f32], grid_v: &[f32], out:
                     vec![0.0f32; w],
                 )
             },
-            |(ru, rv, pu, pv), (y, row)| {
+            |(ru, rv, pu, pv), (k, row)| {
+                let y = p.row0 as usize + k;
                 // The predictor along this pixel row, at every grid column, then every pixel.
                 let (j0, j1, fy) = grid_cell(y as f32, p.grid_y0, p.grid_dy, ny);
                 let (u0, u1) = (&grid_u[j0 * nx..][..nx], &grid_u[j1 * nx..][..nx]);
@@ -334,20 +457,28 @@ fn deform_pixels<const INTERP: u32>(
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 
-/// The buffers must match the frame and grid sizes of `p` (the kernel has no bounds logic).
+/// The buffers must match the band and grid sizes of `p`, and the band lie inside the frame
+/// (the kernel has no bounds logic).
 pub fn check_sizes(
     p: &DeformParams,
     image: &[f32],
     grid_u: &[f32],
     grid_v: &[f32],
 ) -> crate::error::Result<()> {
-    let n = p.width as usize * p.height as usize;
+    let n = p.width as usize * p.image_rows as usize;
     let cells = p.grid_nx as usize * p.grid_ny as usize;
-    if image.len() != n || grid_u.len() != cells || grid_v.len() != cells || cells == 0 {
+    let inside = p.row0 as u64 + p.rows as u64 <= p.height as u64
+        && p.image_row0 as u64 + p.image_rows as u64 <= p.height as u64;
+    if image.len() != n || grid_u.len() != cells || grid_v.len() != cells || cells == 0 || !inside {
         return Err(crate::error::Error::Mismatch(format!(
-            "deformation of a {}×{} frame on a {}×{} grid got {} pixels and {}/{} vectors",
+            "deformation of rows {}..{} of a {}×{} frame from rows {}..{} on a {}×{} grid got {} \
+             pixels and {}/{} vectors",
+            p.row0,
+            p.row0 as u64 + p.rows as u64,
             p.width,
             p.height,
+            p.image_row0,
+            p.image_row0 as u64 + p.image_rows as u64,
             p.grid_nx,
             p.grid_ny,
             image.len(),
@@ -366,7 +497,7 @@ pub fn run_checked(
     grid_v: &[f32],
 ) -> crate::error::Result<Vec<f32>> {
     check_sizes(p, image, grid_u, grid_v)?;
-    let mut out = vec![0.0; image.len()];
+    let mut out = vec![0.0; p.width as usize * p.rows as usize];
     run(p, image, grid_u, grid_v, &mut out);
     Ok(out)
 }
@@ -397,6 +528,10 @@ mod tests {
             grid_dy: (h - 1) as f32,
             factor: 1.0,
             interpolation,
+            row0: 0,
+            rows: h as u32,
+            image_row0: 0,
+            image_rows: h as u32,
             _pad: [0; 2],
         }
     }
@@ -650,6 +785,10 @@ mod tests {
                     grid_dy: 12.0,
                     factor: 0.5,
                     interpolation: interp,
+                    row0: 0,
+                    rows: h as u32,
+                    image_row0: 0,
+                    image_rows: h as u32,
                     _pad: [0; 2],
                 };
                 let data = &prepared(&img, w, h, interp);
@@ -723,5 +862,77 @@ mod tests {
             predictor_at(&single, &[2.5], &[-1.0], 60.0, 3.0),
             (2.5, -1.0)
         );
+    }
+
+    /// A frame, a 5×4 predictor grid whose vertical displacement reaches ±9 px (more beyond
+    /// the outermost vectors, where it is extrapolated), and the parameters of the frame.
+    fn band_case(interp: u32) -> (Vec<f32>, Vec<f32>, Vec<f32>, DeformParams) {
+        let (w, h) = (61, 83);
+        let img: Vec<f32> = (0..w * h)
+            .map(|i| ((i * 2654435761usize) % 997) as f32 / 7.0)
+            .collect();
+        let (nx, ny) = (5usize, 4usize);
+        let u: Vec<f32> = (0..nx * ny).map(|k| 1.5 - (k % 3) as f32).collect();
+        let v: Vec<f32> = (0..nx * ny)
+            .map(|k| 9.0 * (((k * 7) % 5) as f32 / 2.0 - 1.0))
+            .collect();
+        let p = DeformParams::frame(w, h, (nx, ny), (6.0, 9.5), (12.0, 21.0), 0.8, interp);
+        (prepared(&img, w, h, interp), u, v, p)
+    }
+
+    #[test]
+    fn rows_read_holds_every_tap_of_the_band() {
+        for interp in EVERY_INTERPOLATION {
+            let (_, u, v, p) = band_case(interp);
+            let (w, h) = (p.width as usize, p.height as usize);
+            let (taps, before) = match interp {
+                INTERP_BILINEAR => (2, 0),
+                INTERP_BSPLINE5 => (6, 2),
+                _ => (4, 1),
+            };
+            for (row0, rows) in [(0, h), (0, 7), (20, 1), (31, 17), (70, 13)] {
+                let band = p.band(row0..row0 + rows, 0..0);
+                let reads = rows_read(&band, &u, &v);
+                // Every pixel's taps, after clamping, by brute force.
+                for y in row0..row0 + rows {
+                    for x in 0..w {
+                        let (_, dv) = predictor_at(&p, &u, &v, x as f32, y as f32);
+                        let j = (y as f32 + p.factor * dv).floor() as i64;
+                        for b in 0..taps {
+                            let r = (j - before + b).clamp(0, h as i64 - 1) as usize;
+                            assert!(reads.contains(&r), "{interp} {row0}+{rows}: {r} {reads:?}");
+                        }
+                    }
+                }
+                assert!(
+                    reads.len() < h || rows == h,
+                    "{interp} {row0}+{rows}: {reads:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bands_equal_the_whole_frame_to_the_bit() {
+        for interp in EVERY_INTERPOLATION {
+            let (data, u, v, p) = band_case(interp);
+            let (w, h) = (p.width as usize, p.height as usize);
+            let whole = run_checked(&p, &data, &u, &v).unwrap();
+            let mut banded = Vec::new();
+            for (row0, rows) in [(0, 9), (9, 30), (39, 1), (40, 43)] {
+                let band = p.band(row0..row0 + rows, 0..0);
+                let reads = rows_read(&band, &u, &v);
+                let band = p.band(row0..row0 + rows, reads.clone());
+                let image = &data[reads.start * w..reads.end * w];
+                banded.extend(run_checked(&band, image, &u, &v).unwrap());
+            }
+            assert_eq!(banded.len(), w * h);
+            assert!(banded == whole, "interpolation {interp}");
+        }
+        // A band whose image buffer does not lie inside the frame is refused.
+        let (data, u, v, p) = band_case(INTERP_BILINEAR);
+        let w = p.width as usize;
+        let bad = p.band(0..4, 80..90);
+        assert!(run_checked(&bad, &data[..10 * w], &u, &v).is_err());
     }
 }

@@ -203,18 +203,16 @@ pub fn correlation(grid: &Grid, plan: &ChunkPlan, kernels: Kernels, shifted: boo
 
 /// The deformation of `frames` frames of `width × height` along a predictor of `vectors`
 /// vectors on the device: each frame and the predictor go up, the deformed frame comes back
-/// (the engine's frames are host images). `None` where the frame exceeds one binding and the
-/// CPU twin deforms it.
+/// (the engine's frames are host images). A frame beyond `binding_limit` bytes goes in row
+/// bands, one dispatch each; the rows a band reads beyond its own (the predictor's
+/// displacement and the interpolation's taps) depend on the predictor and are not counted.
 pub fn deformation(
     width: usize,
     height: usize,
     vectors: usize,
     frames: usize,
-    on_device: bool,
-) -> Option<Stage> {
-    if !on_device {
-        return None;
-    }
+    binding_limit: u64,
+) -> Stage {
     let frame = (width * height) as u64 * 4;
     let predictor = 2 * vectors as u64 * 4;
     let f = frames as u64;
@@ -223,14 +221,15 @@ pub fn deformation(
     let flops = 40.0 * (width * height) as f64 * frames as f64;
     // Up: frame and predictor written. Kernel: both read, the frame written. Down: the frame
     // copied to a read-back buffer.
+    let bands = frame.div_ceil(binding_limit.max(1)).max(1);
     s.add(
-        f,
+        f * bands,
         f * (2 * frame + predictor),
         f * (3 * frame + predictor),
         flops,
     );
     s.host_bytes = f * (2 * frame + predictor);
-    Some(s)
+    s
 }
 
 /// Seconds a stage takes when bound by `bandwidth` bytes/s of device memory.
@@ -312,10 +311,13 @@ mod tests {
 
     #[test]
     fn deformation_moves_the_frame_up_and_down() {
-        let s = deformation(1000, 800, 100, 1, true).unwrap();
         let frame = 1000 * 800 * 4;
+        let s = deformation(1000, 800, 100, 1, frame);
         assert_eq!(s.host_bytes, 2 * frame + 800);
         assert_eq!(s.dispatches, 1);
-        assert!(deformation(1000, 800, 100, 1, false).is_none());
+        // Beyond one binding: the same bytes in three bands.
+        let banded = deformation(1000, 800, 100, 1, frame / 3 + 1);
+        assert_eq!(banded.dispatches, 3);
+        assert_eq!(banded.host_bytes, s.host_bytes);
     }
 }

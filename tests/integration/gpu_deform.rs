@@ -54,6 +54,10 @@ fn deform_kernel_matches_twin() {
                 grid_dy: 16.0,
                 factor,
                 interpolation,
+                row0: 0,
+                rows: h as u32,
+                image_row0: 0,
+                image_rows: h as u32,
                 _pad: [0; 2],
             };
             let g = gpu.deform(&p, &data, &gu, &gv).unwrap();

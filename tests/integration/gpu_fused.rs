@@ -243,10 +243,10 @@ fn fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_r
     );
     assert!(d_fu < 1e-3 && d_fc < 1e-3);
 
-    // What ran where: both frames pre-processed and frame B deformed on the device (the
-    // engine's counters), the B-spline prefilter and the predictor's validation on the CPU.
-    let (on_device, on_host) = auto.deformations();
-    assert!(on_device >= 2 && on_host == 0, "{on_device} {on_host}");
+    // What ran where: both frames pre-processed and frame B deformed on the device, one band
+    // each (the engine's counters), the B-spline prefilter and the predictor's validation on the CPU.
+    let (on_device, bands) = auto.deformations();
+    assert!(on_device >= 2 && bands == on_device, "{on_device} {bands}");
     assert_eq!(auto.enhancements(), 2);
     assert_eq!(
         fa.stages,

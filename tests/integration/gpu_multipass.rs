@@ -86,7 +86,7 @@ fn gpu_multipass_matches_cpu_multipass_on_a_rankine_vortex() {
             1
         };
         assert_eq!(after.0 - before.0, refinements * per_pass, "{rg:?}");
-        assert_eq!(after.1, before.1, "no frame deformed on the host");
+        assert_eq!(after.1 - before.1, after.0 - before.0, "one band per frame");
         assert_eq!(rg.len(), rc.len(), "same repetitions: {rg:?} vs {rc:?}");
 
         assert_eq!(fg.grid, fc.grid);

@@ -38,6 +38,8 @@ mod gpu_kernels;
 mod gpu_multipass;
 #[cfg(feature = "gpu")]
 mod gpu_preprocess;
+#[cfg(feature = "gpu")]
+mod gpu_tiles;
 mod grey_modes;
 mod guard_rails;
 mod image_io;

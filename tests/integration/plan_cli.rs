@@ -67,7 +67,7 @@ fn a_single_pass_of_small_windows_is_fused_and_reads_its_frames_once() {
 }
 
 #[test]
-fn a_multi_pass_deforms_on_the_device_only_where_a_frame_fits_one_binding() {
+fn a_multi_pass_deforms_on_the_device_in_bands_where_a_frame_exceeds_one_binding() {
     let args = [
         "--size",
         "8688x5792",
@@ -91,19 +91,18 @@ fn a_multi_pass_deforms_on_the_device_only_where_a_frame_fits_one_binding() {
         assert_eq!(deform.is_some(), i > 0, "pass {i}");
         if let Some(d) = deform {
             assert!(d["host_bytes"].as_u64().unwrap() >= 2 * frame);
+            assert_eq!(d["dispatches"], 1, "pass {i}");
         }
     }
     assert_eq!(m["passes"][0]["kernels"], "unfused");
     assert_eq!(m["passes"][1]["kernels"], "fused");
-    // A device binding 128 MiB deforms a 201 MB frame on the CPU: no deform stage.
+    // A device binding 128 MiB deforms a 201 MB frame in two bands.
     let mut small = args.to_vec();
     small.extend(["--binding-limit", "134217728"]);
     let m = model(&small);
-    assert!(m["passes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .all(|p| stage(p, "deform").is_none()));
+    for (i, p) in m["passes"].as_array().unwrap().iter().enumerate().skip(1) {
+        assert_eq!(stage(p, "deform").unwrap()["dispatches"], 2, "pass {i}");
+    }
     // 64² windows do not fit 32 KiB of workgroup memory.
     small.extend(["--workgroup-storage", "32768"]);
     assert_eq!(model(&small)["passes"][1]["kernels"], "unfused");

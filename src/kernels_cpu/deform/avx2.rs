@@ -1,5 +1,5 @@
 //! The row loop eight pixels at a time. A block is done in registers when the taps of its
-//! pixels are inside the frame and their integer sample positions span at most two columns
+//! pixels are inside the image buffer's rows and their integer sample positions span at most two columns
 //! (relative to the pixels) and two rows — a smooth predictor, almost everywhere; then each
 //! lane loads its taps from five shifted rows and columns picked per lane, and sums them in
 //! the order of [`sample_as`] without fused multiply-adds, so the result is the same to the
@@ -11,7 +11,7 @@ use std::arch::x86_64::*;
 const LANES: usize = 8;
 
 /// # Safety
-/// The CPU must have AVX2 and `image` must hold `p.width × p.height` samples.
+/// The CPU must have AVX2 and `image` must hold `p.width × p.image_rows` samples.
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn deform_row<const INTERP: u32>(
     p: &DeformParams,
@@ -100,7 +100,8 @@ pub(super) unsafe fn block<const INTERP: u32>(
     y: f32,
     out: &mut [f32],
 ) -> bool {
-    let (w, h) = (p.width as i32, p.height as i32);
+    let w = p.width as i32;
+    let (lo, hi) = p.image_band();
     let f = _mm256_set1_ps(p.factor);
     let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let xs = _mm256_add_epi32(_mm256_set1_epi32(x0 as i32), iota);
@@ -130,19 +131,19 @@ pub(super) unsafe fn block<const INTERP: u32>(
     let spans_ok = (ox_hi as i64 - ox_lo as i64) <= 1 && (iy_hi as i64 - iy_lo as i64) <= 1;
     if !spans_ok
         || c0 < 0
-        || r0 < 0
+        || (r0 as i64) < lo
         || c0 as i64 + taps as i64 + LANES as i64 > w as i64
-        || r0 as i64 + taps as i64 + 1 > h as i64
+        || r0 as i64 + taps as i64 + 1 > hi
     {
         return false;
     }
     // Lanes one column (row) further than the block's lowest.
     let selx = _mm256_castsi256_ps(_mm256_cmpgt_epi32(ox, _mm256_set1_epi32(ox_lo)));
     let sely = _mm256_castsi256_ps(_mm256_cmpgt_epi32(iy, _mm256_set1_epi32(iy_lo)));
-    let (c0, r0, w) = (c0 as usize, r0 as usize, w as usize);
+    let (c0, r0, w) = (c0 as usize, (r0 as i64 - lo) as usize, w as usize);
     let base = image.as_ptr().add(r0 * w + c0);
-    // The pixel `c` columns right of each lane's first tap column, in row r0 + r; inside
-    // the frame by the test above.
+    // The pixel `c` columns right of each lane's first tap column, in row r0 + r of the
+    // image buffer; inside the band by the test above.
     let load = |r: usize, c: usize| _mm256_loadu_ps(base.add(r * w + c));
     let pick = |sel: __m256, lo: __m256, hi: __m256| _mm256_blendv_ps(lo, hi, sel);
     let one = _mm256_set1_ps(1.0);
