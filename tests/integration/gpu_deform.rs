@@ -7,6 +7,22 @@ use tecpiv::gpu::GpuDeformer;
 use tecpiv::kernels_cpu::deform::{self, DeformParams};
 use tecpiv::synth::{render_pair, Flow, ParticleSettings};
 
+pub const EVERY_INTERPOLATION: [u32; 4] = [
+    deform::INTERP_BILINEAR,
+    deform::INTERP_BICUBIC,
+    deform::INTERP_BSPLINE,
+    deform::INTERP_BSPLINE5,
+];
+
+/// What the kernel samples for `interpolation`: the pixels, or their B-spline coefficients.
+pub fn samples_of(img: &[f32], w: usize, h: usize, interpolation: u32) -> Vec<f32> {
+    match interpolation {
+        deform::INTERP_BSPLINE => deform::bspline_coefficients(img, w, h),
+        deform::INTERP_BSPLINE5 => deform::bspline5_coefficients(img, w, h),
+        _ => img.to_vec(),
+    }
+}
+
 #[test]
 fn deform_kernel_matches_twin() {
     let Some(ctx) = gpu_common::context("deform_kernel_matches_twin") else {
@@ -31,17 +47,8 @@ fn deform_kernel_matches_twin() {
             gv[j * gnx + i] = -0.5 * (i as f32 - 3.0) - 0.37;
         }
     }
-    for interpolation in [
-        deform::INTERP_BILINEAR,
-        deform::INTERP_BICUBIC,
-        deform::INTERP_BSPLINE,
-        deform::INTERP_BSPLINE5,
-    ] {
-        let data = match interpolation {
-            deform::INTERP_BSPLINE => deform::bspline_coefficients(&img.data, w, h),
-            deform::INTERP_BSPLINE5 => deform::bspline5_coefficients(&img.data, w, h),
-            _ => img.data.clone(),
-        };
+    for interpolation in EVERY_INTERPOLATION {
+        let data = samples_of(&img.data, w, h, interpolation);
         for factor in [1.0f32, -0.5, 0.5] {
             let p = DeformParams {
                 width: w as u32,

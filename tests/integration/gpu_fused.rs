@@ -31,7 +31,7 @@ fn rankine(width: usize, height: usize, seed: u64) -> (Image, Image) {
 }
 
 /// Largest |Δu|, |Δv| over vectors valid in both; the statuses must agree.
-fn worst_difference(a: &VectorField, b: &VectorField, what: &str) -> f32 {
+pub fn worst_difference(a: &VectorField, b: &VectorField, what: &str) -> f32 {
     assert_eq!(a.grid, b.grid, "{what}");
     assert_eq!(a.status, b.status, "{what}: statuses differ");
     (0..a.len())

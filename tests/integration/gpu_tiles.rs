@@ -4,12 +4,13 @@
 //! correlation in chunks) gives the untiled GPU run's field and the CPU engine's.
 
 use crate::gpu_common;
+use crate::gpu_deform::{samples_of, EVERY_INTERPOLATION};
+use crate::gpu_fused::worst_difference;
 
 use tecpiv::correlate::cpu::CpuEngine;
 use tecpiv::correlate::multipass::{MultipassSettings, Predictors};
 use tecpiv::correlate::CorrelationSettings;
 use tecpiv::enhance::{self, EnhanceSettings};
-use tecpiv::field::VectorField;
 use tecpiv::gpu::{buffers, GpuDeformer, GpuEngine};
 use tecpiv::grid::{Grid, GridSpec};
 use tecpiv::kernels_cpu::deform::{self, DeformParams};
@@ -41,17 +42,8 @@ fn deformation_in_bands_equals_the_whole_frame() {
     let banded = GpuDeformer::new(ctx.clone())
         .unwrap()
         .with_binding_limit(limit);
-    for interpolation in [
-        deform::INTERP_BILINEAR,
-        deform::INTERP_BICUBIC,
-        deform::INTERP_BSPLINE,
-        deform::INTERP_BSPLINE5,
-    ] {
-        let data = match interpolation {
-            deform::INTERP_BSPLINE => deform::bspline_coefficients(&img.data, w, h),
-            deform::INTERP_BSPLINE5 => deform::bspline5_coefficients(&img.data, w, h),
-            _ => img.data.clone(),
-        };
+    for interpolation in EVERY_INTERPOLATION {
+        let data = samples_of(&img.data, w, h, interpolation);
         for factor in [1.0f32, -0.5] {
             let p = DeformParams::frame(
                 w,
@@ -112,16 +104,6 @@ fn deformation_in_bands_equals_the_whole_frame() {
     assert!(whole.deform(&p, &img.data, &gu, &gv).is_ok());
     let e = banded.deform(&p, &img.data, &gu, &gv).unwrap_err();
     assert!(e.to_string().contains("displacement"), "{e}");
-}
-
-/// Largest |Δu|, |Δv| over vectors valid in both; the statuses must agree.
-fn worst_difference(a: &VectorField, b: &VectorField, what: &str) -> f32 {
-    assert_eq!(a.grid, b.grid, "{what}");
-    assert_eq!(a.status, b.status, "{what}: statuses differ");
-    (0..a.len())
-        .filter(|&k| a.u[k].is_finite() && b.u[k].is_finite())
-        .map(|k| (a.u[k] - b.u[k]).abs().max((a.v[k] - b.v[k]).abs()))
-        .fold(0.0f32, f32::max)
 }
 
 #[test]
