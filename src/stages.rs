@@ -25,6 +25,7 @@ impl Place {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Placement {
     pub pre: Place,
+    pub prefilter: Place,
     pub deform: Place,
     pub correlate: Place,
 }
@@ -32,13 +33,14 @@ pub struct Placement {
 impl Placement {
     pub const CPU: Placement = Placement {
         pre: Place::Cpu,
+        prefilter: Place::Cpu,
         deform: Place::Cpu,
         correlate: Place::Cpu,
     };
 }
 
-/// The stages `settings` runs, in order, each with where it ran: rectification, the B-spline
-/// prefilter and the validation and fill of predictors and fields are CPU code on every engine.
+/// The stages `settings` runs, in order, each with where it ran: rectification and the
+/// validation and fill of predictors and fields are CPU code on every engine.
 pub fn describe(settings: &PairSettings, placement: Placement, rectified: bool) -> String {
     let mut stages = Vec::new();
     if rectified {
@@ -53,7 +55,7 @@ pub fn describe(settings: &PairSettings, placement: Placement, rectified: bool) 
                 m.interpolation,
                 Interpolation::Bspline | Interpolation::Bspline5
             ) {
-                stages.push(("prefilter", Place::Cpu));
+                stages.push(("prefilter", placement.prefilter));
             }
             stages.push(("deform", placement.deform));
         }

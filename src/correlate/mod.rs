@@ -215,7 +215,19 @@ pub trait Engine: Send + Sync {
         crate::kernels_cpu::deform::run_checked(p, image, grid_u, grid_v)
     }
 
-    /// Where [`Engine::enhance`], [`Engine::deform`] and the correlation run for frames of
+    /// The cubic (`degree` 3) or quintic (5) B-spline coefficients of `image` that B-spline
+    /// deformation samples, computed where the engine deforms. The default runs the CPU twin
+    /// ([`crate::kernels_cpu::bspline_prefilter`]).
+    fn prefilter(&self, image: &Image, degree: u32) -> Result<Vec<f32>> {
+        let f = if degree == 5 {
+            crate::kernels_cpu::bspline_prefilter::bspline5_coefficients
+        } else {
+            crate::kernels_cpu::bspline_prefilter::bspline_coefficients
+        };
+        Ok(f(&image.data, image.width, image.height))
+    }
+
+    /// Where [`Engine::enhance`], [`Engine::prefilter`], [`Engine::deform`] and the correlation run for frames of
     /// `width × height` (the provenance's `stages`). The default: all on the CPU.
     fn placement(&self, _width: usize, _height: usize) -> crate::stages::Placement {
         crate::stages::Placement::CPU

@@ -350,10 +350,10 @@ pub fn run(
     let first_grid = grid_of(first)?;
     // The prefilter beside the first pass, so that neither waits for the other's last thread.
     let (frames, field) = rayon::join(
-        || Frames::new(a, b, settings),
+        || Frames::new(engine, a, b, settings),
         || engine.correlate(a, b, &first_grid, correlation),
     );
-    let mut field = field?;
+    let (frames, mut field) = (frames?, field?);
     let mut reports = vec![report(first, &field, None)];
     let mut change = None;
     let refine = refinement_settings(settings, correlation);
@@ -583,30 +583,37 @@ pub(super) struct Frames<'a> {
 }
 
 impl<'a> Frames<'a> {
-    pub(super) fn new(a: &'a Image, b: &'a Image, settings: &MultipassSettings) -> Self {
+    /// The B-spline coefficients by the engine's prefilter ([`Engine::prefilter`]).
+    pub(super) fn new(
+        engine: &dyn Engine,
+        a: &'a Image,
+        b: &'a Image,
+        settings: &MultipassSettings,
+    ) -> Result<Self> {
         let refines = settings.passes.len() > 1 || settings.max_repeats > 0;
-        let prefilter = match settings.interpolation {
-            Interpolation::Bspline => Some(deform::bspline_coefficients as fn(&[f32], _, _) -> _),
-            Interpolation::Bspline5 => Some(deform::bspline5_coefficients as fn(&[f32], _, _) -> _),
+        let degree = match settings.interpolation {
+            Interpolation::Bspline => Some(3),
+            Interpolation::Bspline5 => Some(5),
             _ => None,
         }
         .filter(|_| refines);
         let coefficients = |img: &Image, deformed: bool| {
-            prefilter
+            degree
                 .filter(|_| deformed)
-                .map(|f| f(&img.data, img.width, img.height))
+                .map(|d| engine.prefilter(img, d))
+                .transpose()
         };
         let (coeffs_a, coeffs_b) = rayon::join(
             || coefficients(a, settings.deformation == Deformation::Symmetric),
             || coefficients(b, settings.deformation != Deformation::None),
         );
-        Frames {
+        Ok(Frames {
             a,
             b,
-            coeffs_a,
-            coeffs_b,
+            coeffs_a: coeffs_a?,
+            coeffs_b: coeffs_b?,
             interpolation: settings.interpolation,
-        }
+        })
     }
 
     pub(super) fn samples(&self) -> (&[f32], &[f32]) {

@@ -136,7 +136,7 @@ pub fn measure_at_points_with(
     let along = multipass::final_deformation(field, settings)?;
     let (w, h) = (a.width, a.height);
     let params = multipass::deform_params(&along, w, h, 1.0, settings.interpolation);
-    let frames = Frames::new(a, b, settings);
+    let frames = Frames::new(engine, a, b, settings)?;
     let (_, samples_b) = frames.samples();
     let size = |full: usize| ((ps.window * full as f64).round() as usize).clamp(8.min(full), full);
     let (wx, wy) = (size(last.window.0), size(last.window.1));

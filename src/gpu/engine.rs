@@ -10,6 +10,7 @@ use super::enhance::GpuEnhancer;
 use super::fft::{Fft2dPasses, Twiddles};
 use super::fused::{self, FusedPipelines, FusedResources, KernelChoice};
 use super::kernels::Pipelines;
+use super::prefilter::GpuPrefilter;
 use super::resident::ResidentFrames;
 use super::BoundBuffer;
 use crate::correlate::params::{field_from_peaks, peak_params, plane_size};
@@ -36,6 +37,8 @@ pub struct GpuEngine {
     pipelines: Pipelines,
     /// Window deformation of multi-pass correlation, on the same device.
     deformer: GpuDeformer,
+    /// The B-spline prefilter of the frames it deforms, on the same device.
+    prefilter: GpuPrefilter,
     /// Frames deformed (all on the device, in bands where a frame exceeds one binding).
     deformed_on_device: AtomicUsize,
     /// The pre-processing chain on the same device, compiled at the first frame that needs it.
@@ -65,7 +68,9 @@ impl GpuEngine {
     pub fn from_context(ctx: Arc<GpuContext>) -> Result<Self> {
         let pipelines = Pipelines::new(&ctx)?;
         let deformer = GpuDeformer::new(ctx.clone())?;
+        let prefilter = GpuPrefilter::new(ctx.clone())?;
         Ok(GpuEngine {
+            prefilter,
             ctx,
             pipelines,
             deformer,
@@ -87,6 +92,7 @@ impl GpuEngine {
     pub fn with_binding_limit(mut self, bytes: u64) -> Self {
         self.binding_limit = Some(bytes);
         self.deformer = self.deformer.with_binding_limit(bytes);
+        self.prefilter = self.prefilter.with_binding_limit(bytes);
         self
     }
 
@@ -157,6 +163,11 @@ impl GpuEngine {
             self.deformed_on_device.load(Ordering::Relaxed),
             self.deformer.bands_run(),
         )
+    }
+
+    /// Prefilter dispatches so far (two per frame that fits a binding).
+    pub fn prefilter_dispatches(&self) -> usize {
+        self.prefilter.dispatches()
     }
 
     /// Frames pre-processed so far on the device.
@@ -318,11 +329,12 @@ impl Engine for GpuEngine {
         Ok(field_from_peaks(grid, &peaks, job.offsets, &self.info()))
     }
 
-    /// Frames of any size are pre-processed, deformed and correlated on the device (in bands
+    /// Frames of any size are pre-processed, prefiltered, deformed and correlated on the device (in bands
     /// and chunks where they exceed one binding).
     fn placement(&self, _width: usize, _height: usize) -> Placement {
         Placement {
             pre: Place::Gpu,
+            prefilter: Place::Gpu,
             deform: Place::Gpu,
             correlate: Place::Gpu,
         }
@@ -340,7 +352,7 @@ impl Engine for GpuEngine {
 
     /// Both frames pre-processed on the device and, where each fitted one band, left there
     /// while `f` correlates them; their host copies still come back for the stages that run
-    /// on the host (the B-spline prefilter).
+    /// on the host.
     fn with_enhanced(
         &self,
         (a, b): (&Image, &Image),
@@ -360,6 +372,12 @@ impl Engine for GpuEngine {
             .collect();
         let _held = self.resident.hold(&on_device);
         f(&ea, &eb)
+    }
+
+    /// On the device, in column strips and row bands where the frame exceeds one binding.
+    fn prefilter(&self, image: &Image, degree: u32) -> Result<Vec<f32>> {
+        self.prefilter
+            .coefficients(&image.data, image.width, image.height, degree)
     }
 
     /// On the device, in row bands where the frame exceeds one binding.

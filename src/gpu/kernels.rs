@@ -61,6 +61,7 @@ kernels! {
     EnhanceWiener => "enhance_wiener" after "invocation" "enhance",
     EnhanceClahe => "enhance_clahe" after "invocation" "enhance",
     Deform => "deform" after "invocation",
+    BsplinePrefilter => "bspline_prefilter" after "invocation",
 }
 
 /// A compiled kernel.

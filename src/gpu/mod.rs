@@ -10,6 +10,7 @@
 //!   per-window results; [`fused`]: the one-dispatch kernel for windows up to 64 × 64.
 //! - [`deform`]: [`GpuDeformer`], frames resampled along a displacement predictor (window
 //!   deformation of multi-pass correlation).
+//! - [`prefilter`]: [`GpuPrefilter`], the B-spline coefficients those deformations sample.
 //! - [`enhance`]: [`GpuEnhancer`], the whole pre-processing chain band by band, equal to
 //!   [`crate::enhance::apply`]; `enhance_steps` holds each step's sweeps of kernels.
 //! - `resident`: the pre-processed frames left on the device for their pair's correlation.
@@ -26,6 +27,7 @@ mod enhance_steps;
 pub mod fft;
 pub mod fused;
 pub mod kernels;
+pub mod prefilter;
 mod resident;
 
 pub use crate::plan::traffic::BoundBuffer;
@@ -34,3 +36,4 @@ pub use deform::GpuDeformer;
 pub use engine::GpuEngine;
 pub use enhance::GpuEnhancer;
 pub use fused::KernelChoice;
+pub use prefilter::GpuPrefilter;

@@ -502,8 +502,7 @@ pub fn run_checked(
     Ok(out)
 }
 
-mod prefilter;
-pub use prefilter::{bspline5_coefficients, bspline_coefficients};
+pub use super::bspline_prefilter::{bspline5_coefficients, bspline_coefficients};
 
 #[cfg(test)]
 mod tests {

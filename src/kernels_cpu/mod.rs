@@ -4,6 +4,7 @@
 //! The CPU engine runs these twins directly (with rustfft in place of the FFT kernel), so the
 //! CPU path and the reference the GPU is tested against are the same code.
 
+pub mod bspline_prefilter;
 pub mod correlate_fused;
 pub mod cross_spectrum;
 pub mod deform;

@@ -243,14 +243,20 @@ fn fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_r
     );
     assert!(d_fu < 1e-3 && d_fc < 1e-3);
 
-    // What ran where: both frames pre-processed and frame B deformed on the device, one band
-    // each (the engine's counters), the B-spline prefilter and the predictor's validation on the CPU.
+    // What ran where: both frames pre-processed, frame B prefiltered (two passes) and
+    // deformed on the device, one band each (the engine's counters), the predictor's
+    // validation on the CPU.
     let (on_device, bands) = auto.deformations();
     assert!(on_device >= 2 && bands == on_device, "{on_device} {bands}");
+    assert_eq!(
+        auto.prefilter_dispatches(),
+        2,
+        "frame B's coefficients, once"
+    );
     assert_eq!(auto.enhancements(), 2);
     assert_eq!(
         fa.stages,
-        "pre:gpu prefilter:cpu deform:gpu correlate:gpu validate:cpu"
+        "pre:gpu prefilter:gpu deform:gpu correlate:gpu validate:cpu"
     );
     assert_eq!(
         fc.stages,

@@ -162,6 +162,9 @@ fn pipeline_in_tiles_equals_untiled_and_cpu() {
         if multipass.is_some() {
             assert!(deformed >= 1 && bands >= 4 * deformed, "{deformed} {bands}");
             assert!(ft.stages.contains("deform:gpu"), "{}", ft.stages);
+            // Frame B's coefficients in 4 strips of 42 columns and 4 bands of 102 rows.
+            assert!(ft.stages.contains("prefilter:gpu"), "{}", ft.stages);
+            assert_eq!(tiled.prefilter_dispatches(), 8);
             assert_eq!(untiled.deformations(), (deformed, deformed));
         }
     }

@@ -37,6 +37,8 @@ mod gpu_kernels;
 #[cfg(feature = "gpu")]
 mod gpu_multipass;
 #[cfg(feature = "gpu")]
+mod gpu_prefilter;
+#[cfg(feature = "gpu")]
 mod gpu_preprocess;
 #[cfg(feature = "gpu")]
 mod gpu_tiles;

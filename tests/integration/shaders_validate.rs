@@ -8,9 +8,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tecpiv::gpu::kernels::Kernel;
 use tecpiv::kernels_cpu::{
-    correlate_fused, cross_spectrum, deform, enhance_affine, enhance_blur, enhance_clahe,
-    enhance_histogram, enhance_minmax, enhance_moments, enhance_pointwise, enhance_wiener,
-    extract_windows, fft, peak_fit,
+    bspline_prefilter, correlate_fused, cross_spectrum, deform, enhance_affine, enhance_blur,
+    enhance_clahe, enhance_histogram, enhance_minmax, enhance_moments, enhance_pointwise,
+    enhance_wiener, extract_windows, fft, peak_fit,
 };
 
 /// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
@@ -62,6 +62,10 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (5, c32),
                 (6, size_of::<peak_fit::PeakResult>()),
             ],
+        ),
+        (
+            "bspline_prefilter",
+            vec![(0, size_of::<bspline_prefilter::PrefilterParams>()), (1, 4)],
         ),
         (
             "deform",
@@ -266,6 +270,13 @@ fn shader_constants(stem: &str) -> BTreeMap<String, f64> {
 #[test]
 fn shader_constants_equal_their_twins() {
     let twin: BTreeMap<&str, Vec<(&str, f64)>> = BTreeMap::from([
+        (
+            "bspline_prefilter",
+            vec![
+                ("AXIS_COLUMNS", bspline_prefilter::AXIS_COLUMNS as f64),
+                ("AXIS_ROWS", bspline_prefilter::AXIS_ROWS as f64),
+            ],
+        ),
         (
             "deform",
             vec![
