@@ -248,6 +248,13 @@ impl GpuContext {
         self.adapter.to_string()
     }
 
+    /// The most bytes a kernel can bind as one buffer, lowered to `cap` where one is forced
+    /// (in tests, to make frames split into bands).
+    pub fn binding_bytes(&self, cap: Option<u64>) -> u64 {
+        let device = self.limits.max_bound_buffer();
+        cap.map_or(device, |c| c.min(device))
+    }
+
     /// Blocks until all submitted work has finished.
     pub fn wait(&self) -> Result<()> {
         self.device

@@ -49,20 +49,13 @@ impl GpuDeformer {
         self.bands.load(Ordering::Relaxed)
     }
 
-    /// The largest buffer (bytes) the kernel can bind whole.
-    fn binding_bytes(&self) -> u64 {
-        let l = &self.ctx.limits;
-        let device = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
-        self.binding_limit.map_or(device, |cap| cap.min(device))
-    }
-
     /// The bands of `p`'s frame: as many output rows per band as fit one binding while the
     /// frame rows they read (which grow with the predictor's vertical displacement) fit one
     /// too. An error where a single output row reads more rows than a binding holds: the
     /// displacement would otherwise reach pixels the band does not hold.
     pub fn bands(&self, p: &DeformParams, grid_u: &[f32], grid_v: &[f32]) -> Result<Vec<Band>> {
         let (w, h) = (p.width as usize, p.height as usize);
-        let limit = self.binding_bytes();
+        let limit = self.ctx.binding_bytes(self.binding_limit);
         let cap = (limit / (w as u64 * 4).max(1)).min(h as u64) as usize;
         if cap == 0 {
             return Err(Error::Gpu(format!(

@@ -325,13 +325,7 @@ impl GpuEnhancer {
             return Ok((img.clone(), None));
         }
         let ctx = &*self.ctx;
-        let mut limit = ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(ctx.limits.max_buffer_size);
-        if let Some(cap) = self.binding_limit {
-            limit = limit.min(cap);
-        }
+        let limit = ctx.binding_bytes(self.binding_limit);
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut frame = Frame::new(ctx, &self.k, img, limit)?;
         for step in settings.chain() {

@@ -61,9 +61,7 @@ impl GpuPrefilter {
         if image.is_empty() {
             return Ok(Vec::new());
         }
-        let l = &self.ctx.limits;
-        let device = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
-        let limit = self.binding_limit.map_or(device, |cap| cap.min(device));
+        let limit = self.ctx.binding_bytes(self.binding_limit);
         let values = (limit / 4) as usize;
         if values < width.max(height) {
             return Err(Error::Gpu(format!(
