@@ -31,7 +31,7 @@ fn rankine(width: usize, height: usize, seed: u64) -> (Image, Image) {
 }
 
 /// Largest |Δu|, |Δv| over vectors valid in both; the statuses must agree.
-fn worst_difference(a: &VectorField, b: &VectorField, what: &str) -> f32 {
+pub fn worst_difference(a: &VectorField, b: &VectorField, what: &str) -> f32 {
     assert_eq!(a.grid, b.grid, "{what}");
     assert_eq!(a.status, b.status, "{what}: statuses differ");
     (0..a.len())
@@ -243,14 +243,20 @@ fn fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_r
     );
     assert!(d_fu < 1e-3 && d_fc < 1e-3);
 
-    // What ran where: both frames pre-processed and frame B deformed on the device (the
-    // engine's counters), the B-spline prefilter and the predictor's validation on the CPU.
-    let (on_device, on_host) = auto.deformations();
-    assert!(on_device >= 2 && on_host == 0, "{on_device} {on_host}");
+    // What ran where: both frames pre-processed, frame B prefiltered (two passes) and
+    // deformed on the device, one band each (the engine's counters), the predictor's
+    // validation on the CPU.
+    let (on_device, bands) = auto.deformations();
+    assert!(on_device >= 2 && bands == on_device, "{on_device} {bands}");
+    assert_eq!(
+        auto.prefilter_dispatches(),
+        2,
+        "frame B's coefficients, once"
+    );
     assert_eq!(auto.enhancements(), 2);
     assert_eq!(
         fa.stages,
-        "pre:gpu prefilter:cpu deform:gpu correlate:gpu validate:cpu"
+        "pre:gpu prefilter:gpu deform:gpu correlate:gpu validate:cpu"
     );
     assert_eq!(
         fc.stages,

@@ -37,7 +37,11 @@ mod gpu_kernels;
 #[cfg(feature = "gpu")]
 mod gpu_multipass;
 #[cfg(feature = "gpu")]
+mod gpu_prefilter;
+#[cfg(feature = "gpu")]
 mod gpu_preprocess;
+#[cfg(feature = "gpu")]
+mod gpu_tiles;
 mod grey_modes;
 mod guard_rails;
 mod image_io;
