@@ -90,8 +90,20 @@ impl Fft2dPlan {
     }
 }
 
-/// Square `n × n` matrix transposed in place, in blocks for the cache.
+/// Square `n × n` matrix transposed in place, in blocks for the cache (4 × 4 blocks in
+/// registers with AVX2: a pure permutation, so the same bits on every path).
 pub fn transpose_square(m: &mut [Complex32], n: usize) {
+    assert!(m.len() >= n * n);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2; the assertion bounds every access.
+        unsafe { avx2::transpose_square(m, n) };
+        return;
+    }
+    transpose_square_blocks(m, n);
+}
+
+fn transpose_square_blocks(m: &mut [Complex32], n: usize) {
     const B: usize = 16;
     for r0 in (0..n).step_by(B) {
         for c0 in (r0..n).step_by(B) {
@@ -100,6 +112,60 @@ pub fn transpose_square(m: &mut [Complex32], n: usize) {
                 for c in from..(c0 + B).min(n) {
                     m.swap(r * n + c, c * n + r);
                 }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use crate::kernels_cpu::Complex32;
+    use std::arch::x86_64::*;
+
+    /// Rows `r .. r + 4`, columns `c .. c + 4` of the `n`-wide matrix at `m`, as four vectors
+    /// of four complex values (one `f64` lane each).
+    #[inline(always)]
+    unsafe fn load(m: *const Complex32, n: usize, r: usize, c: usize) -> [__m256d; 4] {
+        let at = |k: usize| _mm256_loadu_pd(m.add((r + k) * n + c) as *const f64);
+        [at(0), at(1), at(2), at(3)]
+    }
+
+    /// Stores the transpose of the 4 × 4 block `v` at rows `r ..`, columns `c ..`.
+    #[inline(always)]
+    unsafe fn store_transposed(m: *mut Complex32, n: usize, r: usize, c: usize, v: [__m256d; 4]) {
+        let t0 = _mm256_unpacklo_pd(v[0], v[1]);
+        let t1 = _mm256_unpackhi_pd(v[0], v[1]);
+        let t2 = _mm256_unpacklo_pd(v[2], v[3]);
+        let t3 = _mm256_unpackhi_pd(v[2], v[3]);
+        let rows = [
+            _mm256_permute2f128_pd(t0, t2, 0x20),
+            _mm256_permute2f128_pd(t1, t3, 0x20),
+            _mm256_permute2f128_pd(t0, t2, 0x31),
+            _mm256_permute2f128_pd(t1, t3, 0x31),
+        ];
+        for (k, row) in rows.into_iter().enumerate() {
+            _mm256_storeu_pd(m.add((r + k) * n + c) as *mut f64, row);
+        }
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2 and `m` must hold `n × n` values.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn transpose_square(m: &mut [Complex32], n: usize) {
+        let full = n / 4 * 4;
+        let p = m.as_mut_ptr();
+        for r in (0..full).step_by(4) {
+            store_transposed(p, n, r, r, load(p, n, r, r));
+            for c in (r + 4..full).step_by(4) {
+                let (upper, lower) = (load(p, n, r, c), load(p, n, c, r));
+                store_transposed(p, n, c, r, upper);
+                store_transposed(p, n, r, c, lower);
+            }
+        }
+        // The last n − full rows and columns.
+        for r in 0..n {
+            for c in full.max(r + 1)..n {
+                m.swap(r * n + c, c * n + r);
             }
         }
     }

@@ -38,6 +38,33 @@ pub fn pack_pair(
     second: Option<&[Complex32]>,
     out: &mut [Complex32],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { pack_avx2(p, first, second, out) };
+    }
+    pack(p, first, second, out)
+}
+
+/// [`pack`] compiled for AVX2: the same operations in the same order, in wider registers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pack_avx2(
+    p: &SpectrumParams,
+    first: &[Complex32],
+    second: Option<&[Complex32]>,
+    out: &mut [Complex32],
+) {
+    pack(p, first, second, out)
+}
+
+#[inline(always)]
+fn pack(
+    p: &SpectrumParams,
+    first: &[Complex32],
+    second: Option<&[Complex32]>,
+    out: &mut [Complex32],
+) {
     let (nx, ny) = (p.nx as usize, p.ny as usize);
     // −k mod n without a division per frequency.
     let negate = |k: usize, n: usize| if k == 0 { 0 } else { n - k };
@@ -45,22 +72,39 @@ pub fn pack_pair(
         let nky = negate(ky, ny);
         let (row, neg_row) = (&first[ky * nx..][..nx], &first[nky * nx..][..nx]);
         let out = &mut out[ky * nx..][..nx];
+        // Frequency kx pairs with nx − kx: after kx = 0, a row read forwards against one read
+        // backwards, which vectorises.
+        let (out0, out_rest) = out.split_at_mut(1);
         match second {
             Some(z) => {
                 let (row1, neg_row1) = (&z[ky * nx..][..nx], &z[nky * nx..][..nx]);
-                for kx in 0..nx {
-                    let nkx = negate(kx, nx);
-                    let s0 = cross_term(row[kx], neg_row[nkx]);
-                    let s1 = cross_term(row1[kx], neg_row1[nkx]);
+                let term = |a: Complex32, an: Complex32, b: Complex32, bn: Complex32| {
+                    let s0 = cross_term(a, an);
+                    let s1 = cross_term(b, bn);
                     // s0 + i·s1
-                    out[kx] = Complex32::new(s0.re - s1.im, s0.im + s1.re);
+                    Complex32::new(s0.re - s1.im, s0.im + s1.re)
+                };
+                out0[0] = term(row[0], neg_row[0], row1[0], neg_row1[0]);
+                for ((o, (&a, &an)), (&b, &bn)) in out_rest
+                    .iter_mut()
+                    .zip(row[1..].iter().zip(neg_row[1..].iter().rev()))
+                    .zip(row1[1..].iter().zip(neg_row1[1..].iter().rev()))
+                {
+                    *o = term(a, an, b, bn);
                 }
             }
             None => {
-                for kx in 0..nx {
-                    let s0 = cross_term(row[kx], neg_row[negate(kx, nx)]);
-                    // s0 + i·0: the same operations as with a zero second spectrum.
-                    out[kx] = Complex32::new(s0.re - 0.0, s0.im + 0.0);
+                // s0 + i·0: the same operations as with a zero second spectrum.
+                let term = |a: Complex32, an: Complex32| {
+                    let s0 = cross_term(a, an);
+                    Complex32::new(s0.re - 0.0, s0.im + 0.0)
+                };
+                out0[0] = term(row[0], neg_row[0]);
+                for (o, (&a, &an)) in out_rest
+                    .iter_mut()
+                    .zip(row[1..].iter().zip(neg_row[1..].iter().rev()))
+                {
+                    *o = term(a, an);
                 }
             }
         }

@@ -107,18 +107,21 @@ impl Weights {
 thread_local! {
     /// The last window shape's weights on this thread: a dispatch cuts thousands of windows of
     /// one shape, and the exponentials would otherwise cost a tenth of the extraction.
-    static WEIGHTS: std::cell::RefCell<Option<Weights>> = const { std::cell::RefCell::new(None) };
+    static WEIGHTS: std::cell::RefCell<Option<std::rc::Rc<Weights>>> =
+        const { std::cell::RefCell::new(None) };
 }
 
-/// `f` on the weights of windows of `p`'s shape and weighting.
-fn with_weights<R>(p: &ExtractParams, f: impl FnOnce(&Weights) -> R) -> R {
+/// The weights of windows of `p`'s shape and weighting.
+fn weights_of(p: &ExtractParams) -> std::rc::Rc<Weights> {
     WEIGHTS.with(|cell| {
         let key = (p.weight, p.window_x, p.window_y);
         let mut cached = cell.borrow_mut();
-        if cached.as_ref().is_none_or(|w| w.key != key) {
-            *cached = Some(Weights::new(key.0, key.1, key.2));
+        match cached.as_ref() {
+            Some(w) if w.key == key => w.clone(),
+            _ => cached
+                .insert(std::rc::Rc::new(Weights::new(key.0, key.1, key.2)))
+                .clone(),
         }
-        f(cached.as_ref().expect("just set"))
     })
 }
 
@@ -175,24 +178,50 @@ pub fn extract_window(
     offset: [i32; 2],
     out: &mut [Complex32],
 ) -> WindowStats {
-    if p.weight != WEIGHT_NONE {
-        return extract_weighted(p, image_a, image_b, local, offset, out);
-    }
+    let weights = (p.weight != WEIGHT_NONE).then(|| weights_of(p));
+    let weights = weights.as_deref();
     let (wx, wy) = (p.window_x as usize, p.window_y as usize);
     let (c0, r0) = window_origin(p, local);
     let stride = p.image_width as usize;
     let row_start = |r: usize| (r0 + r - p.band_row0 as usize) * stride + c0;
     let shift = offset[1] as isize * stride as isize + offset[0] as isize;
     let row_start_b = |r: usize| (row_start(r) as isize + shift) as usize;
-    let (mut sum_a, mut sum_b) = (Lanes::default(), Lanes::default());
-    for r in 0..wy {
+    let rows = |r: usize| {
         let (s, t) = (row_start(r), row_start_b(r));
-        sum_a.add(&image_a[s..s + wx]);
-        sum_b.add(&image_b[t..t + wx]);
+        let w = weights.map(|w| &w.table[r * wx..(r + 1) * wx]);
+        (&image_a[s..s + wx], &image_b[t..t + wx], w)
+    };
+    let simd = simd_rows();
+    // Weighted values w·a summed (plain values without weights).
+    let mut sums = [Lanes::default(); 2];
+    for r in 0..wy {
+        let (a, b, w) = rows(r);
+        let done = if simd {
+            simd_sums(a, b, w, &mut sums)
+        } else {
+            0
+        };
+        let (a, b) = (&a[done..], &b[done..]);
+        match w {
+            None => {
+                sums[0].add(a);
+                sums[1].add(b);
+            }
+            Some(w) => {
+                let w = &w[done..];
+                lane_rows(a, b, &mut sums, |j, a, b| (w[j] * a, w[j] * b));
+            }
+        }
     }
     let n = (wx * wy) as f64;
-    let (mean_a, mean_b) = ((sum_a.total() / n) as f32, (sum_b.total() / n) as f32);
-    let (mut ss_a, mut ss_b) = (Lanes::default(), Lanes::default());
+    let total = weights.map_or(n, |w| w.sum);
+    let means = (
+        (sums[0].total() / total) as f32,
+        (sums[1].total() / total) as f32,
+    );
+    let (mean_a, mean_b) = means;
+    // w·(a − mean) written (a − mean without weights), its squares summed.
+    let mut ss = [Lanes::default(); 2];
     let (px, py) = p.plane();
     let zero = Complex32::new(0.0, 0.0);
     for r in 0..py {
@@ -202,110 +231,252 @@ pub fn extract_window(
             continue;
         }
         row[wx..].fill(zero);
-        let (s, t) = (row_start(r), row_start_b(r));
+        let (a, b, w) = rows(r);
         let dst = &mut row[..wx];
-        let mut sq = [[0.0f32; LANES]; 2];
-        for ((d, a), b) in dst
-            .chunks_mut(LANES)
-            .zip(image_a[s..s + wx].chunks(LANES))
-            .zip(image_b[t..t + wx].chunks(LANES))
-        {
-            for (j, ((d, &a), &b)) in d.iter_mut().zip(a).zip(b).enumerate() {
-                let (da, db) = (a - mean_a, b - mean_b);
-                sq[0][j] = da * da;
-                sq[1][j] = db * db;
-                *d = Complex32::new(da, db);
+        let done = if simd {
+            simd_centre(a, b, w, means, dst, &mut ss)
+        } else {
+            0
+        };
+        let (a, b, dst) = (&a[done..], &b[done..], &mut dst[done..]);
+        match w {
+            None => centre_row(a, b, dst, &mut ss, |_, a, b| (a - mean_a, b - mean_b)),
+            Some(w) => {
+                let w = &w[done..];
+                centre_row(a, b, dst, &mut ss, |j, a, b| {
+                    (w[j] * (a - mean_a), w[j] * (b - mean_b))
+                });
             }
-            let m = d.len();
-            ss_a.add(&sq[0][..m]);
-            ss_b.add(&sq[1][..m]);
         }
     }
     WindowStats {
         mean_a,
         mean_b,
-        var_a: (ss_a.total() / n) as f32,
-        var_b: (ss_b.total() / n) as f32,
+        var_a: (ss[0].total() / n) as f32,
+        var_b: (ss[1].total() / n) as f32,
     }
 }
 
-/// [`extract_window`] with weighting: the weighted means Σ w·a / Σ w subtracted, then each
-/// pixel multiplied by its weight, so that the weighted window sums to zero; the variances are
-/// those of the weighted values (what the correlation plane is made of).
-fn extract_weighted(
-    p: &ExtractParams,
-    image_a: &[f32],
-    image_b: &[f32],
-    local: usize,
-    offset: [i32; 2],
-    out: &mut [Complex32],
-) -> WindowStats {
-    let (wx, wy) = (p.window_x as usize, p.window_y as usize);
-    let (c0, r0) = window_origin(p, local);
-    let stride = p.image_width as usize;
-    let row_start = |r: usize| (r0 + r - p.band_row0 as usize) * stride + c0;
-    let shift = offset[1] as isize * stride as isize + offset[0] as isize;
-    let row_start_b = |r: usize| (row_start(r) as isize + shift) as usize;
-    let (px, py) = p.plane();
-    let zero = Complex32::new(0.0, 0.0);
-    let (mean_a, mean_b, ss_a, ss_b) = with_weights(p, |weights| {
-        let (mut sum_a, mut sum_b) = (Lanes::default(), Lanes::default());
-        let mut weighted = [[0.0f32; LANES]; 2];
-        for r in 0..wy {
-            let (s, t) = (row_start(r), row_start_b(r));
-            for ((a, b), w) in image_a[s..s + wx]
-                .chunks(LANES)
-                .zip(image_b[t..t + wx].chunks(LANES))
-                .zip(weights.table[r * wx..(r + 1) * wx].chunks(LANES))
-            {
-                for (j, ((&a, &b), &w)) in a.iter().zip(b).zip(w).enumerate() {
-                    weighted[0][j] = w * a;
-                    weighted[1][j] = w * b;
-                }
-                let m = a.len();
-                sum_a.add(&weighted[0][..m]);
-                sum_b.add(&weighted[1][..m]);
-            }
+/// Whether the rows' full chunks of eight pixels go through the AVX2 loops.
+#[inline]
+fn simd_rows() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The first pass of [`extract_window`] over a row's full chunks with AVX2; returns the pixels
+/// done (the scalar loop adds the rest to the lanes they belong to).
+#[inline]
+fn simd_sums(a: &[f32], b: &[f32], w: Option<&[f32]>, sums: &mut [Lanes; 2]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: called only when `simd_rows` found AVX2; the function bounds its loads.
+    return unsafe { avx2::sums(a, b, w, sums) };
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (a, b, w, sums);
+        0
+    }
+}
+
+/// The second pass of [`extract_window`] over a row's full chunks with AVX2, as
+/// [`simd_sums`].
+#[inline]
+fn simd_centre(
+    a: &[f32],
+    b: &[f32],
+    w: Option<&[f32]>,
+    means: (f32, f32),
+    dst: &mut [Complex32],
+    ss: &mut [Lanes; 2],
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: called only when `simd_rows` found AVX2; the function bounds its accesses.
+    return unsafe { avx2::centre(a, b, w, means, dst, ss) };
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (a, b, w, means, dst, ss);
+        0
+    }
+}
+
+/// The two passes' loops eight pixels to a vector: each lane's sums take the same values in
+/// the same order as the scalar loops (lane k, `f32` products and differences converted to
+/// `f64`, no fused multiply-adds), so the statistics are the same to the bit.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Complex32, Lanes, LANES};
+    use std::arch::x86_64::*;
+
+    /// Lanes 0–3 and 4–7 of both sums in registers.
+    #[inline(always)]
+    unsafe fn load(sums: &mut [Lanes; 2]) -> [[__m256d; 2]; 2] {
+        let at = |l: &mut Lanes| {
+            let p = l.lanes_mut().as_ptr();
+            [_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4))]
+        };
+        let [s0, s1] = sums;
+        [at(s0), at(s1)]
+    }
+
+    #[inline(always)]
+    unsafe fn store(sums: &mut [Lanes; 2], acc: [[__m256d; 2]; 2]) {
+        for (l, a) in sums.iter_mut().zip(acc) {
+            let p = l.lanes_mut().as_mut_ptr();
+            _mm256_storeu_pd(p, a[0]);
+            _mm256_storeu_pd(p.add(4), a[1]);
         }
-        let (mean_a, mean_b) = (
-            (sum_a.total() / weights.sum) as f32,
-            (sum_b.total() / weights.sum) as f32,
-        );
-        let (mut ss_a, mut ss_b) = (Lanes::default(), Lanes::default());
-        let mut sq = [[0.0f32; LANES]; 2];
-        for r in 0..py {
-            let row = &mut out[r * px..(r + 1) * px];
-            if r >= wy {
-                row.fill(zero);
-                continue;
+    }
+
+    /// acc += f64(v), lane by lane.
+    #[inline(always)]
+    unsafe fn add(acc: &mut [__m256d; 2], v: __m256) {
+        acc[0] = _mm256_add_pd(acc[0], _mm256_cvtps_pd(_mm256_castps256_ps128(v)));
+        acc[1] = _mm256_add_pd(acc[1], _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v)));
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2; `b` and `w` must be as long as `a`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn sums(
+        a: &[f32],
+        b: &[f32],
+        w: Option<&[f32]>,
+        sums: &mut [Lanes; 2],
+    ) -> usize {
+        let full = a.len() / LANES * LANES;
+        assert!(b.len() >= full && w.is_none_or(|w| w.len() >= full));
+        let mut acc = load(sums);
+        for q in (0..full).step_by(LANES) {
+            let (mut va, mut vb) = (
+                _mm256_loadu_ps(a.as_ptr().add(q)),
+                _mm256_loadu_ps(b.as_ptr().add(q)),
+            );
+            if let Some(w) = w {
+                let vw = _mm256_loadu_ps(w.as_ptr().add(q));
+                va = _mm256_mul_ps(vw, va);
+                vb = _mm256_mul_ps(vw, vb);
             }
-            row[wx..].fill(zero);
-            let (s, t) = (row_start(r), row_start_b(r));
-            for (((d, a), b), w) in row[..wx]
-                .chunks_mut(LANES)
-                .zip(image_a[s..s + wx].chunks(LANES))
-                .zip(image_b[t..t + wx].chunks(LANES))
-                .zip(weights.table[r * wx..(r + 1) * wx].chunks(LANES))
-            {
-                for (j, (((d, &a), &b), &w)) in d.iter_mut().zip(a).zip(b).zip(w).enumerate() {
-                    let (da, db) = (w * (a - mean_a), w * (b - mean_b));
-                    sq[0][j] = da * da;
-                    sq[1][j] = db * db;
-                    *d = Complex32::new(da, db);
-                }
-                let m = d.len();
-                ss_a.add(&sq[0][..m]);
-                ss_b.add(&sq[1][..m]);
-            }
+            add(&mut acc[0], va);
+            add(&mut acc[1], vb);
         }
-        (mean_a, mean_b, ss_a, ss_b)
-    });
-    let n = (wx * wy) as f64;
-    WindowStats {
-        mean_a,
-        mean_b,
-        var_a: (ss_a.total() / n) as f32,
-        var_b: (ss_b.total() / n) as f32,
+        store(sums, acc);
+        full
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2; `b`, `w` and `dst` must be as long as `a`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn centre(
+        a: &[f32],
+        b: &[f32],
+        w: Option<&[f32]>,
+        (mean_a, mean_b): (f32, f32),
+        dst: &mut [Complex32],
+        ss: &mut [Lanes; 2],
+    ) -> usize {
+        let full = a.len() / LANES * LANES;
+        assert!(b.len() >= full && dst.len() >= full && w.is_none_or(|w| w.len() >= full));
+        let (ma, mb) = (_mm256_set1_ps(mean_a), _mm256_set1_ps(mean_b));
+        let out = dst.as_mut_ptr() as *mut f32;
+        let mut acc = load(ss);
+        for q in (0..full).step_by(LANES) {
+            let mut da = _mm256_sub_ps(_mm256_loadu_ps(a.as_ptr().add(q)), ma);
+            let mut db = _mm256_sub_ps(_mm256_loadu_ps(b.as_ptr().add(q)), mb);
+            if let Some(w) = w {
+                let vw = _mm256_loadu_ps(w.as_ptr().add(q));
+                da = _mm256_mul_ps(vw, da);
+                db = _mm256_mul_ps(vw, db);
+            }
+            // (da, db) interleaved as complex values.
+            let (lo, hi) = (_mm256_unpacklo_ps(da, db), _mm256_unpackhi_ps(da, db));
+            _mm256_storeu_ps(out.add(2 * q), _mm256_permute2f128_ps::<0x20>(lo, hi));
+            _mm256_storeu_ps(
+                out.add(2 * q + LANES),
+                _mm256_permute2f128_ps::<0x31>(lo, hi),
+            );
+            add(&mut acc[0], _mm256_mul_ps(da, da));
+            add(&mut acc[1], _mm256_mul_ps(db, db));
+        }
+        store(ss, acc);
+        full
+    }
+}
+
+/// Adds `f(j, a[j], b[j])` over one row to the lane sums, element j to lane j mod 8.
+#[inline(always)]
+fn lane_rows(
+    a: &[f32],
+    b: &[f32],
+    sums: &mut [Lanes; 2],
+    f: impl Fn(usize, f32, f32) -> (f32, f32),
+) {
+    row_lanes::<false>(a, b, &mut [], sums, f);
+}
+
+/// Writes `dst[j] = f(j, a[j], b[j])` as complex values and adds the squares (in `f32`) of
+/// both parts to the lane sums, element j to lane j mod 8.
+#[inline(always)]
+fn centre_row(
+    a: &[f32],
+    b: &[f32],
+    dst: &mut [Complex32],
+    sums: &mut [Lanes; 2],
+    f: impl Fn(usize, f32, f32) -> (f32, f32),
+) {
+    row_lanes::<true>(a, b, dst, sums, f);
+}
+
+/// The loop of [`lane_rows`] (`STORE` false: the values are summed) and [`centre_row`]
+/// (`STORE` true: stored, their squares summed), eight pixels at a time through arrays so
+/// that the lanes vectorise.
+#[inline(always)]
+fn row_lanes<const STORE: bool>(
+    a: &[f32],
+    b: &[f32],
+    dst: &mut [Complex32],
+    sums: &mut [Lanes; 2],
+    f: impl Fn(usize, f32, f32) -> (f32, f32),
+) {
+    let len = a.len();
+    let (a, b) = (&a[..len], &b[..len]);
+    let dst = if STORE { &mut dst[..len] } else { dst };
+    let full = len / LANES * LANES;
+    let mut terms = [[0.0f32; LANES]; 2];
+    for q in (0..full).step_by(LANES) {
+        chunk_terms::<STORE, LANES>((q, 0), a, b, dst, &mut terms, &f);
+        sums[0].add8(&terms[0]);
+        sums[1].add8(&terms[1]);
+    }
+    let m = len - full;
+    for j in 0..m {
+        chunk_terms::<STORE, 1>((full + j, j), a, b, dst, &mut terms, &f);
+    }
+    sums[0].add(&terms[0][..m]);
+    sums[1].add(&terms[1][..m]);
+}
+
+/// Pixels `q .. q + M` of one row (`(q, t)`) into `terms[..][t .. t + M]`, for [`row_lanes`].
+#[inline(always)]
+fn chunk_terms<const STORE: bool, const M: usize>(
+    (q, t): (usize, usize),
+    a: &[f32],
+    b: &[f32],
+    dst: &mut [Complex32],
+    terms: &mut [[f32; LANES]; 2],
+    f: &impl Fn(usize, f32, f32) -> (f32, f32),
+) {
+    for j in 0..M {
+        let (x, y) = f(q + j, a[q + j], b[q + j]);
+        if STORE {
+            dst[q + j] = Complex32::new(x, y);
+            terms[0][t + j] = x * x;
+            terms[1][t + j] = y * y;
+        } else {
+            terms[0][t + j] = x;
+            terms[1][t + j] = y;
+        }
     }
 }
 

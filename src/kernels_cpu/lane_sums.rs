@@ -27,6 +27,29 @@ impl Lanes {
         }
     }
 
+    /// Adds one full chunk, element k to lane k: [`Self::add`] of eight values without the
+    /// chunking, for loops that produce their values eight at a time.
+    #[inline(always)]
+    pub fn add8(&mut self, values: &[f32; LANES]) {
+        for (l, &v) in self.0.iter_mut().zip(values) {
+            *l += f64::from(v);
+        }
+    }
+
+    /// Adds the squares (in `f64`) of one full chunk, element k to lane k.
+    #[inline(always)]
+    pub fn add8_squares(&mut self, values: &[f32; LANES]) {
+        for (l, &v) in self.0.iter_mut().zip(values) {
+            *l += f64::from(v) * f64::from(v);
+        }
+    }
+
+    /// The running sums, lane k at index k, for loops that keep them in vector registers.
+    #[inline(always)]
+    pub fn lanes_mut(&mut self) -> &mut [f64; LANES] {
+        &mut self.0
+    }
+
     /// Adds one value to lane `k mod 8`.
     #[inline]
     pub fn add_at(&mut self, k: usize, v: f64) {

@@ -12,7 +12,7 @@
 //! (storage, one [`PeakResult`] per window).
 
 use super::extract_windows::WindowStats;
-use super::lane_sums::Lanes;
+use super::lane_sums::{Lanes, LANES};
 use super::Complex32;
 use bytemuck::{Pod, Zeroable};
 
@@ -114,6 +114,12 @@ fn circular_distance(a: usize, b: usize, n: usize) -> usize {
     d.min(n - d)
 }
 
+thread_local! {
+    /// This thread's copy of the plane being fitted, one real value per sample: the searches
+    /// read it contiguously (eight values to a vector) instead of every other float.
+    static VALUES: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// One workgroup's work: window `k` of the chunk. `plane` is the packed plane `k / 2`.
 pub fn fit_window(
     p: &PeakParams,
@@ -124,32 +130,66 @@ pub fn fit_window(
     if stats.is_blank() {
         return PeakResult::no_correlation();
     }
-    let (nx, ny) = (p.nx as usize, p.ny as usize);
-    let value = |i: usize| {
-        if k.is_multiple_of(2) {
-            plane[i].re
-        } else {
-            plane[i].im
+    VALUES.with(|cell| {
+        let mut values = cell.borrow_mut();
+        values.resize((p.nx * p.ny) as usize, 0.0);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { fit_avx2(p, plane, k, &mut values) };
         }
-    };
-    let at = |x: usize, y: usize| value(y * nx + x);
-    let max_shift = p.max_shift as i32;
-    let searched = |x: usize, y: usize| {
-        max_shift == 0 || (shift_of(x, nx).abs() <= max_shift && shift_of(y, ny).abs() <= max_shift)
-    };
+        fit(p, plane, k, &mut values, false)
+    })
+}
 
-    // Highest value (first index on ties), plane mean and variance.
-    let (mut best, mut best_i) = (f32::NEG_INFINITY, 0usize);
-    let (mut sum, mut sum2) = (Lanes::default(), Lanes::default());
-    for i in 0..nx * ny {
-        let c = value(i);
-        sum.add_at(i, c as f64);
-        sum2.add_at(i, (c as f64) * (c as f64));
-        if c > best && searched(i % nx, i / nx) {
-            best = c;
-            best_i = i;
+/// [`fit`] compiled for AVX2: the same operations in the same order, in wider registers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fit_avx2(
+    p: &PeakParams,
+    plane: &[Complex32],
+    k: usize,
+    values: &mut [f32],
+) -> PeakResult {
+    fit(p, plane, k, values, true)
+}
+
+#[inline(always)]
+/// `simd`: the CPU has AVX2 (the caller checked).
+fn fit(
+    p: &PeakParams,
+    plane: &[Complex32],
+    k: usize,
+    values: &mut [f32],
+    simd: bool,
+) -> PeakResult {
+    let (nx, ny) = (p.nx as usize, p.ny as usize);
+    // Plane mean and variance over every sample (sample i in lane i mod 8).
+    let (sum, sum2) = split_plane(&plane[..nx * ny], k % 2 == 1, values, simd);
+    let values = &*values;
+    let at = |x: usize, y: usize| values[y * nx + x];
+
+    // Highest value (first index on ties) among the shifts searched.
+    let max_shift = p.max_shift as i32;
+    let (best, best_i) = if max_shift == 0 {
+        first_max(values, 0, (f32::NEG_INFINITY, 0), simd)
+    } else {
+        let searched = |i: usize, n: usize| shift_of(i, n).abs() <= max_shift;
+        let mut found = (f32::NEG_INFINITY, 0);
+        for y in (0..ny).filter(|&y| searched(y, ny)) {
+            let mut x = 0;
+            while x < nx {
+                if !searched(x, nx) {
+                    x += 1;
+                    continue;
+                }
+                let end = (x..nx).find(|&e| !searched(e, nx)).unwrap_or(nx);
+                found = first_max(&values[y * nx + x..y * nx + end], y * nx + x, found, simd);
+                x = end;
+            }
         }
-    }
+        found
+    };
     let n = (nx * ny) as f64;
     let mean = sum.total() / n;
     let std = (sum2.total() / n - mean * mean).max(0.0).sqrt();
@@ -162,7 +202,9 @@ pub fn fit_window(
         return PeakResult::no_correlation();
     }
 
-    // Second peak: the highest 3×3 local maximum outside the exclusion square.
+    // Second peak: the highest 3×3 local maximum outside the exclusion square. Only values
+    // above the highest found so far can raise it, so eight values at a time are passed over
+    // at once unless one of them is higher (the maximum does not depend on the order).
     let excl = p.exclusion as usize;
     let mut second = f32::NEG_INFINITY;
     // Neighbours on a circular axis without a division per pixel.
@@ -171,18 +213,24 @@ pub fn fit_window(
     for y in 0..ny {
         let row_excluded = circular_distance(y, py, ny) <= excl;
         let rows = [before(y, ny), y, after(y, ny)];
-        for x in 0..nx {
-            if row_excluded && circular_distance(x, px, nx) <= excl {
+        let row = &values[y * nx..(y + 1) * nx];
+        for (q, chunk) in row.chunks(LANES).enumerate() {
+            if !chunk.iter().fold(false, |any, &c| any | (c > second)) {
                 continue;
             }
-            let c = at(x, y);
-            if c <= second {
-                continue;
-            }
-            let cols = [before(x, nx), x, after(x, nx)];
-            let is_local_max = rows.iter().all(|&r| cols.iter().all(|&q| at(q, r) <= c));
-            if is_local_max {
-                second = c;
+            for (j, &c) in chunk.iter().enumerate() {
+                let x = q * LANES + j;
+                if row_excluded && circular_distance(x, px, nx) <= excl {
+                    continue;
+                }
+                if c <= second {
+                    continue;
+                }
+                let cols = [before(x, nx), x, after(x, nx)];
+                let is_local_max = rows.iter().all(|&r| cols.iter().all(|&q| at(q, r) <= c));
+                if is_local_max {
+                    second = c;
+                }
             }
         }
     }
@@ -233,6 +281,173 @@ pub fn fit_window(
         status: STATUS_VALID,
         peak: best,
         _pad: [0; 2],
+    }
+}
+
+/// Copies the real (`odd` false) or imaginary parts of `plane` into `values` and returns their
+/// lane sums and lane sums of squares (in `f64`), sample i in lane i mod 8.
+#[inline(always)]
+fn split_plane(plane: &[Complex32], odd: bool, values: &mut [f32], simd: bool) -> (Lanes, Lanes) {
+    let values = &mut values[..plane.len()];
+    let (mut sum, mut sum2) = (Lanes::default(), Lanes::default());
+    #[cfg(target_arch = "x86_64")]
+    let done = if simd {
+        // SAFETY: the caller found AVX2; the function bounds its accesses.
+        unsafe { avx2::split(plane, odd, values, [&mut sum, &mut sum2]) }
+    } else {
+        0
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = {
+        let _ = simd;
+        0
+    };
+    for (v, c) in values[done..].iter_mut().zip(&plane[done..]) {
+        *v = if odd { c.im } else { c.re };
+    }
+    let mut chunks = values[done..].chunks_exact(LANES);
+    for c in &mut chunks {
+        let c: &[f32; LANES] = c.try_into().expect("a full chunk");
+        sum.add8(c);
+        sum2.add8_squares(c);
+    }
+    for (j, &c) in chunks.remainder().iter().enumerate() {
+        sum.add_at(j, c as f64);
+        sum2.add_at(j, (c as f64) * (c as f64));
+    }
+    (sum, sum2)
+}
+
+/// The highest of `found` and of `values` (whose first index is `first`), the first index on
+/// ties; NaNs are never highest. Each of eight lanes keeps its own highest value, the lanes are
+/// merged after: the same answer as one pass in index order.
+#[inline(always)]
+fn first_max(values: &[f32], first: usize, found: (f32, usize), simd: bool) -> (f32, usize) {
+    let mut best = [f32::NEG_INFINITY; LANES];
+    let mut at = [0u32; LANES];
+    #[cfg(target_arch = "x86_64")]
+    let done = if simd {
+        // SAFETY: the caller found AVX2; the function bounds its loads.
+        unsafe { avx2::lane_max(values, &mut best, &mut at) }
+    } else {
+        0
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = {
+        let _ = simd;
+        0
+    };
+    let mut chunks = values.chunks_exact(LANES);
+    for (q, c) in (&mut chunks).enumerate().skip(done / LANES) {
+        for j in 0..LANES {
+            let higher = c[j] > best[j];
+            best[j] = if higher { c[j] } else { best[j] };
+            at[j] = if higher { q as u32 } else { at[j] };
+        }
+    }
+    // Lanes in any order: the highest value, then the lowest index.
+    let mut merged = (f32::NEG_INFINITY, usize::MAX);
+    for j in 0..LANES {
+        let i = at[j] as usize * LANES + j;
+        if best[j] > merged.0 || (best[j] == merged.0 && i < merged.1) {
+            merged = (best[j], i);
+        }
+    }
+    let tail = values.len() - chunks.remainder().len();
+    for (j, &c) in chunks.remainder().iter().enumerate() {
+        if c > merged.0 {
+            merged = (c, tail + j);
+        }
+    }
+    // Everything here comes after `found` in index order.
+    if merged.0 > found.0 {
+        (merged.0, first + merged.1)
+    } else {
+        found
+    }
+}
+
+/// The plane's split and its highest value eight samples to a vector: the same values compared
+/// and summed in the same order, lane by lane, as the scalar loops (no fused multiply-adds).
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Complex32, Lanes, LANES};
+    use std::arch::x86_64::*;
+
+    /// [`super::split_plane`] over the full chunks; returns the samples done.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and `values` must be as long as `plane`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn split(
+        plane: &[Complex32],
+        odd: bool,
+        values: &mut [f32],
+        [sum, sum2]: [&mut Lanes; 2],
+    ) -> usize {
+        let full = plane.len() / LANES * LANES;
+        assert!(values.len() >= full);
+        let (src, dst) = (plane.as_ptr() as *const f32, values.as_mut_ptr());
+        let (s, s2) = (sum.lanes_mut().as_mut_ptr(), sum2.lanes_mut().as_mut_ptr());
+        let mut acc = [
+            _mm256_loadu_pd(s),
+            _mm256_loadu_pd(s.add(4)),
+            _mm256_loadu_pd(s2),
+            _mm256_loadu_pd(s2.add(4)),
+        ];
+        for q in (0..full).step_by(LANES) {
+            let (v0, v1) = (
+                _mm256_loadu_ps(src.add(2 * q)),
+                _mm256_loadu_ps(src.add(2 * q + LANES)),
+            );
+            // Samples 0, 1, 4, 5 | 2, 3, 6, 7, then in order.
+            let picked = if odd {
+                _mm256_shuffle_ps::<0xDD>(v0, v1)
+            } else {
+                _mm256_shuffle_ps::<0x88>(v0, v1)
+            };
+            let v = _mm256_castpd_ps(_mm256_permute4x64_pd::<0xD8>(_mm256_castps_pd(picked)));
+            _mm256_storeu_ps(dst.add(q), v);
+            let lo = _mm256_cvtps_pd(_mm256_castps256_ps128(v));
+            let hi = _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v));
+            acc[0] = _mm256_add_pd(acc[0], lo);
+            acc[1] = _mm256_add_pd(acc[1], hi);
+            acc[2] = _mm256_add_pd(acc[2], _mm256_mul_pd(lo, lo));
+            acc[3] = _mm256_add_pd(acc[3], _mm256_mul_pd(hi, hi));
+        }
+        _mm256_storeu_pd(s, acc[0]);
+        _mm256_storeu_pd(s.add(4), acc[1]);
+        _mm256_storeu_pd(s2, acc[2]);
+        _mm256_storeu_pd(s2.add(4), acc[3]);
+        full
+    }
+
+    /// Each lane's highest value (`>`, so NaNs never and ties keep the first) and its chunk
+    /// index over the full chunks of `values`, from `best` and `at`; returns the samples done.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn lane_max(
+        values: &[f32],
+        best: &mut [f32; LANES],
+        at: &mut [u32; LANES],
+    ) -> usize {
+        let full = values.len() / LANES * LANES;
+        let mut b = _mm256_loadu_ps(best.as_ptr());
+        let mut i = _mm256_castsi256_ps(_mm256_loadu_si256(at.as_ptr() as *const __m256i));
+        let mut q = _mm256_setzero_si256();
+        let one = _mm256_set1_epi32(1);
+        for k in (0..full).step_by(LANES) {
+            let v = _mm256_loadu_ps(values.as_ptr().add(k));
+            let higher = _mm256_cmp_ps::<_CMP_GT_OQ>(v, b);
+            b = _mm256_blendv_ps(b, v, higher);
+            i = _mm256_blendv_ps(i, _mm256_castsi256_ps(q), higher);
+            q = _mm256_add_epi32(q, one);
+        }
+        _mm256_storeu_ps(best.as_mut_ptr(), b);
+        _mm256_storeu_si256(at.as_mut_ptr() as *mut __m256i, _mm256_castps_si256(i));
+        full
     }
 }
 
