@@ -192,7 +192,7 @@ mod tests {
 
     #[test]
     fn square_transpose_in_place_matches_the_copying_one() {
-        for n in [1usize, 15, 16, 37, 128] {
+        for n in [1usize, 4, 6, 15, 16, 37, 128] {
             let m = seeded(n * n, 12345);
             let mut copy = vec![Complex32::new(0.0, 0.0); n * n];
             transpose(&m, &mut copy, n, n);

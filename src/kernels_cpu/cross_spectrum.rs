@@ -126,3 +126,68 @@ pub fn run(p: &SpectrumParams, spectra: &[Complex32], packed: &mut [Complex32]) 
         pack_pair(p, first, second, out);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernels_cpu::fft::tests::seeded;
+
+    /// The kernel one frequency at a time, −k mod n per frequency.
+    fn naive(
+        p: &SpectrumParams,
+        first: &[Complex32],
+        second: Option<&[Complex32]>,
+        out: &mut [Complex32],
+    ) {
+        let (nx, ny) = (p.nx as usize, p.ny as usize);
+        let negate = |k: usize, n: usize| if k == 0 { 0 } else { n - k };
+        for ky in 0..ny {
+            let nky = negate(ky, ny);
+            let (row, neg_row) = (&first[ky * nx..][..nx], &first[nky * nx..][..nx]);
+            let out = &mut out[ky * nx..][..nx];
+            match second {
+                Some(z) => {
+                    let (row1, neg_row1) = (&z[ky * nx..][..nx], &z[nky * nx..][..nx]);
+                    for kx in 0..nx {
+                        let nkx = negate(kx, nx);
+                        let s0 = cross_term(row[kx], neg_row[nkx]);
+                        let s1 = cross_term(row1[kx], neg_row1[nkx]);
+                        // s0 + i·s1
+                        out[kx] = Complex32::new(s0.re - s1.im, s0.im + s1.re);
+                    }
+                }
+                None => {
+                    for kx in 0..nx {
+                        let s0 = cross_term(row[kx], neg_row[negate(kx, nx)]);
+                        // s0 + i·0: the same operations as with a zero second spectrum.
+                        out[kx] = Complex32::new(s0.re - 0.0, s0.im + 0.0);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn matches_the_frequency_by_frequency_kernel_to_the_bit() {
+        for (nx, ny) in [(1, 1), (5, 3), (16, 16), (24, 40), (128, 128)] {
+            let p = SpectrumParams {
+                nx,
+                ny,
+                n_windows: 2,
+                _pad: 0,
+            };
+            let n = (nx * ny) as usize;
+            let (first, second) = (seeded(n, 5), seeded(n, 6));
+            for second in [Some(&second[..]), None] {
+                let mut got = vec![Complex32::new(0.0, 0.0); n];
+                let mut want = got.clone();
+                pack_pair(&p, &first, second, &mut got);
+                naive(&p, &first, second, &mut want);
+                let bits = |v: &[Complex32]| -> Vec<(u32, u32)> {
+                    v.iter().map(|c| (c.re.to_bits(), c.im.to_bits())).collect()
+                };
+                assert_eq!(bits(&got), bits(&want), "{nx}x{ny}");
+            }
+        }
+    }
+}

@@ -517,3 +517,143 @@ pub fn offset_of(p: &ExtractParams, offsets: &[[i32; 2]], local: usize) -> [i32;
         [0, 0]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernels_cpu::fft::tests::seeded;
+
+    /// The kernel written plainly, one pixel at a time (pixel k of a row to lane k mod 8).
+    fn naive(
+        p: &ExtractParams,
+        a: &[f32],
+        b: &[f32],
+        local: usize,
+        offset: [i32; 2],
+    ) -> (Vec<Complex32>, WindowStats) {
+        let (wx, wy) = (p.window_x as usize, p.window_y as usize);
+        let (c0, r0) = window_origin(p, local);
+        let stride = p.image_width as usize;
+        let at_a = |r: usize, c: usize| a[(r0 + r) * stride + c0 + c];
+        let at_b = |r: usize, c: usize| {
+            let y = (r0 + r) as isize + offset[1] as isize;
+            let x = (c0 + c) as isize + offset[0] as isize;
+            b[y as usize * stride + x as usize]
+        };
+        let w = |r: usize, c: usize| {
+            axis_weight(p.weight, r as u32, wy as u32) * axis_weight(p.weight, c as u32, wx as u32)
+        };
+        let weighted = p.weight != WEIGHT_NONE;
+        let (mut sa, mut sb) = (Lanes::default(), Lanes::default());
+        for r in 0..wy {
+            for c in 0..wx {
+                let (va, vb) = if weighted {
+                    (w(r, c) * at_a(r, c), w(r, c) * at_b(r, c))
+                } else {
+                    (at_a(r, c), at_b(r, c))
+                };
+                sa.add_at(c, f64::from(va));
+                sb.add_at(c, f64::from(vb));
+            }
+        }
+        let n = (wx * wy) as f64;
+        let total = if weighted {
+            let axis = |m: usize| (0..m).map(move |i| axis_weight(p.weight, i as u32, m as u32));
+            f64::from(axis(wy).sum::<f32>() * axis(wx).sum::<f32>())
+        } else {
+            n
+        };
+        let (ma, mb) = ((sa.total() / total) as f32, (sb.total() / total) as f32);
+        let (px, py) = p.plane();
+        let mut out = vec![Complex32::new(0.0, 0.0); px * py];
+        let (mut qa, mut qb) = (Lanes::default(), Lanes::default());
+        for r in 0..wy {
+            for c in 0..wx {
+                let (da, db) = if weighted {
+                    (w(r, c) * (at_a(r, c) - ma), w(r, c) * (at_b(r, c) - mb))
+                } else {
+                    (at_a(r, c) - ma, at_b(r, c) - mb)
+                };
+                out[r * px + c] = Complex32::new(da, db);
+                qa.add_at(c, f64::from(da * da));
+                qb.add_at(c, f64::from(db * db));
+            }
+        }
+        let stats = WindowStats {
+            mean_a: ma,
+            mean_b: mb,
+            var_a: (qa.total() / n) as f32,
+            var_b: (qb.total() / n) as f32,
+        };
+        (out, stats)
+    }
+
+    fn bits(v: &[Complex32]) -> Vec<(u32, u32)> {
+        v.iter().map(|c| (c.re.to_bits(), c.im.to_bits())).collect()
+    }
+
+    #[test]
+    fn matches_the_pixel_by_pixel_kernel_to_the_bit() {
+        let (w, h) = (300usize, 260usize);
+        let noise = seeded(w * h, 99);
+        // Floats of every magnitude, and whole grey levels (the sums of an 8-bit frame).
+        let float_a: Vec<f32> = noise.iter().map(|c| 1e3 * c.re * c.re + c.im).collect();
+        let float_b: Vec<f32> = noise.iter().map(|c| c.im * 7.0 - c.re).collect();
+        let grey_a: Vec<f32> = noise
+            .iter()
+            .map(|c| ((c.re + 0.5) * 255.0).floor())
+            .collect();
+        let grey_b: Vec<f32> = noise
+            .iter()
+            .map(|c| ((c.im + 0.5) * 255.0).floor())
+            .collect();
+        let shapes = [
+            (8, 8),
+            (13, 7),
+            (20, 20),
+            (32, 32),
+            (48, 40),
+            (64, 64),
+            (128, 96),
+        ];
+        for (images, (a, b)) in [(&float_a, &float_b), (&grey_a, &grey_b)]
+            .iter()
+            .enumerate()
+        {
+            for &(wx, wy) in &shapes {
+                for weight in [WEIGHT_NONE, WEIGHT_GAUSS, WEIGHT_BLACKMAN] {
+                    for linear in [false, true] {
+                        let p = ExtractParams {
+                            image_width: w as u32,
+                            window_x: wx,
+                            window_y: wy,
+                            step_x: 37,
+                            step_y: 29,
+                            origin_x: 9,
+                            origin_y: 11,
+                            grid_nx: 3,
+                            n_windows: 4,
+                            plane_x: if linear { 2 * wx } else { 0 },
+                            plane_y: if linear { 2 * wy } else { 0 },
+                            weight,
+                            ..ExtractParams::default()
+                        };
+                        let (px, py) = p.plane();
+                        for (local, offset) in [(0, [0, 0]), (2, [3, -5]), (3, [-7, 2])] {
+                            let mut out = vec![Complex32::new(9.0, 9.0); px * py];
+                            let st = extract_window(&p, a, b, local, offset, &mut out);
+                            let (want, want_st) = naive(&p, a, b, local, offset);
+                            let case = format!("images {images} {wx}x{wy} weight {weight} linear {linear} window {local}");
+                            assert_eq!(bits(&out), bits(&want), "{case}");
+                            assert_eq!(
+                                bytemuck::bytes_of(&st),
+                                bytemuck::bytes_of(&want_st),
+                                "{case}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

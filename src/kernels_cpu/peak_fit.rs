@@ -669,4 +669,188 @@ mod tests {
         assert_eq!(shift_of(2, 5), 2);
         assert_eq!(shift_of(3, 5), -2);
     }
+
+    /// The search as it was written first, sample by sample from the packed plane.
+    fn naive_fit(p: &PeakParams, plane: &[Complex32], stats: &WindowStats, k: usize) -> PeakResult {
+        if stats.is_blank() {
+            return PeakResult::no_correlation();
+        }
+        let (nx, ny) = (p.nx as usize, p.ny as usize);
+        let value = |i: usize| {
+            if k.is_multiple_of(2) {
+                plane[i].re
+            } else {
+                plane[i].im
+            }
+        };
+        let at = |x: usize, y: usize| value(y * nx + x);
+        let max_shift = p.max_shift as i32;
+        let searched = |x: usize, y: usize| {
+            max_shift == 0
+                || (shift_of(x, nx).abs() <= max_shift && shift_of(y, ny).abs() <= max_shift)
+        };
+
+        // Highest value (first index on ties), plane mean and variance.
+        let (mut best, mut best_i) = (f32::NEG_INFINITY, 0usize);
+        let (mut sum, mut sum2) = (Lanes::default(), Lanes::default());
+        for i in 0..nx * ny {
+            let c = value(i);
+            sum.add_at(i, c as f64);
+            sum2.add_at(i, (c as f64) * (c as f64));
+            if c > best && searched(i % nx, i / nx) {
+                best = c;
+                best_i = i;
+            }
+        }
+        let n = (nx * ny) as f64;
+        let mean = sum.total() / n;
+        let std = (sum2.total() / n - mean * mean).max(0.0).sqrt();
+        if best <= 0.0 || !best.is_finite() || std <= 0.0 {
+            return PeakResult::no_correlation();
+        }
+        let (px, py) = (best_i % nx, best_i / nx);
+        let (ix, iy) = (shift_of(px, nx), shift_of(py, ny));
+        if ix.abs() > measurable_shift(nx) || iy.abs() > measurable_shift(ny) {
+            return PeakResult::no_correlation();
+        }
+
+        // Second peak: the highest 3×3 local maximum outside the exclusion square.
+        let excl = p.exclusion as usize;
+        let mut second = f32::NEG_INFINITY;
+        // Neighbours on a circular axis without a division per pixel.
+        let before = |i: usize, n: usize| if i == 0 { n - 1 } else { i - 1 };
+        let after = |i: usize, n: usize| if i + 1 == n { 0 } else { i + 1 };
+        for y in 0..ny {
+            let row_excluded = circular_distance(y, py, ny) <= excl;
+            let rows = [before(y, ny), y, after(y, ny)];
+            for x in 0..nx {
+                if row_excluded && circular_distance(x, px, nx) <= excl {
+                    continue;
+                }
+                let c = at(x, y);
+                if c <= second {
+                    continue;
+                }
+                let cols = [before(x, nx), x, after(x, nx)];
+                let is_local_max = rows.iter().all(|&r| cols.iter().all(|&q| at(q, r) <= c));
+                if is_local_max {
+                    second = c;
+                }
+            }
+        }
+        let peak_ratio = if second > 0.0 {
+            best / second
+        } else {
+            f32::INFINITY
+        };
+
+        // 3×3 neighbourhood of the peak, wrapping circularly.
+        let mut nb = [[0.0f32; 3]; 3];
+        for (j, row) in nb.iter_mut().enumerate() {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = at((px + nx + i - 1) % nx, (py + ny + j - 1) % ny);
+            }
+        }
+        // A searched maximum with a higher neighbour sits on the edge of the search radius.
+        if nb.iter().flatten().any(|&c| c > best) {
+            return PeakResult::no_correlation();
+        }
+        let (wx, wy) = p.window();
+        unbias(&mut nb, ix, iy, wx, wy);
+        let (sx, sy) = match p.subpixel {
+            SUBPIXEL_GAUSS2D => gauss2d(&nb).unwrap_or_else(|| gauss3(&nb)),
+            SUBPIXEL_SMOOTH => {
+                let mut wide = [[0.0f32; SMOOTH_N]; SMOOTH_N];
+                let r = SMOOTH_RADIUS;
+                for (j, row) in wide.iter_mut().enumerate() {
+                    let y = (py + (r + 1) * ny + j - r) % ny;
+                    let oy = overlap(iy + j as i32 - r as i32, wy);
+                    for (i, v) in row.iter_mut().enumerate() {
+                        let x = (px + (r + 1) * nx + i - r) % nx;
+                        *v = at(x, y) / (oy * overlap(ix + i as i32 - r as i32, wx));
+                    }
+                }
+                smoothed_peak(&wide, gauss3(&nb)).unwrap_or_else(|| gauss3(&nb))
+            }
+            _ => gauss3(&nb),
+        };
+        if !(sx.abs() < MAX_SUBPIXEL && sy.abs() < MAX_SUBPIXEL) {
+            return PeakResult::no_correlation();
+        }
+        PeakResult {
+            dx: ix as f32 + sx,
+            dy: iy as f32 + sy,
+            snr: ((best as f64 - mean) / std) as f32,
+            peak_ratio,
+            status: STATUS_VALID,
+            peak: best,
+            _pad: [0; 2],
+        }
+    }
+
+    #[test]
+    fn searches_match_the_sample_by_sample_kernel_to_the_bit() {
+        use crate::kernels_cpu::fft::tests::seeded;
+        let stats = WindowStats {
+            mean_a: 1.0,
+            mean_b: 1.0,
+            var_a: 1.0,
+            var_b: 1.0,
+        };
+        let mut cases = 0;
+        for (nx, ny) in [(8, 8), (20, 20), (13, 10), (32, 32), (64, 48), (128, 128)] {
+            let n = nx * ny;
+            for seed in 0..12u64 {
+                let noise = seeded(n, seed * 31 + n as u64);
+                // A peak somewhere (at the edge of the plane too), quantised noise with ties
+                // (among the highest values as well), negatives, NaN and infinities.
+                let mut plane: Vec<Complex32> = noise
+                    .iter()
+                    .map(|c| match seed % 4 {
+                        0 => Complex32::new((c.re * 8.0).round(), (c.im * 8.0).round()),
+                        1 => *c,
+                        2 => Complex32::new(c.re - 1.0, c.im * c.im),
+                        _ => Complex32::new((c.re * 3.0).round() + 2.0, c.im),
+                    })
+                    .collect();
+                let peak = (seed as usize * 7919) % n;
+                plane[peak] = Complex32::new(50.0, 60.0);
+                plane[(peak + 1) % n].re = 40.0;
+                plane[(peak + nx) % n].im = 30.0;
+                if seed == 5 {
+                    plane[n / 3] = Complex32::new(50.0, 60.0);
+                }
+                if seed == 7 {
+                    plane[n / 2] = Complex32::new(f32::NAN, f32::INFINITY);
+                }
+                for max_shift in [0, 1, 3, 40] {
+                    for exclusion in [0, 2, 5] {
+                        for subpixel in [SUBPIXEL_GAUSS3, SUBPIXEL_GAUSS2D, SUBPIXEL_SMOOTH] {
+                            let p = PeakParams {
+                                nx: nx as u32,
+                                ny: ny as u32,
+                                n_windows: 2,
+                                subpixel,
+                                exclusion,
+                                max_shift,
+                                window_x: 0,
+                                window_y: 0,
+                            };
+                            for k in 0..2 {
+                                let got = fit_window(&p, &plane, &stats, k);
+                                let want = naive_fit(&p, &plane, &stats, k);
+                                assert_eq!(
+                                    bytemuck::bytes_of(&got),
+                                    bytemuck::bytes_of(&want),
+                                    "{nx}x{ny} seed {seed} max_shift {max_shift} k {k}"
+                                );
+                                cases += usize::from(got.status == STATUS_VALID);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(cases > 1000, "{cases} valid fits");
+    }
 }
