@@ -237,12 +237,31 @@ fn residual(x: f64, neighbours: &mut [f64], scratch: &mut Vec<f64>, epsilon: f64
     (x - med).abs() / (spread + epsilon)
 }
 
+/// Counts up to which [`median_in_place`] sorts instead of selecting.
+const SMALL: usize = 32;
+
 /// Median of finite values (mean of the two middle ones for an even count); reorders `values`.
 /// Panics on an empty slice: callers guarantee at least one value.
 pub(crate) fn median_in_place(values: &mut [f64]) -> f64 {
     let n = values.len();
     assert!(n > 0, "median of no values");
     let mid = n / 2;
+    if n <= SMALL {
+        // A neighbourhood's few values: sorted by insertion, the same middle values as the
+        // selection below (both order by `total_cmp`) at a fraction of its cost.
+        for i in 1..n {
+            let mut j = i;
+            while j > 0 && values[j - 1].total_cmp(&values[j]).is_gt() {
+                values.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        return if n % 2 == 1 {
+            values[mid]
+        } else {
+            0.5 * (values[mid - 1] + values[mid])
+        };
+    }
     let (low, m, _) = values.select_nth_unstable_by(mid, f64::total_cmp);
     let upper = *m;
     if n % 2 == 1 {
@@ -301,6 +320,43 @@ mod tests {
         }
         let s = scatter_level(&field);
         assert!((s - 0.1).abs() < 0.01, "{s}");
+    }
+
+    #[test]
+    fn small_counts_give_the_selection_s_median_to_the_bit() {
+        let mut s = 12345u64;
+        for n in 1..=40usize {
+            for round in 0..20 {
+                let values: Vec<f64> = (0..n)
+                    .map(|_| {
+                        s = s
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        let x = (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                        // Ties and signed zeros in some rounds.
+                        if round % 3 == 0 {
+                            (x * 4.0).round() * 0.0 + (x * 4.0).round()
+                        } else {
+                            x
+                        }
+                    })
+                    .collect();
+                let mut sorted = values.clone();
+                sorted.sort_by(f64::total_cmp);
+                let mid = n / 2;
+                let lower = sorted[..mid]
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let want = if n % 2 == 1 {
+                    sorted[mid]
+                } else {
+                    0.5 * (lower + sorted[mid])
+                };
+                let got = median_in_place(&mut values.clone());
+                assert_eq!(got.to_bits(), want.to_bits(), "n = {n}");
+            }
+        }
     }
 
     #[test]
