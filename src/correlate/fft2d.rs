@@ -199,6 +199,9 @@ mod tests {
             let mut inplace = m.clone();
             transpose_square(&mut inplace, n);
             assert_eq!(inplace, copy, "n = {n}");
+            let mut blocks = m.clone();
+            transpose_square_blocks(&mut blocks, n);
+            assert_eq!(blocks, copy, "n = {n}");
         }
     }
 

@@ -183,10 +183,14 @@ mod tests {
                 let mut want = got.clone();
                 pack_pair(&p, &first, second, &mut got);
                 naive(&p, &first, second, &mut want);
+                // The loop without AVX2 too.
+                let mut scalar = want.clone();
+                pack(&p, &first, second, &mut scalar);
                 let bits = |v: &[Complex32]| -> Vec<(u32, u32)> {
                     v.iter().map(|c| (c.re.to_bits(), c.im.to_bits())).collect()
                 };
                 assert_eq!(bits(&got), bits(&want), "{nx}x{ny}");
+                assert_eq!(bits(&scalar), bits(&want), "{nx}x{ny}");
             }
         }
     }

@@ -178,6 +178,20 @@ pub fn extract_window(
     offset: [i32; 2],
     out: &mut [Complex32],
 ) -> WindowStats {
+    extract(p, image_a, image_b, local, offset, out, simd_rows())
+}
+
+/// [`extract_window`]; `simd`: the rows' full chunks go through the AVX2 loops (the caller
+/// found AVX2).
+fn extract(
+    p: &ExtractParams,
+    image_a: &[f32],
+    image_b: &[f32],
+    local: usize,
+    offset: [i32; 2],
+    out: &mut [Complex32],
+    simd: bool,
+) -> WindowStats {
     let weights = (p.weight != WEIGHT_NONE).then(|| weights_of(p));
     let weights = weights.as_deref();
     let (wx, wy) = (p.window_x as usize, p.window_y as usize);
@@ -191,7 +205,6 @@ pub fn extract_window(
         let w = weights.map(|w| &w.table[r * wx..(r + 1) * wx]);
         (&image_a[s..s + wx], &image_b[t..t + wx], w)
     };
-    let simd = simd_rows();
     // Weighted values w·a summed (plain values without weights).
     let mut sums = [Lanes::default(); 2];
     for r in 0..wy {
@@ -643,6 +656,14 @@ mod tests {
                             let mut out = vec![Complex32::new(9.0, 9.0); px * py];
                             let st = extract_window(&p, a, b, local, offset, &mut out);
                             let (want, want_st) = naive(&p, a, b, local, offset);
+                            // The loops without AVX2 too.
+                            let mut scalar = out.clone();
+                            let scalar_st = extract(&p, a, b, local, offset, &mut scalar, false);
+                            assert_eq!(bits(&scalar), bits(&want));
+                            assert_eq!(
+                                bytemuck::bytes_of(&scalar_st),
+                                bytemuck::bytes_of(&want_st)
+                            );
                             let case = format!("images {images} {wx}x{wy} weight {weight} linear {linear} window {local}");
                             assert_eq!(bits(&out), bits(&want), "{case}");
                             assert_eq!(

@@ -839,6 +839,9 @@ mod tests {
                             for k in 0..2 {
                                 let got = fit_window(&p, &plane, &stats, k);
                                 let want = naive_fit(&p, &plane, &stats, k);
+                                // The loops without AVX2 too.
+                                let scalar = fit(&p, &plane, k, &mut vec![0.0; n], false);
+                                assert_eq!(bytemuck::bytes_of(&scalar), bytemuck::bytes_of(&want));
                                 assert_eq!(
                                     bytemuck::bytes_of(&got),
                                     bytemuck::bytes_of(&want),
