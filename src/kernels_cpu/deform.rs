@@ -727,7 +727,8 @@ mod tests {
     }
 
     /// Row `y` pixel by pixel into `slow`, and (with AVX2) every block of it that can be done
-    /// in registers, which must give the same bits; returns how many blocks were.
+    /// in registers, which must give the same bits; returns how many blocks were, and how
+    /// many of those had lanes in two columns (relative to their pixels) or rows.
     fn row_both<const I: u32>(
         p: &DeformParams,
         data: &[f32],
@@ -735,9 +736,10 @@ mod tests {
         pv: &[f32],
         y: f32,
         slow: &mut [f32],
-    ) -> usize {
+    ) -> (usize, [usize; 2]) {
         deform_pixels::<I>(p, data, pu, pv, y, 0, slow);
         let mut blocks = 0;
+        let mut spread = [0; 2];
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             let mut fast = [0.0f32; 8];
@@ -748,10 +750,20 @@ mod tests {
                 if done {
                     blocks += 1;
                     assert_eq!(fast, slow[x0..x0 + 8], "interp {I}, row {y}, block at {x0}");
+                    let (cols, rows): (Vec<i64>, Vec<i64>) = (x0..x0 + 8)
+                        .map(|x| {
+                            let sx = x as f32 + p.factor * pu[x];
+                            let sy = y + p.factor * pv[x];
+                            (split(sx).0 - x as i64, split(sy).0)
+                        })
+                        .unzip();
+                    for (n, at) in spread.iter_mut().zip([cols, rows]) {
+                        *n += at.iter().any(|&c| c != at[0]) as usize;
+                    }
                 }
             }
         }
-        blocks
+        (blocks, spread)
     }
 
     /// The eight-pixel blocks give the bits of the pixel-by-pixel row, for a smooth predictor
@@ -795,7 +807,7 @@ mod tests {
                 run(&p, data, &u, &v, &mut out);
                 // The same rows, pixel by pixel, from the per-row predictor of `run`.
                 let mut slow = vec![0.0; w * h];
-                let mut blocks = 0;
+                let (mut blocks, mut spread) = (0, [0; 2]);
                 let both = match interp {
                     INTERP_BILINEAR => row_both::<INTERP_BILINEAR>,
                     INTERP_BICUBIC => row_both::<INTERP_BICUBIC>,
@@ -806,7 +818,9 @@ mod tests {
                     let (pu, pv): (Vec<f32>, Vec<f32>) = (0..w)
                         .map(|x| predictor_at(&p, &u, &v, x as f32, y as f32))
                         .unzip();
-                    blocks += both(&p, data, &pu, &pv, y as f32, &mut slow[y * w..][..w]);
+                    let (b, s) = both(&p, data, &pu, &pv, y as f32, &mut slow[y * w..][..w]);
+                    blocks += b;
+                    spread = [spread[0] + s[0], spread[1] + s[1]];
                 }
                 // `run` (its predictor interpolated by axis, so positions differ by rounding)
                 // agrees to the rounding times this rough frame's gradients.
@@ -815,11 +829,18 @@ mod tests {
                     assert!((o - s).abs() <= 1e-4 * scale, "{o} vs {s}");
                 }
                 let total = h * (w / 8);
-                println!("interp {interp}, rough {rough}: {blocks} of {total} blocks in registers");
+                println!(
+                    "interp {interp}, rough {rough}: {blocks} of {total} blocks in registers, \
+                     {spread:?} of them over two columns / rows"
+                );
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") {
                     let least = if rough { total / 4 } else { total / 2 };
                     assert!(blocks > least, "only {blocks} of {total} blocks vectorised");
+                    // Both the blocks whose lanes share a column (row) and the others are met.
+                    for n in spread {
+                        assert!(n > 0 && n < blocks, "{spread:?} of {blocks} blocks spread");
+                    }
                 }
             }
         }

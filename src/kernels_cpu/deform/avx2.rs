@@ -3,7 +3,9 @@
 //! (relative to the pixels) and two rows — a smooth predictor, almost everywhere; then each
 //! lane loads its taps from five shifted rows and columns picked per lane, and sums them in
 //! the order of [`sample_as`] without fused multiply-adds, so the result is the same to the
-//! bit. Other blocks and the row's tail go pixel by pixel.
+//! bit. Where all lanes share their column offset (row), the extra column (row) and the picks
+//! between neighbours are skipped: a smooth predictor's blocks mostly do. Other blocks and the
+//! row's tail go pixel by pixel.
 
 use super::*;
 use std::arch::x86_64::*;
@@ -147,6 +149,13 @@ pub(super) unsafe fn block<const INTERP: u32>(
     let load = |r: usize, c: usize| _mm256_loadu_ps(base.add(r * w + c));
     let pick = |sel: __m256, lo: __m256, hi: __m256| _mm256_blendv_ps(lo, hi, sel);
     let one = _mm256_set1_ps(1.0);
+    let (spread_x, spread_y) = (ox_hi != ox_lo, iy_hi != iy_lo);
+    let taps_of = |wx: &[__m256; 4], wy: &[__m256; 4]| match (spread_x, spread_y) {
+        (false, false) => spline_taps::<4, false, false>(wx, wy, selx, sely, load),
+        (false, true) => spline_taps::<4, false, true>(wx, wy, selx, sely, load),
+        (true, false) => spline_taps::<4, true, false>(wx, wy, selx, sely, load),
+        (true, true) => spline_taps::<4, true, true>(wx, wy, selx, sely, load),
+    };
     let result = if INTERP == INTERP_BILINEAR {
         let rows: [__m256; 3] = std::array::from_fn(|r| {
             let (l0, l1, l2) = (load(r, 0), load(r, 1), load(r, 2));
@@ -167,23 +176,31 @@ pub(super) unsafe fn block<const INTERP: u32>(
             weights_of(tx, bspline5_weights),
             weights_of(ty, bspline5_weights),
         );
-        spline_taps(&wx, &wy, selx, sely, load)
+        match (spread_x, spread_y) {
+            (false, false) => spline_taps::<6, false, false>(&wx, &wy, selx, sely, load),
+            (false, true) => spline_taps::<6, false, true>(&wx, &wy, selx, sely, load),
+            (true, false) => spline_taps::<6, true, false>(&wx, &wy, selx, sely, load),
+            (true, true) => spline_taps::<6, true, true>(&wx, &wy, selx, sely, load),
+        }
     } else {
         let (wx, wy) = if INTERP == INTERP_BICUBIC {
             (weights_of(tx, keys_weights), weights_of(ty, keys_weights))
         } else {
             (bspline_weights8(tx), bspline_weights8(ty))
         };
-        spline_taps(&wx, &wy, selx, sely, load)
+        taps_of(&wx, &wy)
     };
     _mm256_storeu_ps(out.as_mut_ptr(), result);
     true
 }
 
-/// The N × N taps of every lane: per column the N taps across y (rows picked by `sely`),
-/// then the N columns across x (picked by `selx`), summed in the order of the scalar code.
+/// The N × N taps of every lane: per column the N taps across y (rows picked by `sely` where
+/// `SPREAD_Y`, else the block's first), then the N columns across x (picked by `selx` where
+/// `SPREAD_X`), summed in the order of the scalar code. A pick whose lanes all take the lower
+/// neighbour is that neighbour, so skipping it changes no bit.
 #[target_feature(enable = "avx2")]
-unsafe fn spline_taps<const N: usize>(
+#[inline]
+unsafe fn spline_taps<const N: usize, const SPREAD_X: bool, const SPREAD_Y: bool>(
     wx: &[__m256; N],
     wy: &[__m256; N],
     selx: __m256,
@@ -192,17 +209,31 @@ unsafe fn spline_taps<const N: usize>(
 ) -> __m256 {
     let pick = |sel: __m256, lo: __m256, hi: __m256| _mm256_blendv_ps(lo, hi, sel);
     let mut cols = [_mm256_setzero_ps(); 7];
-    for (c, acc) in cols.iter_mut().enumerate().take(N + 1) {
-        let mut lo = load(0, c);
-        for (b, &w) in wy.iter().enumerate() {
-            let hi = load(b + 1, c);
-            *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, pick(sely, lo, hi)));
-            lo = hi;
+    let columns = if SPREAD_X { N + 1 } else { N };
+    for (c, acc) in cols.iter_mut().enumerate().take(columns) {
+        if SPREAD_Y {
+            let mut lo = load(0, c);
+            for (b, &w) in wy.iter().enumerate() {
+                let hi = load(b + 1, c);
+                *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, pick(sely, lo, hi)));
+                lo = hi;
+            }
+        } else {
+            for (b, &w) in wy.iter().enumerate() {
+                *acc = _mm256_add_ps(*acc, _mm256_mul_ps(w, load(b, c)));
+            }
         }
     }
-    let mut sum = _mm256_mul_ps(wx[0], pick(selx, cols[0], cols[1]));
+    let col = |a: usize| {
+        if SPREAD_X {
+            pick(selx, cols[a], cols[a + 1])
+        } else {
+            cols[a]
+        }
+    };
+    let mut sum = _mm256_mul_ps(wx[0], col(0));
     for (a, &w) in wx.iter().enumerate().skip(1) {
-        sum = _mm256_add_ps(sum, _mm256_mul_ps(w, pick(selx, cols[a], cols[a + 1])));
+        sum = _mm256_add_ps(sum, _mm256_mul_ps(w, col(a)));
     }
     sum
 }
