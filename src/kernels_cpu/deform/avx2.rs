@@ -149,13 +149,7 @@ pub(super) unsafe fn block<const INTERP: u32>(
     let load = |r: usize, c: usize| _mm256_loadu_ps(base.add(r * w + c));
     let pick = |sel: __m256, lo: __m256, hi: __m256| _mm256_blendv_ps(lo, hi, sel);
     let one = _mm256_set1_ps(1.0);
-    let (spread_x, spread_y) = (ox_hi != ox_lo, iy_hi != iy_lo);
-    let taps_of = |wx: &[__m256; 4], wy: &[__m256; 4]| match (spread_x, spread_y) {
-        (false, false) => spline_taps::<4, false, false>(wx, wy, selx, sely, load),
-        (false, true) => spline_taps::<4, false, true>(wx, wy, selx, sely, load),
-        (true, false) => spline_taps::<4, true, false>(wx, wy, selx, sely, load),
-        (true, true) => spline_taps::<4, true, true>(wx, wy, selx, sely, load),
-    };
+    let spread = (ox_hi != ox_lo, iy_hi != iy_lo);
     let result = if INTERP == INTERP_BILINEAR {
         let rows: [__m256; 3] = std::array::from_fn(|r| {
             let (l0, l1, l2) = (load(r, 0), load(r, 1), load(r, 2));
@@ -176,22 +170,36 @@ pub(super) unsafe fn block<const INTERP: u32>(
             weights_of(tx, bspline5_weights),
             weights_of(ty, bspline5_weights),
         );
-        match (spread_x, spread_y) {
-            (false, false) => spline_taps::<6, false, false>(&wx, &wy, selx, sely, load),
-            (false, true) => spline_taps::<6, false, true>(&wx, &wy, selx, sely, load),
-            (true, false) => spline_taps::<6, true, false>(&wx, &wy, selx, sely, load),
-            (true, true) => spline_taps::<6, true, true>(&wx, &wy, selx, sely, load),
-        }
+        taps_by_spread(spread, &wx, &wy, selx, sely, load)
     } else {
         let (wx, wy) = if INTERP == INTERP_BICUBIC {
             (weights_of(tx, keys_weights), weights_of(ty, keys_weights))
         } else {
             (bspline_weights8(tx), bspline_weights8(ty))
         };
-        taps_of(&wx, &wy)
+        taps_by_spread(spread, &wx, &wy, selx, sely, load)
     };
     _mm256_storeu_ps(out.as_mut_ptr(), result);
     true
+}
+
+/// [`spline_taps`] for a block whose lanes span two columns (rows) where `spread` says so.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn taps_by_spread<const N: usize>(
+    spread: (bool, bool),
+    wx: &[__m256; N],
+    wy: &[__m256; N],
+    selx: __m256,
+    sely: __m256,
+    load: impl Fn(usize, usize) -> __m256 + Copy,
+) -> __m256 {
+    match spread {
+        (false, false) => spline_taps::<N, false, false>(wx, wy, selx, sely, load),
+        (false, true) => spline_taps::<N, false, true>(wx, wy, selx, sely, load),
+        (true, false) => spline_taps::<N, true, false>(wx, wy, selx, sely, load),
+        (true, true) => spline_taps::<N, true, true>(wx, wy, selx, sely, load),
+    }
 }
 
 /// The N × N taps of every lane: per column the N taps across y (rows picked by `sely` where
