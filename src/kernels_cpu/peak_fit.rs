@@ -240,6 +240,45 @@ fn fit(
         f32::INFINITY
     };
 
+    peak_result(
+        p,
+        at,
+        Peak {
+            best,
+            index: (px, py),
+            shift: (ix, iy),
+            mean,
+            std,
+            ratio: peak_ratio,
+        },
+    )
+}
+
+/// The highest peak of a plane, as the search found it.
+struct Peak {
+    best: f32,
+    /// Its index (column, row) in the plane.
+    index: (usize, usize),
+    /// The shift (x, y) that index represents.
+    shift: (i32, i32),
+    /// The plane's mean and standard deviation.
+    mean: f64,
+    std: f64,
+    /// Highest over second-highest peak.
+    ratio: f32,
+}
+
+/// The sub-pixel fit at `peak` and the window's result; `at(x, y)` reads the plane.
+fn peak_result(p: &PeakParams, at: impl Fn(usize, usize) -> f32, peak: Peak) -> PeakResult {
+    let (nx, ny) = (p.nx as usize, p.ny as usize);
+    let Peak {
+        best,
+        index: (px, py),
+        shift: (ix, iy),
+        mean,
+        std,
+        ratio: peak_ratio,
+    } = peak;
     // 3×3 neighbourhood of the peak, wrapping circularly.
     let mut nb = [[0.0f32; 3]; 3];
     for (j, row) in nb.iter_mut().enumerate() {
@@ -744,48 +783,18 @@ mod tests {
             f32::INFINITY
         };
 
-        // 3×3 neighbourhood of the peak, wrapping circularly.
-        let mut nb = [[0.0f32; 3]; 3];
-        for (j, row) in nb.iter_mut().enumerate() {
-            for (i, v) in row.iter_mut().enumerate() {
-                *v = at((px + nx + i - 1) % nx, (py + ny + j - 1) % ny);
-            }
-        }
-        // A searched maximum with a higher neighbour sits on the edge of the search radius.
-        if nb.iter().flatten().any(|&c| c > best) {
-            return PeakResult::no_correlation();
-        }
-        let (wx, wy) = p.window();
-        unbias(&mut nb, ix, iy, wx, wy);
-        let (sx, sy) = match p.subpixel {
-            SUBPIXEL_GAUSS2D => gauss2d(&nb).unwrap_or_else(|| gauss3(&nb)),
-            SUBPIXEL_SMOOTH => {
-                let mut wide = [[0.0f32; SMOOTH_N]; SMOOTH_N];
-                let r = SMOOTH_RADIUS;
-                for (j, row) in wide.iter_mut().enumerate() {
-                    let y = (py + (r + 1) * ny + j - r) % ny;
-                    let oy = overlap(iy + j as i32 - r as i32, wy);
-                    for (i, v) in row.iter_mut().enumerate() {
-                        let x = (px + (r + 1) * nx + i - r) % nx;
-                        *v = at(x, y) / (oy * overlap(ix + i as i32 - r as i32, wx));
-                    }
-                }
-                smoothed_peak(&wide, gauss3(&nb)).unwrap_or_else(|| gauss3(&nb))
-            }
-            _ => gauss3(&nb),
-        };
-        if !(sx.abs() < MAX_SUBPIXEL && sy.abs() < MAX_SUBPIXEL) {
-            return PeakResult::no_correlation();
-        }
-        PeakResult {
-            dx: ix as f32 + sx,
-            dy: iy as f32 + sy,
-            snr: ((best as f64 - mean) / std) as f32,
-            peak_ratio,
-            status: STATUS_VALID,
-            peak: best,
-            _pad: [0; 2],
-        }
+        peak_result(
+            p,
+            at,
+            Peak {
+                best,
+                index: (px, py),
+                shift: (ix, iy),
+                mean,
+                std,
+                ratio: peak_ratio,
+            },
+        )
     }
 
     #[test]
