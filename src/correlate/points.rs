@@ -82,8 +82,8 @@ struct Window {
 
 /// The displacement at each of `points` (x, y, pixels) of the pair `a`, `b`, measured in
 /// windows centred on them after the last pass of `settings`, whose result is `field` (see
-/// the module documentation), with the default [`PointSettings`]. None for a point whose window does not fit in the frames or whose
-/// correlation fails. Frame B must be the one deformed ([`Deformation::SecondFrame`]).
+/// the module documentation), with the default [`PointSettings`]. None for a point whose
+/// window does not fit in the frames or whose correlation fails. Frame B must be the one deformed ([`Deformation::SecondFrame`]).
 pub fn measure_at_points(
     engine: &dyn Engine,
     (a, b): (&Image, &Image),

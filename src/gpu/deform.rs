@@ -140,7 +140,7 @@ impl GpuDeformer {
         let u = buffers::storage_init(ctx, "predictor u", grid_u);
         let v = buffers::storage_init(ctx, "predictor v", grid_v);
         let out = buffers::storage(ctx, "deformed", out_bytes);
-        let mut result = Vec::new();
+        let mut result = Vec::with_capacity(w * p.height as usize);
         for band in &bands {
             if direct.is_none() {
                 let rows = band.image.start * w..band.image.end * w;
@@ -157,12 +157,7 @@ impl GpuDeformer {
             let n = band.out.len() * w;
             self.pipeline
                 .run_once(ctx, &[&params, img, &u, &v, &out], n.div_ceil(256))?;
-            let rows = buffers::download(ctx, &out, n)?;
-            if result.is_empty() {
-                result = rows;
-            } else {
-                result.extend_from_slice(&rows);
-            }
+            result.extend_from_slice(&buffers::download::<f32>(ctx, &out, n)?);
             self.bands.fetch_add(1, Ordering::Relaxed);
         }
         if let Some(e) = pollster::block_on(scope.pop()) {

@@ -329,8 +329,8 @@ impl Engine for GpuEngine {
         Ok(field_from_peaks(grid, &peaks, job.offsets, &self.info()))
     }
 
-    /// Frames of any size are pre-processed, prefiltered, deformed and correlated on the device (in bands
-    /// and chunks where they exceed one binding).
+    /// Frames of any size are pre-processed, prefiltered, deformed and correlated on the
+    /// device (in bands and chunks where they exceed one binding).
     fn placement(&self, _width: usize, _height: usize) -> Placement {
         Placement {
             pre: Place::Gpu,
