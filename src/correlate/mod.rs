@@ -204,15 +204,18 @@ pub trait Engine: Send + Sync {
 
     /// `image` (or its B-spline coefficients) resampled along the predictor `grid_u`/`grid_v`
     /// as `p` says: the window deformation of multi-pass correlation, done where the engine
-    /// correlates. The default runs the CPU twin ([`crate::kernels_cpu::deform::run`]).
+    /// correlates, into `out` (any length, resized; a multi-pass run hands back the frame of
+    /// its previous pass so that its allocation is reused). The default runs the CPU twin
+    /// ([`crate::kernels_cpu::deform::run`]).
     fn deform(
         &self,
         p: &DeformParams,
         image: &[f32],
         grid_u: &[f32],
         grid_v: &[f32],
+        out: Vec<f32>,
     ) -> Result<Vec<f32>> {
-        crate::kernels_cpu::deform::run_checked(p, image, grid_u, grid_v)
+        crate::kernels_cpu::deform::run_checked(p, image, grid_u, grid_v, out)
     }
 
     /// The cubic (`degree` 3) or quintic (5) B-spline coefficients of `image` that B-spline

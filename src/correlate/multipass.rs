@@ -580,6 +580,9 @@ pub(super) struct Frames<'a> {
     coeffs_a: Option<Vec<f32>>,
     coeffs_b: Option<Vec<f32>>,
     interpolation: Interpolation,
+    /// Deformed frames' buffers given back after their pass, for the next pass to deform
+    /// into: a fresh frame costs its page faults again on every pass.
+    spare: std::sync::Mutex<Vec<Vec<f32>>>,
 }
 
 impl<'a> Frames<'a> {
@@ -613,7 +616,24 @@ impl<'a> Frames<'a> {
             coeffs_a: coeffs_a?,
             coeffs_b: coeffs_b?,
             interpolation: settings.interpolation,
+            spare: Default::default(),
         })
+    }
+
+    /// A buffer to deform into: one a previous pass gave back, else a new, empty one.
+    fn buffer(&self) -> Vec<f32> {
+        self.spare
+            .lock()
+            .ok()
+            .and_then(|mut s| s.pop())
+            .unwrap_or_default()
+    }
+
+    /// Keeps a deformed frame's buffer for the next pass ([`Frames::buffer`]).
+    fn give_back(&self, image: Image) {
+        if let Ok(mut s) = self.spare.lock() {
+            s.push(image.data);
+        }
     }
 
     pub(super) fn samples(&self) -> (&[f32], &[f32]) {
@@ -1007,22 +1027,21 @@ fn refine_pass(
         }
         Deformation::SecondFrame => {
             let (_, sb) = frames.samples();
-            let b2 = Image::from_vec(
-                w,
-                h,
-                engine.deform(&base, sb, &deform_along.u, &deform_along.v)?,
-            )?;
-            let frames = (frames.a, &b2);
-            correlate_pass(
+            let deformed =
+                engine.deform(&base, sb, &deform_along.u, &deform_along.v, frames.buffer())?;
+            let b2 = Image::from_vec(w, h, deformed)?;
+            let field = correlate_pass(
                 engine,
-                frames,
+                (frames.a, &b2),
                 grid,
                 correlation,
                 &[],
                 settings,
                 predictor,
                 methods,
-            )?
+            );
+            frames.give_back(b2);
+            field?
         }
         Deformation::Symmetric => {
             let (sa, sb) = frames.samples();
@@ -1034,12 +1053,13 @@ fn refine_pass(
                 factor: 0.5,
                 ..base
             };
+            let (out_a, out_b) = (frames.buffer(), frames.buffer());
             let (a2, b2) = rayon::join(
-                || engine.deform(&pa, sa, &deform_along.u, &deform_along.v),
-                || engine.deform(&pb, sb, &deform_along.u, &deform_along.v),
+                || engine.deform(&pa, sa, &deform_along.u, &deform_along.v, out_a),
+                || engine.deform(&pb, sb, &deform_along.u, &deform_along.v, out_b),
             );
             let (a2, b2) = (Image::from_vec(w, h, a2?)?, Image::from_vec(w, h, b2?)?);
-            correlate_pass(
+            let field = correlate_pass(
                 engine,
                 (&a2, &b2),
                 grid,
@@ -1048,7 +1068,10 @@ fn refine_pass(
                 settings,
                 predictor,
                 methods,
-            )?
+            );
+            frames.give_back(a2);
+            frames.give_back(b2);
+            field?
         }
     };
     for (k, &(pu, pv)) in at_vectors.iter().enumerate() {

@@ -14,6 +14,7 @@
 //! Measurements: docs/sharp-features.md.
 
 use crate::field::VectorField;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// How the predictor is carried from its grid onto a finer pass's vectors (in the cells at
@@ -141,15 +142,17 @@ pub fn near_jumps(predictor: &VectorField, threshold: f64) -> Vec<bool> {
         ((g.window_y / 2) / g.step_y.max(1)).max(1),
     );
     let mut out = vec![false; g.len()];
-    for iy in 0..g.ny {
-        let (y0, y1) = (iy.saturating_sub(hy), (iy + hy).min(g.ny - 1));
-        for ix in 0..g.nx {
-            let (x0, x1) = (ix.saturating_sub(hx), (ix + hx).min(g.nx - 1));
-            let deviation = |values: &[f32]| plane_rms(values, g.nx, (x0, x1), (y0, y1));
-            out[iy * g.nx + ix] =
-                deviation(&predictor.u) > threshold || deviation(&predictor.v) > threshold;
-        }
-    }
+    // Rows in parallel: between the passes of a multi-pass run every other thread waits.
+    out.par_chunks_mut(g.nx.max(1))
+        .enumerate()
+        .for_each(|(iy, row)| {
+            let (y0, y1) = (iy.saturating_sub(hy), (iy + hy).min(g.ny - 1));
+            for (ix, o) in row.iter_mut().enumerate() {
+                let (x0, x1) = (ix.saturating_sub(hx), (ix + hx).min(g.nx - 1));
+                let deviation = |values: &[f32]| plane_rms(values, g.nx, (x0, x1), (y0, y1));
+                *o = deviation(&predictor.u) > threshold || deviation(&predictor.v) > threshold;
+            }
+        });
     let mut grown = out.clone();
     for iy in 0..g.ny {
         for ix in (0..g.nx).filter(|&ix| out[iy * g.nx + ix]) {
@@ -239,6 +242,58 @@ mod tests {
         // and their neighbours are added.
         let flagged: Vec<usize> = (0..row.len()).filter(|&i| row[i]).collect();
         assert_eq!(flagged, [5, 6, 7, 8], "{row:?}");
+    }
+
+    #[test]
+    fn jumps_in_parallel_are_the_serial_sweep_of_every_vector() {
+        // The sweep as it was, vector by vector, before the rows ran in parallel.
+        fn serial(p: &VectorField, threshold: f64) -> Vec<bool> {
+            let g = &p.grid;
+            let (hx, hy) = (
+                ((g.window_x / 2) / g.step_x.max(1)).max(1),
+                ((g.window_y / 2) / g.step_y.max(1)).max(1),
+            );
+            let mut out = vec![false; g.len()];
+            for iy in 0..g.ny {
+                let (y0, y1) = (iy.saturating_sub(hy), (iy + hy).min(g.ny - 1));
+                for ix in 0..g.nx {
+                    let (x0, x1) = (ix.saturating_sub(hx), (ix + hx).min(g.nx - 1));
+                    let dev = |values: &[f32]| plane_rms(values, g.nx, (x0, x1), (y0, y1));
+                    out[iy * g.nx + ix] = dev(&p.u) > threshold || dev(&p.v) > threshold;
+                }
+            }
+            let mut grown = out.clone();
+            for iy in 0..g.ny {
+                for ix in (0..g.nx).filter(|&ix| out[iy * g.nx + ix]) {
+                    for jy in iy.saturating_sub(1)..(iy + 2).min(g.ny) {
+                        for jx in ix.saturating_sub(1)..(ix + 2).min(g.nx) {
+                            grown[jy * g.nx + jx] = true;
+                        }
+                    }
+                }
+            }
+            grown
+        }
+        // A fault along a slanted line plus a ring of a vortex-like kink, on windows of two
+        // sizes (half a window of one and of two steps).
+        let f = |x: f64, y: f64| {
+            let r = ((x - 70.0).powi(2) + (y - 40.0).powi(2)).sqrt();
+            (if x + 0.4 * y < 80.0 { 0.0 } else { 1.7 }) + 0.05 * r.min(30.0)
+        };
+        for spec in [GridSpec::square(16, 8), GridSpec::square(32, 8)] {
+            let grid = Grid::new(&spec, 160, 120).unwrap();
+            let mut p = VectorField::zeros(grid);
+            for k in 0..grid.len() {
+                let (x, y) = (grid.x(k % grid.nx), grid.y(k / grid.nx));
+                p.u[k] = f(x, y) as f32;
+                p.v[k] = (0.5 * f(y, x)) as f32;
+            }
+            for threshold in [0.05, 0.2, 0.5] {
+                let jumps = near_jumps(&p, threshold);
+                assert!(jumps.contains(&true) && jumps.contains(&false));
+                assert_eq!(jumps, serial(&p, threshold), "{spec:?} {threshold}");
+            }
+        }
     }
 
     #[test]

@@ -104,11 +104,12 @@ impl GpuDeformer {
         grid_u: &[f32],
         grid_v: &[f32],
     ) -> Result<Vec<f32>> {
-        self.deform_from(p, image, None, grid_u, grid_v)
+        self.deform_from(p, image, None, grid_u, grid_v, Vec::new())
     }
 
-    /// As [`GpuDeformer::deform`]; with `on_device`, a device buffer that already holds
-    /// `image`, nothing of the frame goes up (bands are copied from it on the device).
+    /// As [`GpuDeformer::deform`], into `result` (any length; its allocation reused); with
+    /// `on_device`, a device buffer that already holds `image`, nothing of the frame goes up
+    /// (bands are copied from it on the device).
     pub fn deform_from(
         &self,
         p: &DeformParams,
@@ -116,6 +117,7 @@ impl GpuDeformer {
         on_device: Option<&wgpu::Buffer>,
         grid_u: &[f32],
         grid_v: &[f32],
+        mut result: Vec<f32>,
     ) -> Result<Vec<f32>> {
         let ctx = &*self.ctx;
         let whole = p.band(0..p.height as usize, 0..p.height as usize);
@@ -140,7 +142,8 @@ impl GpuDeformer {
         let u = buffers::storage_init(ctx, "predictor u", grid_u);
         let v = buffers::storage_init(ctx, "predictor v", grid_v);
         let out = buffers::storage(ctx, "deformed", out_bytes);
-        let mut result = Vec::with_capacity(w * p.height as usize);
+        result.clear();
+        result.reserve(w * p.height as usize);
         for band in &bands {
             if direct.is_none() {
                 let rows = band.image.start * w..band.image.end * w;

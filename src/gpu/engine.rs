@@ -387,11 +387,12 @@ impl Engine for GpuEngine {
         image: &[f32],
         grid_u: &[f32],
         grid_v: &[f32],
+        out: Vec<f32>,
     ) -> Result<Vec<f32>> {
         let on_device = self.resident.buffer_of(image);
         let out = self
             .deformer
-            .deform_from(p, image, on_device.as_ref(), grid_u, grid_v)?;
+            .deform_from(p, image, on_device.as_ref(), grid_u, grid_v, out)?;
         self.deformed_on_device.fetch_add(1, Ordering::Relaxed);
         Ok(out)
     }

@@ -489,15 +489,17 @@ pub fn check_sizes(
     Ok(())
 }
 
-/// [`run`] into a new frame, after [`check_sizes`].
+/// [`run`] into `out` (any length; resized, its allocation kept: [`run`] writes every
+/// pixel, so a reused frame needs no clearing and no page faults), after [`check_sizes`].
 pub fn run_checked(
     p: &DeformParams,
     image: &[f32],
     grid_u: &[f32],
     grid_v: &[f32],
+    mut out: Vec<f32>,
 ) -> crate::error::Result<Vec<f32>> {
     check_sizes(p, image, grid_u, grid_v)?;
-    let mut out = vec![0.0; p.width as usize * p.rows as usize];
+    out.resize(p.width as usize * p.rows as usize, 0.0);
     run(p, image, grid_u, grid_v, &mut out);
     Ok(out)
 }
@@ -933,18 +935,39 @@ mod tests {
     }
 
     #[test]
+    fn a_reused_buffer_of_any_length_and_content_gives_the_fresh_frame_to_the_bit() {
+        for interp in EVERY_INTERPOLATION {
+            let (data, u, v, p) = band_case(interp);
+            let n = p.width as usize * p.height as usize;
+            let fresh = run_checked(&p, &data, &u, &v, Vec::new()).unwrap();
+            for len in [n / 3, n, 2 * n] {
+                let stale = vec![f32::NAN; len];
+                let again = run_checked(&p, &data, &u, &v, stale).unwrap();
+                assert_eq!(again.len(), n);
+                assert!(
+                    again
+                        .iter()
+                        .zip(&fresh)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "interpolation {interp}, buffer of {len}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn bands_equal_the_whole_frame_to_the_bit() {
         for interp in EVERY_INTERPOLATION {
             let (data, u, v, p) = band_case(interp);
             let (w, h) = (p.width as usize, p.height as usize);
-            let whole = run_checked(&p, &data, &u, &v).unwrap();
+            let whole = run_checked(&p, &data, &u, &v, Vec::new()).unwrap();
             let mut banded = Vec::new();
             for (row0, rows) in [(0, 9), (9, 30), (39, 1), (40, 43)] {
                 let band = p.band(row0..row0 + rows, 0..0);
                 let reads = rows_read(&band, &u, &v);
                 let band = p.band(row0..row0 + rows, reads.clone());
                 let image = &data[reads.start * w..reads.end * w];
-                banded.extend(run_checked(&band, image, &u, &v).unwrap());
+                banded.extend(run_checked(&band, image, &u, &v, Vec::new()).unwrap());
             }
             assert_eq!(banded.len(), w * h);
             assert!(banded == whole, "interpolation {interp}");
@@ -953,6 +976,6 @@ mod tests {
         let (data, u, v, p) = band_case(INTERP_BILINEAR);
         let w = p.width as usize;
         let bad = p.band(0..4, 80..90);
-        assert!(run_checked(&bad, &data[..10 * w], &u, &v).is_err());
+        assert!(run_checked(&bad, &data[..10 * w], &u, &v, Vec::new()).is_err());
     }
 }

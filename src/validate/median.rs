@@ -173,7 +173,9 @@ fn one_pass(field: &VectorField, test: &MedianTest) -> Vec<usize> {
     let score: Vec<f64> = (0..field.len())
         .into_par_iter()
         .with_min_len(64)
-        .map(|k| score(field, test, k))
+        .map_init(Scratch::default, |scratch, k| {
+            score(field, test, k, scratch)
+        })
         .collect();
     let fails = |k: usize| score[k] > test.threshold;
     (0..field.len())
@@ -190,16 +192,24 @@ fn one_pass(field: &VectorField, test: &MedianTest) -> Vec<usize> {
         .collect()
 }
 
+/// The neighbours' u and v and the deviations of [`score`], kept from vector to vector so
+/// that a pass allocates per thread, not per vector.
+#[derive(Default)]
+struct Scratch {
+    nu: Vec<f64>,
+    nv: Vec<f64>,
+    deviations: Vec<f64>,
+}
+
 /// The normalised residual of vector `k` combined over u and v; NaN (never failing) for
 /// vectors that are not valid or have too few valid neighbours.
-fn score(field: &VectorField, test: &MedianTest, k: usize) -> f64 {
+fn score(field: &VectorField, test: &MedianTest, k: usize, scratch: &mut Scratch) -> f64 {
     if field.status[k] != Status::Valid {
         return f64::NAN;
     }
     let (nx, ny) = (field.grid.nx, field.grid.ny);
     let (ix, iy) = (k % nx, k / nx);
-    let mut nu = Vec::new();
-    let mut nv = Vec::new();
+    let Scratch { nu, nv, deviations } = scratch;
     for r in test.radius..=test.radius + MAX_GROWTH {
         nu.clear();
         nv.clear();
@@ -219,9 +229,8 @@ fn score(field: &VectorField, test: &MedianTest, k: usize) -> f64 {
     if nu.len() < MIN_NEIGHBOURS {
         return f64::NAN;
     }
-    let mut scratch = Vec::with_capacity(nu.len());
-    let ru = residual(f64::from(field.u[k]), &mut nu, &mut scratch, test.epsilon);
-    let rv = residual(f64::from(field.v[k]), &mut nv, &mut scratch, test.epsilon);
+    let ru = residual(f64::from(field.u[k]), nu, deviations, test.epsilon);
+    let rv = residual(f64::from(field.v[k]), nv, deviations, test.epsilon);
     match test.combine {
         MedianCombine::Either => ru.max(rv),
         MedianCombine::Norm => ru.hypot(rv),
@@ -355,6 +364,47 @@ mod tests {
                 };
                 let got = median_in_place(&mut values.clone());
                 assert_eq!(got.to_bits(), want.to_bits(), "n = {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn scores_with_one_scratch_for_all_vectors_are_those_with_fresh_buffers() {
+        // Noise, outliers, holes and a masked border, so that neighbourhoods grow and shrink
+        // from vector to vector and the buffers carry longer lists into shorter ones.
+        let grid = Grid::new(&GridSpec::square(16, 8), 160, 120).unwrap();
+        let mut f = VectorField::zeros(grid);
+        let mut s = 777u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for k in 0..f.len() {
+            f.u[k] = (0.02 * k as f64 + 0.3 * next()) as f32;
+            f.v[k] = (-0.01 * k as f64 + 0.3 * next()) as f32;
+            let r = next();
+            if r < 0.05 {
+                f.u[k] += 9.0;
+            } else if r < 0.15 {
+                f.status[k] = Status::Median;
+            } else if k % grid.nx == 0 {
+                f.status[k] = Status::Masked;
+            }
+        }
+        for radius in [1, 2] {
+            let test = MedianTest {
+                radius,
+                ..test_default()
+            };
+            let mut scratch = Scratch::default();
+            for k in 0..f.len() {
+                let shared = score(&f, &test, k, &mut scratch);
+                let fresh = score(&f, &test, k, &mut Scratch::default());
+                assert_eq!(
+                    shared.to_bits(),
+                    fresh.to_bits(),
+                    "radius {radius}, vector {k}"
+                );
             }
         }
     }

@@ -69,9 +69,9 @@ fn deformation_in_bands_equals_the_whole_frame() {
             // A frame already on the device: each band's rows are copied there.
             let frame = buffers::storage_init(&ctx, "frame", &data);
             let g_device = banded
-                .deform_from(&p, &data, Some(&frame), &gu, &gv)
+                .deform_from(&p, &data, Some(&frame), &gu, &gv, Vec::new())
                 .unwrap();
-            let twin = deform::run_checked(&p, &data, &gu, &gv).unwrap();
+            let twin = deform::run_checked(&p, &data, &gu, &gv, Vec::new()).unwrap();
             let d_bands = gpu_common::max_diff(&g_bands, &g_whole);
             // The twin interpolates the predictor by axis, so its sample positions differ by
             // rounding, times this frame's intensity gradients (as in the twin's own tests).
