@@ -86,9 +86,9 @@ pub fn run(p: &PrefilterParams, data: &mut [f32]) {
     }
     if p.axis == AXIS_ROWS {
         let frame = data.to_vec();
-        rows_from_strips(p, &[frame], data);
+        rows_from_strips(p, &[frame], data, false);
     } else {
-        for (s, strip) in column_strips(p, data).iter().enumerate() {
+        for (s, strip) in column_strips(p, data, false).iter().enumerate() {
             let x0 = s * STRIP;
             let sw = strip.len() / h;
             for (row, src) in data.chunks_exact_mut(w).zip(strip.chunks_exact(sw)) {
@@ -100,7 +100,7 @@ pub fn run(p: &PrefilterParams, data: &mut [f32]) {
 
 /// Cubic B-spline coefficients of an image, so that B-spline sampling interpolates the pixels
 /// exactly: [`run`] along the columns, then the rows (the rows read the column pass's strips
-/// directly).
+/// directly, and both passes apply the gain as they copy, one pass over the lines fewer).
 pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
     coefficients(image, width, height, 3)
 }
@@ -118,16 +118,22 @@ fn coefficients(image: &[f32], width: usize, height: usize, degree: u32) -> Vec<
     let strips = column_strips(
         &PrefilterParams::new(width, height, AXIS_COLUMNS, degree),
         image,
+        true,
     );
     let rows = PrefilterParams::new(width, height, AXIS_ROWS, degree);
-    rows_from_strips(&rows, &strips, &mut c);
+    rows_from_strips(&rows, &strips, &mut c, true);
     c
 }
 
 /// The column pass, strip by strip in parallel, into strip-major buffers (height × strip
-/// width).
-fn column_strips(p: &PrefilterParams, image: &[f32]) -> Vec<Vec<f32>> {
+/// width); with `gain_in_copy` the gain is applied while copying ([`gain_in_copy`]).
+fn column_strips(p: &PrefilterParams, image: &[f32], gain_in_copy: bool) -> Vec<Vec<f32>> {
     let (width, height) = (p.width as usize, p.height as usize);
+    let gain = if gain_in_copy {
+        copy_gain(p, height)
+    } else {
+        None
+    };
     (0..width.div_ceil(STRIP))
         .into_par_iter()
         .map(|s| {
@@ -135,34 +141,64 @@ fn column_strips(p: &PrefilterParams, image: &[f32]) -> Vec<Vec<f32>> {
             let lanes = x1 - x0;
             let mut buf = Vec::with_capacity(lanes * height);
             for row in image.chunks_exact(width) {
-                buf.extend_from_slice(&row[x0..x1]);
+                match gain {
+                    Some(g) => buf.extend(row[x0..x1].iter().map(|&v| v * g)),
+                    None => buf.extend_from_slice(&row[x0..x1]),
+                }
             }
-            prefilter_strip(&mut buf, lanes, p);
+            filter_strip(&mut buf, lanes, p, gain.is_some());
             buf
         })
         .collect()
 }
 
+/// The gain a copy into lines of length `n` applies for the filter: none for lines too short to
+/// be filtered, which keep their values. Multiplying while copying gives the same products as
+/// [`prefilter_strip`]'s own pass.
+fn copy_gain(p: &PrefilterParams, n: usize) -> Option<f32> {
+    (n >= 2).then_some(p.gain)
+}
+
+/// [`prefilter_strip`], or its poles alone where the copy applied the gain.
+fn filter_strip(buf: &mut [f32], lanes: usize, p: &PrefilterParams, gained: bool) {
+    if gained {
+        poles(buf, lanes, p);
+    } else {
+        prefilter_strip(buf, lanes, p);
+    }
+}
+
 /// The row pass of the frame held as column strips `strips` (consecutive, the first `STRIP`
-/// columns wide unless there is one), a group of rows at a time: gather (transposed), filter,
-/// scatter into `out`.
-fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32]) {
+/// columns wide unless there is one), a group of rows at a time: gather (transposed, with
+/// `gain_in_copy` times the gain), filter, scatter into `out`.
+fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32], gain_in_copy: bool) {
     let (width, height) = (p.width as usize, p.height as usize);
+    let gain = if gain_in_copy {
+        copy_gain(p, width)
+    } else {
+        None
+    };
     out.par_chunks_mut(width * GROUP)
         .enumerate()
-        .for_each(|(g, rows)| {
+        .for_each_init(Vec::new, |buf, (g, rows)| {
             let lanes = rows.len() / width;
-            let mut buf = vec![0.0f32; width * lanes];
+            // Every element is written below: a thread's buffer serves all its groups.
+            buf.resize(width * lanes, 0.0);
             for (s, strip) in strips.iter().enumerate() {
                 let sw = strip.len() / height;
                 for r in 0..lanes {
                     let src = &strip[(g * GROUP + r) * sw..][..sw];
-                    for (k, &v) in src.iter().enumerate() {
-                        buf[(s * STRIP + k) * lanes + r] = v;
+                    let dst = |k: usize| (s * STRIP + k) * lanes + r;
+                    match gain {
+                        Some(gain) => src
+                            .iter()
+                            .enumerate()
+                            .for_each(|(k, &v)| buf[dst(k)] = v * gain),
+                        None => src.iter().enumerate().for_each(|(k, &v)| buf[dst(k)] = v),
                     }
                 }
             }
-            prefilter_strip(&mut buf, lanes, p);
+            filter_strip(buf, lanes, p, gain.is_some());
             for (r, row) in rows.chunks_exact_mut(width).enumerate() {
                 for (x, o) in row.iter_mut().enumerate() {
                     *o = buf[x * lanes + r];
@@ -175,12 +211,20 @@ fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32]) {
 /// position k at `buf[k·lanes..(k+1)·lanes]`): one invocation's work for each lane, in the
 /// kernel's order.
 fn prefilter_strip(buf: &mut [f32], lanes: usize, p: &PrefilterParams) {
-    let n = buf.len() / lanes;
-    if n < 2 {
+    if buf.len() / lanes < 2 {
         return;
     }
     for v in buf.iter_mut() {
         *v *= p.gain;
+    }
+    poles(buf, lanes, p);
+}
+
+/// Per pole, the causal and anticausal passes of [`prefilter_strip`] (after its gain).
+fn poles(buf: &mut [f32], lanes: usize, p: &PrefilterParams) {
+    let n = buf.len() / lanes;
+    if n < 2 {
+        return;
     }
     for (&z, &reach) in p.poles.iter().zip(&p.reach).take(p.n_poles as usize) {
         // Causal initialisation with a truncated mirror sum.
@@ -221,16 +265,24 @@ mod tests {
 
     #[test]
     fn both_passes_of_the_dispatch_equal_the_coefficients_to_the_bit() {
-        // Widths that leave a partial strip and a partial group of rows.
-        let (w, h) = (150, 37);
-        let img: Vec<f32> = (0..w * h)
-            .map(|i| ((i * 2654435761usize) % 1000) as f32 / 4.0)
-            .collect();
-        for degree in [3, 5] {
-            let mut c = img.clone();
-            run(&PrefilterParams::new(w, h, AXIS_COLUMNS, degree), &mut c);
-            run(&PrefilterParams::new(w, h, AXIS_ROWS, degree), &mut c);
-            assert!(c == coefficients(&img, w, h, degree), "degree {degree}");
+        // Sizes that leave a partial strip and a partial group of rows, and lines too short
+        // to filter (the coefficients apply the gain while copying, the dispatch in its pass).
+        for (w, h) in [(150, 37), (1, 37), (150, 1), (1, 1)] {
+            let img: Vec<f32> = (0..w * h)
+                .map(|i| ((i * 2654435761usize) % 1000) as f32 / 4.0)
+                .collect();
+            for degree in [3, 5] {
+                let mut c = img.clone();
+                run(&PrefilterParams::new(w, h, AXIS_COLUMNS, degree), &mut c);
+                run(&PrefilterParams::new(w, h, AXIS_ROWS, degree), &mut c);
+                let fused = coefficients(&img, w, h, degree);
+                assert!(
+                    c.iter()
+                        .zip(&fused)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{w}×{h}, degree {degree}"
+                );
+            }
         }
     }
 
