@@ -283,8 +283,9 @@ pub struct CorrelationArgs {
 #[derive(clap::Args, Debug, Clone, Default)]
 #[command(next_help_heading = "Enhancement")]
 pub struct EnhanceArgs {
-    /// Colour to grey when the frames are read: luma (Rec. 709, default), mean, r, g or b
-    /// (`grey` in a project's [enhance]; `render` has its own --grey for the drawn range).
+    /// Colour to grey when the frames are read: luma (default: Rec. 709; a colour JPEG's own
+    /// luma plane, Rec. 601), rec709 (Rec. 709 for JPEGs too), mean, r, g or b (`grey` in a
+    /// project's [enhance]; `render` has its own --grey for the drawn range).
     #[arg(long, value_name = "MODE", default_value = "luma")]
     pub grey_from: Grey,
     /// Invert grey levels (dark particles on a bright model).

@@ -1,5 +1,7 @@
 //! Colour to grey. One set of weights for every format so that the same scene gives the same
-//! grey whether it arrives as TIFF, PNG, JPEG or demosaiced raw.
+//! grey whether it arrives as TIFF, PNG, JPEG ([`Grey::Rec709`]) or demosaiced raw; by default
+//! a colour JPEG gives the luma plane it stores instead, which its decoder hands out without the
+//! colour planes.
 //!
 //! Rec. 709 / sRGB primaries: Y = 0.2126 R + 0.7152 G + 0.0722 B. These are the correct weights
 //! for linear camera RGB (raw import) and the usual ones for gamma-encoded sRGB files; they keep
@@ -13,13 +15,18 @@ pub const WG: f64 = 0.7152;
 /// Weight of the blue channel.
 pub const WB: f64 = 0.0722;
 
-/// How a colour pixel becomes grey; the default is the Rec. 709 luminance.
+/// How a colour pixel becomes grey; the default is the Rec. 709 luminance, except for a colour
+/// JPEG, whose default grey is its own stored luma (0.299 R′ + 0.587 G′ + 0.114 B′, decoded
+/// without its colour planes, several times faster).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Grey {
-    /// 0.2126 R + 0.7152 G + 0.0722 B.
+    /// 0.2126 R + 0.7152 G + 0.0722 B; a colour JPEG's own luma Y′ (Rec. 601 weights).
     #[default]
     Luma,
+    /// 0.2126 R + 0.7152 G + 0.0722 B for every format, colour JPEGs included (through their
+    /// decoded RGB): the same grey for a scene whatever its format.
+    Rec709,
     /// (R + G + B) / 3.
     Mean,
     /// One channel alone.
@@ -30,12 +37,13 @@ pub enum Grey {
 
 impl Grey {
     /// Every mode, by the name the command line and project files use.
-    pub const ALL: [(&'static str, Grey); 5] = [
+    pub const ALL: [(&'static str, Grey); 6] = [
         ("luma", Grey::Luma),
         ("mean", Grey::Mean),
         ("r", Grey::R),
         ("g", Grey::G),
         ("b", Grey::B),
+        ("rec709", Grey::Rec709),
     ];
 
     pub fn is_default(&self) -> bool {
@@ -47,7 +55,7 @@ impl Grey {
     #[inline]
     pub fn of(self, r: f32, g: f32, b: f32) -> f32 {
         match self {
-            Grey::Luma => luminance(r, g, b),
+            Grey::Luma | Grey::Rec709 => luminance(r, g, b),
             Grey::Mean => ((f64::from(r) + f64::from(g) + f64::from(b)) / 3.0) as f32,
             Grey::R => r,
             Grey::G => g,
@@ -64,7 +72,9 @@ impl std::str::FromStr for Grey {
             .iter()
             .find(|(name, _)| name.eq_ignore_ascii_case(text.trim()))
             .map(|&(_, g)| g)
-            .ok_or_else(|| format!("'{text}': the grey conversion is one of luma, mean, r, g, b"))
+            .ok_or_else(|| {
+                format!("'{text}': the grey conversion is one of luma, mean, r, g, b, rec709")
+            })
     }
 }
 

@@ -6,7 +6,8 @@
 //!   linear 2×2 super-pixel grey (0–65535 from black to white level, see [`raw`]).
 //! - Values keep the file's native scale (0–255, 0–65535, floats as stored). Colour becomes grey
 //!   with the Rec. 709 weights of [`luma`] unless a [`Grey`] mode says otherwise (mean, one
-//!   channel); a DNG keeps its own raw grey. Alpha is ignored.
+//!   channel); a colour JPEG gives its own luma plane by default; a DNG keeps its own raw grey.
+//!   Alpha is ignored.
 //! - A missing, empty, corrupt, truncated or unsupported file gives an [`Error`] naming the file
 //!   and the reason; a decoder that panics on garbage is caught and reported the same way.
 //! - [`write_image`] writes 8- or 16-bit grey TIFF or PNG atomically (see [`atomic`]).
@@ -29,7 +30,7 @@ use format::{detect, Detected, Format};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
-/// Reads an image file into a grey plane in its native scale, colour as Rec. 709 luminance.
+/// Reads an image file into a grey plane in its native scale, colour by [`Grey::Luma`].
 pub fn read_image(path: &Path) -> Result<Image> {
     read_image_as(path, Grey::Luma)
 }

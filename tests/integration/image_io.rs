@@ -7,7 +7,7 @@ use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use tecpiv::error::Error;
 use tecpiv::image::Image;
-use tecpiv::image_io::{read_image, read_pair, write_image, BitDepth};
+use tecpiv::image_io::{read_image, read_image_as, read_pair, write_image, BitDepth, Grey};
 use tiff::encoder::{colortype, Compression, DeflateLevel, TiffEncoder};
 use tiff::tags::Tag;
 
@@ -340,29 +340,94 @@ fn real_piv_challenge_tiff_matches_its_raw_strips() {
     assert!(img.min_max().1 > 100.0);
 }
 
-/// Block means (40×40 px) of the Rec. 709 luminance decoded by libjpeg-turbo 2.1.5 (djpeg);
-/// IDCT implementations differ by a grey level here and there, the block means by far less.
-#[test]
-fn real_jpeg_matches_libjpeg_turbo() {
-    let img = read_image(&data("Fuerteventura_000000.jpeg")).unwrap();
-    assert_eq!((img.width, img.height), (640, 360));
-    let truth: Vec<Vec<f64>> = serde_json::from_str(
-        &std::fs::read_to_string(data("Fuerteventura_000000.luma709_blockmeans40.json")).unwrap(),
-    )
-    .unwrap();
+/// The largest difference between the 40×40 block means of `img`, whose top left corner lies
+/// at block (`bx0`, `by0`) of the photo, and those of `truth` (a JSON file of the photo's
+/// block means).
+fn worst_block_mean(img: &Image, truth: &str, bx0: usize, by0: usize) -> f64 {
+    let truth: Vec<Vec<f64>> =
+        serde_json::from_str(&std::fs::read_to_string(data(truth)).unwrap()).unwrap();
     let mut worst = 0.0f64;
-    for (by, row) in truth.iter().enumerate() {
-        for (bx, &t) in row.iter().enumerate() {
+    for by in 0..img.height / 40 {
+        for bx in 0..img.width / 40 {
             let mut s = 0.0f64;
             for y in by * 40..(by + 1) * 40 {
                 for x in bx * 40..(bx + 1) * 40 {
                     s += img.get(x, y) as f64;
                 }
             }
-            worst = worst.max((s / 1600.0 - t).abs());
+            worst = worst.max((s / 1600.0 - truth[by0 + by][bx0 + bx]).abs());
         }
     }
+    worst
+}
+
+/// Block means (40×40 px) of the Rec. 709 luminance decoded by libjpeg-turbo 2.1.5 (djpeg);
+/// IDCT implementations differ by a grey level here and there, the block means by far less.
+#[test]
+fn real_jpeg_matches_libjpeg_turbo() {
+    let img = read_image_as(&data("Fuerteventura_000000.jpeg"), Grey::Rec709).unwrap();
+    assert_eq!((img.width, img.height), (640, 360));
+    let worst = worst_block_mean(&img, "Fuerteventura_000000.luma709_blockmeans40.json", 0, 0);
     assert!(worst < 0.5, "largest block-mean difference {worst}");
+}
+
+/// The default grey of a colour JPEG is its own luma plane, decoded without the colour planes:
+/// the same block means as libjpeg-turbo's greyscale output (Pillow 13), and pixel by pixel the
+/// Rec. 601 luma of the RGB the same decoder gives. zune-jpeg makes each of R, G, B from Y, Cb,
+/// Cr with 14-bit coefficients and rounds it to an integer, so 0.299 R + 0.587 G + 0.114 B is Y
+/// within half a level plus the coefficients' error (|0.299·1.40198 − 0.587·0.71411| +
+/// |0.114·1.77197 − 0.587·0.34412| < 2e-5 per level of chroma, 128 levels at most): 0.5 + 0.003,
+/// wherever no channel was clipped to 0 or 255.
+#[test]
+fn colour_jpeg_grey_is_its_luma_plane() {
+    let path = data("Fuerteventura_000000.jpeg");
+    let img = read_image(&path).unwrap();
+    assert_eq!((img.width, img.height), (640, 360));
+    let worst = worst_block_mean(&img, "Fuerteventura_000000.luma601_blockmeans40.json", 0, 0);
+    assert!(worst < 0.5, "largest block-mean difference {worst}");
+    let rgb = image::open(&path).unwrap().to_rgb8();
+    let (mut worst, mut compared) = (0.0f64, 0usize);
+    let (mut worst709, mut sum709) = (0.0f64, 0.0f64);
+    for (p, &y) in rgb.pixels().zip(&img.data) {
+        let [r, g, b] = p.0.map(f64::from);
+        let y = f64::from(y);
+        let d709 = y - f64::from(rec709(r as f32, g as f32, b as f32));
+        worst709 = worst709.max(d709.abs());
+        sum709 += d709.abs();
+        if p.0.iter().all(|&c| c > 0 && c < 255) {
+            worst = worst.max((y - (0.299 * r + 0.587 * g + 0.114 * b)).abs());
+            compared += 1;
+        }
+    }
+    assert!(
+        compared > img.data.len() * 9 / 10,
+        "{compared} unclipped pixels"
+    );
+    assert!(worst <= 0.503, "luma plane against the RGB path: {worst}");
+    // The change from the Rec. 709 grey (docs/import.md): 0.0864 R − 0.1282 G + 0.0418 B of
+    // this photo's colours, at most 0.1282 · 255 for any colour.
+    let mean709 = sum709 / img.data.len() as f64;
+    eprintln!("luma plane against Rec. 709: max {worst709:.2}, mean {mean709:.3}");
+    assert!(worst709 <= 0.1282 * 255.0 + 0.5 && mean709 > 0.0);
+}
+
+/// A progressive, a grey and a CMYK JPEG (320×200 crops of the photo at (160, 80), written by
+/// Pillow 13 at quality 90) still read: the first two through the luma plane, the CMYK one
+/// through its RGB. Re-encoding at quality 90 moves 40×40 block means by well under a level.
+#[test]
+fn progressive_grey_and_cmyk_jpegs_read() {
+    for (name, truth) in [
+        ("progressive", "luma601"),
+        ("grey", "luma601"),
+        ("cmyk", "luma709"),
+    ] {
+        let img = read_image(&data(&format!("Fuerteventura_000000_{name}.jpeg"))).unwrap();
+        assert_eq!((img.width, img.height), (320, 200), "{name}");
+        let truth = format!("Fuerteventura_000000.{truth}_blockmeans40.json");
+        let worst = worst_block_mean(&img, &truth, 4, 2);
+        eprintln!("{name}: {worst}");
+        assert!(worst < 1.0, "{name}: largest block-mean difference {worst}");
+    }
 }
 
 #[test]
@@ -555,4 +620,29 @@ fn read_pair_checks_sizes_and_names_both_files() {
     );
     let e = read_pair(&a, &dir.path().join("nope.png")).unwrap_err();
     assert!(e.to_string().contains("nope.png"));
+}
+
+/// A baseline JPEG with restart markers every 7 MCUs (Pillow 13, quality 90: 132 segments,
+/// 40 MCUs a row) is decoded in bands cut at the markers that start a row of MCUs, in
+/// parallel: the same bytes as zune-jpeg's own decode of the whole file in one piece.
+#[test]
+fn restart_marker_bands_decode_as_the_whole_file() {
+    use zune_jpeg::zune_core::options::DecoderOptions;
+    use zune_jpeg::zune_core::{bytestream::ZCursor, colorspace::ColorSpace};
+    let path = data("Fuerteventura_000000_restart.jpeg");
+    let bytes = std::fs::read(&path).unwrap();
+    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::Luma);
+    let whole = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(&bytes[..]), options)
+        .decode()
+        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    let img = pool.install(|| read_image(&path)).unwrap();
+    assert_eq!((img.width, img.height), (640, 360));
+    let want: Vec<f32> = whole.iter().map(|&v| f32::from(v)).collect();
+    assert_eq!(img.data, want);
+    let worst = worst_block_mean(&img, "Fuerteventura_000000.luma601_blockmeans40.json", 0, 0);
+    assert!(worst < 1.0, "largest block-mean difference {worst}");
 }
