@@ -338,3 +338,34 @@ fn check_jpeg_complete(path: &Path, bytes: &[u8]) -> Result<JpegLayout> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The restart test photo (640×360, 4:2:0: 40 MCUs of 16×16 a row, 23 rows, a marker
+    /// every 7 MCUs) can be cut only where 7·k is a multiple of 40: after MCU rows 7, 14, 21.
+    #[test]
+    fn restart_bands_cut_on_mcu_rows() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/Fuerteventura_000000_restart.jpeg");
+        let bytes = std::fs::read(&path).unwrap();
+        let layout = check_jpeg_complete(&path, &bytes).unwrap();
+        assert_eq!(layout.restart_interval, 7);
+        assert_eq!(layout.restarts.len(), 131);
+        let bands = restart_bands(&bytes, &layout, 640, 360, 8).unwrap();
+        let rows: Vec<usize> = bands.iter().map(|(r, _)| *r).collect();
+        assert_eq!(rows, [112, 112, 112, 24]);
+        // Two pieces: the first cut at or after row 23 / 2 = 11, which is row 14.
+        let rows: Vec<usize> = restart_bands(&bytes, &layout, 640, 360, 2)
+            .unwrap()
+            .iter()
+            .map(|(r, _)| *r)
+            .collect();
+        assert_eq!(rows, [224, 136]);
+        // The sand photo itself has no restart markers.
+        let plain = std::fs::read(path.with_file_name("Fuerteventura_000000.jpeg")).unwrap();
+        let layout = check_jpeg_complete(&path, &plain).unwrap();
+        assert!(restart_bands(&plain, &layout, 640, 360, 8).is_none());
+    }
+}
