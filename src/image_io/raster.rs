@@ -195,7 +195,7 @@ fn restart_bands(
     for k in 1..=layout.restarts.len() {
         let start = k * interval;
         let share = cuts.len() * mcu_rows / pieces;
-        if start % per_row == 0 && start / per_row >= share.max(1) && cuts.len() < pieces {
+        if start.is_multiple_of(per_row) && start / per_row >= share.max(1) && cuts.len() < pieces {
             cuts.push(k);
         }
     }
