@@ -8,7 +8,7 @@ use tecpiv::image_io::{read_image, read_image_as, Grey};
 /// The grey value of one RGB triple, written out for each mode.
 fn expected(mode: &str, [r, g, b]: [f64; 3]) -> f64 {
     match mode {
-        "luma" => 0.2126 * r + 0.7152 * g + 0.0722 * b,
+        "luma" | "rec709" => 0.2126 * r + 0.7152 * g + 0.0722 * b,
         "mean" => (r + g + b) / 3.0,
         "r" => r,
         "g" => g,
@@ -17,7 +17,7 @@ fn expected(mode: &str, [r, g, b]: [f64; 3]) -> f64 {
     }
 }
 
-const MODES: [&str; 5] = ["luma", "mean", "r", "g", "b"];
+const MODES: [&str; 6] = ["luma", "mean", "r", "g", "b", "rec709"];
 
 /// A 4 × 3 frame whose channels differ everywhere: R rises along x, G along y, B falls.
 fn channels(w: u32, h: u32, full: f64) -> Vec<[f64; 3]> {
@@ -35,7 +35,12 @@ fn channels(w: u32, h: u32, full: f64) -> Vec<[f64; 3]> {
 }
 
 fn assert_reads_as(path: &Path, pixels: &[[f64; 3]]) {
-    for mode in MODES {
+    assert_reads_in(path, pixels, &MODES);
+}
+
+/// [`assert_reads_as`] for the given modes only.
+fn assert_reads_in(path: &Path, pixels: &[[f64; 3]], modes: &[&str]) {
+    for &mode in modes {
         let img = read_image_as(path, mode.parse().unwrap()).unwrap();
         for (k, (&got, &rgb)) in img.data.iter().zip(pixels).enumerate() {
             let want = expected(mode, rgb);
@@ -90,7 +95,9 @@ fn each_mode_of_a_real_colour_photograph_matches_its_decoded_channels() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/Fuerteventura_000000.jpeg");
     let rgb = image::open(&path).unwrap().to_rgb8();
     let pixels: Vec<[f64; 3]> = rgb.pixels().map(|p| p.0.map(f64::from)).collect();
-    assert_reads_as(&path, &pixels);
+    // `luma` of a colour JPEG is its stored luma plane, not a weighting of its decoded RGB
+    // (tests/integration/image_io.rs checks it); `rec709` is the Rec. 709 weighting.
+    assert_reads_in(&path, &pixels, &MODES[1..]);
     // The channels of the sand photograph differ, so the modes give different frames.
     let read = |m: Grey| read_image_as(&path, m).unwrap().data;
     let (r, b) = (read(Grey::R), read(Grey::B));
