@@ -4,15 +4,7 @@
 //
 // One invocation per frequency of each pair of windows; planes are ny × nx, row-major.
 //
-// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, cross_term, status
-// codes).
-
-struct SpectrumParams {
-    nx: u32,
-    ny: u32,
-    n_windows: u32,
-    _pad: u32,
-}
+// Compiled after shaders/prelude/correlation.wgsl (SpectrumParams, conj, cmul, cross_term).
 
 @group(0) @binding(0) var<uniform> params: SpectrumParams;
 @group(0) @binding(1) var<storage, read> spectra: array<vec2<f32>>;

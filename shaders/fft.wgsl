@@ -1,15 +1,13 @@
 // Batched 1-D FFT along the rows or the columns of many windows (twin: src/kernels_cpu/fft.rs).
 //
-// Radix-2 Stockham autosort in workgroup memory: one workgroup transforms 512 complex values,
-// i.e. 512 / n lines of length n (n a power of two, 16..=256), with one butterfly per
-// invocation and stage. Two passes (rows, then columns) make a 2-D transform. Unnormalised in
-// both directions. Twiddles W_n^q = exp(-2πi q / n), q < n/2, come from the host (f64-exact);
-// the inverse conjugates them.
+// One workgroup transforms 512 complex values, i.e. 512 / n lines of length n (n a power of
+// two, 16..=256), with the stages of shaders/prelude/fft.wgsl. Two passes (rows, then columns)
+// make a 2-D transform.
 //
 // Line g of the batch starts at (g / lines_per_window) * window_len + (g % lines_per_window) *
 // line_step and its elements are elem_stride apart: rows have (ny, nx, 1), columns (nx, 1, nx).
 //
-// Compiled after shaders/prelude/correlation.wgsl (WindowStats, conj, cmul, status codes).
+// Compiled after shaders/prelude/correlation.wgsl and shaders/prelude/fft.wgsl.
 
 struct Params {
     n: u32,
@@ -26,10 +24,6 @@ struct Params {
 @group(0) @binding(1) var<storage, read_write> data: array<vec2<f32>>;
 @group(0) @binding(2) var<storage, read> twiddles: array<vec2<f32>>;
 
-const GROUP_VALUES: u32 = 512u;
-// Two halves of 512 values each: stage s reads one half and writes the other.
-var<workgroup> buf: array<vec2<f32>, 1024>;
-
 fn line_base(g: u32) -> u32 {
     return (g / params.lines_per_window) * params.window_len
         + (g % params.lines_per_window) * params.line_step;
@@ -45,11 +39,10 @@ fn slot(e: u32, n: u32, lines_per_group: u32) -> vec2<u32> {
     return vec2<u32>(e % lines_per_group, e / lines_per_group);
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(128)
 fn main(inv: Invocation) {
     let t = inv.t;
     let n = params.n;
-    let half = n / 2u;
     let lines_per_group = GROUP_VALUES / n;
     let group = group_of(inv);
     let first_line = group * lines_per_group;
@@ -57,8 +50,8 @@ fn main(inv: Invocation) {
         return;
     }
 
-    for (var i = 0u; i < 2u; i++) {
-        let e = t + i * 256u;
+    for (var i = 0u; i < GROUP_VALUES / FFT_THREADS; i++) {
+        let e = t + i * FFT_THREADS;
         let s = slot(e, n, lines_per_group);
         let g = first_line + s.x;
         var v = vec2<f32>(0.0, 0.0);
@@ -69,29 +62,10 @@ fn main(inv: Invocation) {
     }
     workgroupBarrier();
 
-    let lg = t / half;
-    let j = t % half;
-    let row = lg * n;
-    var src = 0u;
-    for (var st = 0u; st < params.log2n; st++) {
-        let dst = GROUP_VALUES - src;
-        let ns = 1u << st;
-        let k = j & (ns - 1u);
-        var w = twiddles[k << (params.log2n - 1u - st)];
-        if (params.inverse != 0u) {
-            w.y = -w.y;
-        }
-        let v0 = buf[src + row + j];
-        let v1 = cmul(buf[src + row + j + half], w);
-        let d = ((j >> st) << (st + 1u)) + k;
-        buf[dst + row + d] = v0 + v1;
-        buf[dst + row + d + ns] = v0 - v1;
-        src = dst;
-        workgroupBarrier();
-    }
+    let src = fft_stages(t, n, params.inverse != 0u, 0u);
 
-    for (var i = 0u; i < 2u; i++) {
-        let e = t + i * 256u;
+    for (var i = 0u; i < GROUP_VALUES / FFT_THREADS; i++) {
+        let e = t + i * FFT_THREADS;
         let s = slot(e, n, lines_per_group);
         let g = first_line + s.x;
         if (g < params.lines) {

@@ -1,7 +1,7 @@
-// Shared by the correlation kernels (extract_windows, fft, cross_spectrum, peak_fit,
-// correlate_fused) and prepended to each by the kernel table (src/gpu/kernels.rs): the window
-// layout of a chunk (ExtractParams), the per-window statistics that extract_windows writes and
-// peak_fit reads, complex arithmetic on vec2 (x real, y imaginary), the cross spectrum of one
+// Shared by the correlation kernels (extract_windows, fft, cross_spectrum, column_spectrum,
+// peak_fit, correlate_fused) and prepended to each by the kernel table (src/gpu/kernels.rs): the
+// window layout of a chunk (ExtractParams), the per-window statistics that extract_windows
+// writes and peak_fit reads, the plane layout of the cross spectrum kernels (SpectrumParams), complex arithmetic on vec2 (x real, y imaginary), the cross spectrum of one
 // frequency, and the status codes a kernel writes (twin: src/field.rs, Status).
 
 struct ExtractParams {
@@ -36,6 +36,13 @@ fn window_top(ep: ExtractParams, local: u32) -> u32 {
 // How far frame B's window lies from frame A's in the band, for an offset o = (x, y) pixels.
 fn band_shift(ep: ExtractParams, o: vec2<i32>) -> i32 {
     return o.y * i32(ep.image_width) + o.x;
+}
+
+struct SpectrumParams {
+    nx: u32,
+    ny: u32,
+    n_windows: u32,
+    _pad: u32,
 }
 
 struct WindowStats {

@@ -1,13 +1,14 @@
-//! The GPU correlation engine: per chunk of windows one chain of dispatches, extract → FFT →
-//! cross spectrum → inverse FFT → peak fit, with no host round trip between stages; only the
-//! per-window results travel back, once per pair.
+//! The GPU correlation engine: per chunk of windows one chain of dispatches, extract → FFT
+//! along rows → column FFTs, cross spectrum and inverse column FFTs in one dispatch → inverse
+//! FFT along rows → peak fit, with no host round trip between stages; only the per-window
+//! results travel back, once per pair.
 
 use super::buffers;
 use super::chunks::ChunkBuffers;
 use super::context::{AdapterRequest, AdapterSummary, GpuContext};
 use super::deform::GpuDeformer;
 use super::enhance::GpuEnhancer;
-use super::fft::{Fft2dPasses, Twiddles};
+use super::fft::{FftPass, Twiddles};
 use super::fused::{self, FusedPipelines, FusedResources, KernelChoice};
 use super::kernels::Pipelines;
 use super::prefilter::GpuPrefilter;
@@ -20,6 +21,7 @@ use crate::error::{Error, Result};
 use crate::field::VectorField;
 use crate::grid::Grid;
 use crate::image::Image;
+use crate::kernels_cpu::column_spectrum;
 use crate::kernels_cpu::cross_spectrum::SpectrumParams;
 use crate::kernels_cpu::deform::DeformParams;
 use crate::kernels_cpu::extract_windows::ExtractParams;
@@ -397,7 +399,7 @@ impl Engine for GpuEngine {
     }
 }
 
-/// Device buffers and bind groups of the chain of five kernels for one plan's largest chunk.
+/// Device buffers and bind groups of the chain of kernels for one plan's largest chunk.
 struct Resources {
     /// Correlation plane (the window, or twice it for linear correlation).
     plane: (usize, usize),
@@ -409,8 +411,10 @@ struct Resources {
     extract_bind: wgpu::BindGroup,
     spectrum_bind: wgpu::BindGroup,
     peak_bind: wgpu::BindGroup,
-    forward: Fft2dPasses,
-    inverse: Fft2dPasses,
+    /// The forward transform along the rows of the windows, the inverse along the rows of
+    /// the packed planes (`column_spectrum` does the columns in between).
+    forward_rows: FftPass,
+    inverse_rows: FftPass,
     bound: Vec<BoundBuffer>,
 }
 
@@ -442,17 +446,18 @@ impl Resources {
             ],
             &mut bound,
         );
-        let spectrum_bind =
-            p.cross_spectrum
-                .bind_recorded(ctx, &[&spectrum_params, &windows, &packed], &mut bound);
+        let spectrum_bind = p.column_spectrum.bind_recorded(
+            ctx,
+            &[&spectrum_params, &windows, &packed, twiddles.y()],
+            &mut bound,
+        );
         let peak_bind = p.peak_fit.bind_recorded(
             ctx,
             &[&peak_params, &packed, &stats, &chunk.results],
             &mut bound,
         );
-        let forward = Fft2dPasses::new(ctx, &p.fft, &twiddles, &windows, false);
-        let inverse = Fft2dPasses::new(ctx, &p.fft, &twiddles, &packed, true);
-        bound.extend(forward.bound.iter().chain(&inverse.bound));
+        let forward_rows = FftPass::rows(ctx, &p.fft, &twiddles, &windows, false, &mut bound);
+        let inverse_rows = FftPass::rows(ctx, &p.fft, &twiddles, &packed, true, &mut bound);
         Ok(Resources {
             plane: (nx, ny),
             max_windows: plan.max_windows,
@@ -463,8 +468,8 @@ impl Resources {
             extract_bind,
             spectrum_bind,
             peak_bind,
-            forward,
-            inverse,
+            forward_rows,
+            inverse_rows,
             bound,
         })
     }
@@ -495,19 +500,18 @@ impl Resources {
             };
             buffers::write(ctx, &self.spectrum_params, &[sp]);
             buffers::write(ctx, &self.peak_params, &[peak_params(grid, settings, n)]);
-            self.forward.set_windows(ctx, n);
-            self.inverse.set_windows(ctx, n.div_ceil(2));
+            self.forward_rows.set_windows(ctx, n);
+            self.inverse_rows.set_windows(ctx, n.div_ceil(2));
             p.extract_windows
                 .dispatch(pass, &self.extract_bind, n, max_dim);
-            self.forward.record(pass, &p.fft, max_dim);
-            let pairs = n.div_ceil(2);
-            p.cross_spectrum.dispatch(
+            self.forward_rows.record(pass, &p.fft, max_dim);
+            p.column_spectrum.dispatch(
                 pass,
                 &self.spectrum_bind,
-                (pairs * nx * ny).div_ceil(256),
+                column_spectrum::workgroups(&sp),
                 max_dim,
             );
-            self.inverse.record(pass, &p.fft, max_dim);
+            self.inverse_rows.record(pass, &p.fft, max_dim);
             p.peak_fit.dispatch(pass, &self.peak_bind, n, max_dim);
         })
     }

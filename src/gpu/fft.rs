@@ -45,16 +45,74 @@ impl Twiddles {
     }
 }
 
-struct Pass {
+/// One pass of the kernel along one axis of a buffer of windows, in one direction.
+pub struct FftPass {
     params: FftParams,
     uniform: wgpu::Buffer,
     bind: wgpu::BindGroup,
 }
 
+impl FftPass {
+    /// The pass along the rows of `data`'s `nx × ny` windows.
+    pub fn rows(
+        ctx: &GpuContext,
+        pipeline: &Pipeline,
+        twiddles: &Twiddles,
+        data: &wgpu::Buffer,
+        inverse: bool,
+        bound: &mut Vec<BoundBuffer>,
+    ) -> Self {
+        let params = FftParams::rows(twiddles.nx, twiddles.ny, 0, inverse);
+        FftPass::new(ctx, pipeline, params, data, &twiddles.x, bound)
+    }
+
+    /// The pass along the columns.
+    pub fn columns(
+        ctx: &GpuContext,
+        pipeline: &Pipeline,
+        twiddles: &Twiddles,
+        data: &wgpu::Buffer,
+        inverse: bool,
+        bound: &mut Vec<BoundBuffer>,
+    ) -> Self {
+        let params = FftParams::columns(twiddles.nx, twiddles.ny, 0, inverse);
+        FftPass::new(ctx, pipeline, params, data, &twiddles.y, bound)
+    }
+
+    fn new(
+        ctx: &GpuContext,
+        pipeline: &Pipeline,
+        params: FftParams,
+        data: &wgpu::Buffer,
+        tw: &wgpu::Buffer,
+        bound: &mut Vec<BoundBuffer>,
+    ) -> Self {
+        let uniform = buffers::uniform(ctx, "fft params", &params);
+        let bind = pipeline.bind_recorded(ctx, &[&uniform, data, tw], bound);
+        FftPass {
+            params,
+            uniform,
+            bind,
+        }
+    }
+
+    /// Sets the number of windows the next recorded pass covers (queued write: takes effect
+    /// at the next submission).
+    pub fn set_windows(&mut self, ctx: &GpuContext, n_windows: usize) {
+        self.params.lines = n_windows as u32 * self.params.lines_per_window;
+        buffers::write(ctx, &self.uniform, &[self.params]);
+    }
+
+    /// Records the pass.
+    pub fn record(&self, pass: &mut wgpu::ComputePass<'_>, pipeline: &Pipeline, max_per_dim: u32) {
+        pipeline.dispatch(pass, &self.bind, self.params.workgroups(), max_per_dim);
+    }
+}
+
 /// Rows-then-columns passes over one buffer of `ny × nx` windows, in one direction.
 pub struct Fft2dPasses {
-    rows: Pass,
-    columns: Pass,
+    rows: FftPass,
+    columns: FftPass,
     /// The buffers both passes bind.
     pub bound: Vec<BoundBuffer>,
 }
@@ -67,19 +125,9 @@ impl Fft2dPasses {
         data: &wgpu::Buffer,
         inverse: bool,
     ) -> Self {
-        let (nx, ny) = (twiddles.nx, twiddles.ny);
         let mut bound = Vec::new();
-        let mut make = |params: FftParams, tw: &wgpu::Buffer| {
-            let uniform = buffers::uniform(ctx, "fft params", &params);
-            let bind = pipeline.bind_recorded(ctx, &[&uniform, data, tw], &mut bound);
-            Pass {
-                params,
-                uniform,
-                bind,
-            }
-        };
-        let rows = make(FftParams::rows(nx, ny, 0, inverse), &twiddles.x);
-        let columns = make(FftParams::columns(nx, ny, 0, inverse), &twiddles.y);
+        let rows = FftPass::rows(ctx, pipeline, twiddles, data, inverse, &mut bound);
+        let columns = FftPass::columns(ctx, pipeline, twiddles, data, inverse, &mut bound);
         Fft2dPasses {
             rows,
             columns,
@@ -87,20 +135,16 @@ impl Fft2dPasses {
         }
     }
 
-    /// Sets the number of windows the next recorded transform covers (queued write: takes
-    /// effect at the next submission).
+    /// Sets the number of windows the next recorded transform covers.
     pub fn set_windows(&mut self, ctx: &GpuContext, n_windows: usize) {
-        for pass in [&mut self.rows, &mut self.columns] {
-            pass.params.lines = n_windows as u32 * pass.params.lines_per_window;
-            buffers::write(ctx, &pass.uniform, &[pass.params]);
-        }
+        self.rows.set_windows(ctx, n_windows);
+        self.columns.set_windows(ctx, n_windows);
     }
 
     /// Records both passes.
     pub fn record(&self, pass: &mut wgpu::ComputePass<'_>, pipeline: &Pipeline, max_per_dim: u32) {
-        for p in [&self.rows, &self.columns] {
-            pipeline.dispatch(pass, &p.bind, p.params.workgroups(), max_per_dim);
-        }
+        self.rows.record(pass, pipeline, max_per_dim);
+        self.columns.record(pass, pipeline, max_per_dim);
     }
 }
 

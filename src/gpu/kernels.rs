@@ -48,8 +48,9 @@ macro_rules! kernels {
 
 kernels! {
     ExtractWindows => "extract_windows" after "invocation" "correlation" "window",
-    Fft => "fft" after "invocation" "correlation",
+    Fft => "fft" after "invocation" "correlation" "fft",
     CrossSpectrum => "cross_spectrum" after "invocation" "correlation",
+    ColumnSpectrum => "column_spectrum" after "invocation" "correlation" "fft",
     PeakFit => "peak_fit" after "invocation" "correlation" "peak",
     CorrelateFused => "correlate_fused" after "invocation" "correlation" "window" "peak",
     EnhanceMinMax => "enhance_minmax" after "invocation" "enhance",
@@ -219,7 +220,7 @@ impl Pipeline {
 pub struct Pipelines {
     pub extract_windows: Pipeline,
     pub fft: Pipeline,
-    pub cross_spectrum: Pipeline,
+    pub column_spectrum: Pipeline,
     pub peak_fit: Pipeline,
 }
 
@@ -228,7 +229,7 @@ impl Pipelines {
         Ok(Pipelines {
             extract_windows: Pipeline::new(ctx, Kernel::ExtractWindows)?,
             fft: Pipeline::new(ctx, Kernel::Fft)?,
-            cross_spectrum: Pipeline::new(ctx, Kernel::CrossSpectrum)?,
+            column_spectrum: Pipeline::new(ctx, Kernel::ColumnSpectrum)?,
             peak_fit: Pipeline::new(ctx, Kernel::PeakFit)?,
         })
     }

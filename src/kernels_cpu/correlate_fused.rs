@@ -1,7 +1,7 @@
 //! Twin of `shaders/correlate_fused.wgsl`: the whole correlation of small windows, one window at
 //! a time, written from the twins of the unfused kernels in the kernel's order: extraction as
 //! z = a + i·b, the 2-D FFT (rows, then columns, the radix-2 Stockham butterflies of
-//! [`fft::fft_lines`]), the window's cross spectrum in place, the inverse FFT of that plane
+//! [`fft::radix2_lines`]), the window's cross spectrum in place, the inverse FFT of that plane
 //! alone (the correlation in its real part) and the peak fit.
 //!
 //! Bindings: 0 `params` (uniform [`FusedParams`]), 1 `image_a` and 2 `image_b` (storage, the
@@ -57,8 +57,8 @@ pub fn correlate_window(
     let offset = offset_of(&p.extract, offsets, local);
     let stats = extract_window(&p.extract, image_a, image_b, local, offset, plane);
     let transform = |plane: &mut [Complex32], inverse: bool| {
-        fft::fft_lines(plane, &FftParams::rows(nx, ny, 1, inverse), twiddles_x);
-        fft::fft_lines(plane, &FftParams::columns(nx, ny, 1, inverse), twiddles_y);
+        fft::radix2_lines(plane, &FftParams::rows(nx, ny, 1, inverse), twiddles_x);
+        fft::radix2_lines(plane, &FftParams::columns(nx, ny, 1, inverse), twiddles_y);
     };
     transform(plane, false);
     let spectrum = plane.to_vec();

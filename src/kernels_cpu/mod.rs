@@ -5,6 +5,7 @@
 //! CPU path and the reference the GPU is tested against are the same code.
 
 pub mod bspline_prefilter;
+pub mod column_spectrum;
 pub mod correlate_fused;
 pub mod cross_spectrum;
 pub mod deform;

@@ -22,7 +22,8 @@ use std::mem::size_of;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Kernels {
-    /// extract_windows → fft → cross_spectrum → fft → peak_fit, planes in device memory.
+    /// extract_windows → fft (rows) → column_spectrum → fft (rows, inverse) → peak_fit,
+    /// planes in device memory.
     Unfused,
     /// correlate_fused: one dispatch, planes in workgroup memory.
     Fused,
@@ -117,10 +118,10 @@ pub fn bindings(plan: &ChunkPlan, (nx, ny): (usize, usize), kernels: Kernels) ->
                 b("fft", 1, windows),
                 b("fft", 1, packed),
                 b("fft", 2, twiddles(nx)),
-                b("fft", 2, twiddles(ny)),
-                b("cross_spectrum", 0, uniform::<SpectrumParams>()),
-                b("cross_spectrum", 1, windows),
-                b("cross_spectrum", 2, packed),
+                b("column_spectrum", 0, uniform::<SpectrumParams>()),
+                b("column_spectrum", 1, windows),
+                b("column_spectrum", 2, packed),
+                b("column_spectrum", 3, twiddles(ny)),
                 b("peak_fit", 0, uniform::<PeakParams>()),
                 b("peak_fit", 1, packed),
                 b("peak_fit", 2, stats),
@@ -139,6 +140,11 @@ fn fft_flops(nx: usize, ny: usize) -> f64 {
     5.0 * n * n.log2()
 }
 
+/// The share of [`fft_flops`] along one axis of `n` samples: 5·N·log₂n.
+fn axis_flops(nx: usize, ny: usize, n: usize) -> f64 {
+    5.0 * (nx * ny) as f64 * (n as f64).log2()
+}
+
 /// The stages of one correlation of `grid` run as `plan` chunks it (circular correlation:
 /// the plane is the window). `shifted`: frame B's windows carry offsets (uploaded per chunk).
 pub fn correlation(grid: &Grid, plan: &ChunkPlan, kernels: Kernels, shifted: bool) -> Vec<Stage> {
@@ -152,7 +158,7 @@ pub fn correlation(grid: &Grid, plan: &ChunkPlan, kernels: Kernels, shifted: boo
         Kernels::Unfused => [
             "extract_windows",
             "fft",
-            "cross_spectrum",
+            "column_spectrum",
             "fft inverse",
             "peak_fit",
         ]
@@ -183,10 +189,15 @@ pub fn correlation(grid: &Grid, plan: &ChunkPlan, kernels: Kernels, shifted: boo
                 let windows = n * plane;
                 let packed = pairs * plane;
                 stages[0].add(1, bands + offsets, windows + n * STATS_BYTES, extract_flops);
-                let fft = fft_flops(nx, ny);
-                stages[1].add(2, 2 * windows, 2 * windows, fft * n as f64);
-                stages[2].add(1, windows, packed, 16.0 * values * n as f64);
-                stages[3].add(2, 2 * packed, 2 * packed, fft * pairs as f64);
+                // Each window's plane read and written once along the rows; the column
+                // transforms, the cross spectrum and the inverse column transforms read the
+                // planes once and write the packed planes once; the rows' inverse reads and
+                // writes those.
+                let (rows, columns) = (axis_flops(nx, ny, nx), axis_flops(nx, ny, ny));
+                stages[1].add(1, windows, windows, rows * n as f64);
+                let spectrum = columns * (n + pairs) as f64 + 16.0 * values * n as f64;
+                stages[2].add(1, windows, packed, spectrum);
+                stages[3].add(1, packed, packed, rows * pairs as f64);
                 // Both windows of a plane read it whole.
                 let read = n * plane + n * STATS_BYTES;
                 stages[4].add(1, read, n * RESULT_BYTES, peak_flops);
@@ -289,24 +300,29 @@ mod tests {
                 "upload",
                 "extract_windows",
                 "fft",
-                "cross_spectrum",
+                "column_spectrum",
                 "fft inverse",
                 "peak_fit",
                 "read-back"
             ]
         );
         let dispatches: Vec<_> = st.iter().map(|s| s.dispatches).collect();
-        assert_eq!(
-            dispatches,
-            [0, chunks, 2 * chunks, chunks, 2 * chunks, chunks, 0]
-        );
+        assert_eq!(dispatches, [0, chunks, chunks, chunks, chunks, chunks, 0]);
         // Every window's plane written once by the extraction.
         let plane = 64 * 64 * 8;
         assert_eq!(st[1].write_bytes, grid.len() as u64 * (plane + 16));
         // Results read back once per vector.
         assert_eq!(st[6].host_bytes, grid.len() as u64 * 32);
-        let fft = 5.0 * 4096.0 * 12.0;
-        assert!((st[2].flops - fft * grid.len() as f64).abs() < 1.0);
+        // Rows of every plane: 5·N·log₂ 64 each.
+        let rows = 5.0 * 4096.0 * 6.0;
+        assert!((st[2].flops - rows * grid.len() as f64).abs() < 1.0);
+        // Every plane read once and written once by each of the three passes between the
+        // extraction and the peak fit (packed planes: half as many).
+        let planes = grid.len() as u64 * plane;
+        let packed = grid.len().div_ceil(2) as u64 * plane;
+        assert!(st[2].read_bytes == planes && st[2].write_bytes == planes);
+        assert!(st[3].read_bytes == planes && st[3].write_bytes >= packed);
+        assert!(st[4].read_bytes >= packed && st[4].write_bytes >= packed);
     }
 
     #[test]

@@ -168,6 +168,33 @@ fn gpu_equals_cpu_for_non_square_windows() {
 }
 
 #[test]
+fn gpu_equals_cpu_for_large_non_square_windows() {
+    let Some(ctx) = gpu_common::context("gpu_equals_cpu_for_large_non_square_windows") else {
+        return;
+    };
+    let gpu = engine(&ctx);
+    let flow = Flow::Uniform { u: 3.35, v: -2.2 };
+    let (a, b) = pair(520, 520, &flow, 0, 6);
+    // Planes beyond the fused kernel: the unfused chain, an odd log2 on one axis.
+    for (wx, wy) in [(128, 64), (64, 256), (256, 128)] {
+        let spec = GridSpec::new((wx, wy), (wx / 2, wy / 2));
+        let grid = Grid::new(&spec, a.width, a.height).unwrap();
+        let settings = CorrelationSettings::default();
+        let g = gpu.correlate(&a, &b, &grid, &settings).unwrap();
+        let c = CpuEngine::new()
+            .correlate(&a, &b, &grid, &settings)
+            .unwrap();
+        let worst = assert_same(&g, &c, 1e-3, &format!("{wx}×{wy}"));
+        let rms = rms_error(&g, &flow);
+        println!(
+            "{wx}×{wy} windows: {} vectors, max |gpu − cpu| = {worst:.2e}, rms {rms:.3} px",
+            g.len()
+        );
+        assert!(rms < 0.1, "{rms}");
+    }
+}
+
+#[test]
 fn chunked_run_equals_unchunked_and_cpu() {
     let Some(ctx) = gpu_common::context("chunked_run_equals_unchunked_and_cpu") else {
         return;

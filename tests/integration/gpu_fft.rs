@@ -46,6 +46,36 @@ fn fft_kernel_matches_twin_for_all_sizes() {
 }
 
 #[test]
+fn fft_kernel_and_twin_match_a_direct_dft_at_128_and_256() {
+    let Some(ctx) = gpu_common::context("fft_kernel_and_twin_match_a_direct_dft_at_128_and_256")
+    else {
+        return;
+    };
+    let pipeline = Pipeline::new(&ctx, Kernel::Fft).unwrap();
+    // Odd log2 (128: one radix-2 stage), even (256: radix-4 only), non-square and mixed.
+    for &(nx, ny) in &[(128, 128), (256, 256), (256, 128), (128, 16), (32, 256)] {
+        let x = seeded_complex(nx * ny, (nx + 3 * ny) as u64);
+        for inverse in [false, true] {
+            let gpu = fft2d(&ctx, &pipeline, &x, nx, ny, inverse).unwrap();
+            let mut twin = x.clone();
+            fft::fft2d(&mut twin, nx, ny, 1, inverse);
+            let direct = fft::direct_dft2d(&x, nx, ny, inverse);
+            let err = |v: &[Complex32]| {
+                v.iter()
+                    .zip(&direct)
+                    .map(|(g, e)| (g.re as f64 - e[0]).hypot(g.im as f64 - e[1]))
+                    .fold(0.0, f64::max)
+            };
+            let (eg, et) = (err(&gpu), err(&twin));
+            // Inputs in [-0.5, 0.5): |X| ~ sqrt(N)/2; f32 rounding over log2 N stages.
+            let bound = 4e-7 * ((nx * ny) as f64).sqrt() * ((nx * ny) as f64).log2();
+            println!("{nx}×{ny} inverse={inverse}: |gpu − dft| {eg:.2e}, |twin − dft| {et:.2e}, bound {bound:.2e}");
+            assert!(eg <= bound && et <= bound, "{nx}×{ny} inverse={inverse}");
+        }
+    }
+}
+
+#[test]
 fn fft_kernel_round_trip_and_impulse() {
     let Some(ctx) = gpu_common::context("fft_kernel_round_trip_and_impulse") else {
         return;

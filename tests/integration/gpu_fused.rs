@@ -216,6 +216,53 @@ fn bound_buffers_match_the_traffic_model() {
 }
 
 #[test]
+fn bound_buffers_of_the_chain_match_the_traffic_model_for_large_and_linear_planes() {
+    let test = "bound_buffers_of_the_chain_match_the_traffic_model_for_large_and_linear_planes";
+    let Some(ctx) = gpu_common::context(test) else {
+        return;
+    };
+    let (a, b) = rankine(300, 280, 5);
+    // (window, plane): non-square windows with their own twiddle tables per axis, and linear
+    // correlation on planes twice the window.
+    for (wx, wy, linear) in [(128, 64, false), (64, 256, false), (64, 32, true)] {
+        let settings = CorrelationSettings {
+            linear,
+            ..CorrelationSettings::default()
+        };
+        let engine = GpuEngine::from_context(ctx.clone())
+            .unwrap()
+            .with_binding_limit(1 << 20);
+        let grid = Grid::new(
+            &GridSpec::new((wx, wy), (wx / 2, wy / 2)),
+            a.width,
+            a.height,
+        )
+        .unwrap();
+        engine.correlate(&a, &b, &grid, &settings).unwrap();
+        let path = engine.kernels_for(&grid, &settings).unwrap();
+        assert_eq!(path, Kernels::Unfused);
+        let plan = engine.plan_for(&grid, &settings).unwrap();
+        let plane = if linear { (2 * wx, 2 * wy) } else { (wx, wy) };
+        let bound = engine.bound_buffers(path);
+        assert_eq!(
+            bound,
+            traffic::bindings(&plan, plane, path),
+            "{wx}×{wy} linear={linear}"
+        );
+        // The chain binds the FFT twiddles of x only; y's go to column_spectrum.
+        let tw = |kernel: &str| -> Vec<u64> {
+            bound
+                .iter()
+                .filter(|b| b.kernel == kernel && b.binding == if kernel == "fft" { 2 } else { 3 })
+                .map(|b| b.bytes)
+                .collect()
+        };
+        assert_eq!(tw("fft"), [(plane.0 / 2 * 8) as u64]);
+        assert_eq!(tw("column_spectrum"), [(plane.1 / 2 * 8) as u64]);
+    }
+}
+
+#[test]
 fn fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_ran() {
     let test = "fused_multipass_with_preprocessing_equals_unfused_and_cpu_and_says_where_it_ran";
     let Some(ctx) = gpu_common::context(test) else {

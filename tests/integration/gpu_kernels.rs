@@ -10,6 +10,7 @@ use tecpiv::kernels_cpu::cross_spectrum::{self, SpectrumParams};
 use tecpiv::kernels_cpu::extract_windows::{self, WindowStats};
 use tecpiv::kernels_cpu::peak_fit::{self, PeakParams, PeakResult};
 use tecpiv::kernels_cpu::Complex32;
+use tecpiv::kernels_cpu::{column_spectrum, fft};
 
 fn image(len: usize, seed: u64) -> Vec<f32> {
     gpu_common::seeded(len, seed)
@@ -195,6 +196,71 @@ fn cross_spectrum_matches_twin() {
         let err = gpu_common::max_diff(&gpu, &twin);
         println!("cross spectrum {nx}×{ny}×{n}: max |gpu − twin| = {err:.2e} of {scale:.1}");
         assert!(err <= 1e-6 * scale, "{err} of {scale}");
+    }
+}
+
+#[test]
+fn column_spectrum_matches_twin_and_the_separate_passes() {
+    let Some(ctx) = gpu_common::context("column_spectrum_matches_twin_and_the_separate_passes")
+    else {
+        return;
+    };
+    let pipeline = Pipeline::new(&ctx, Kernel::ColumnSpectrum).unwrap();
+    // Odd and even window counts, every line length, non-square planes, groups of one to
+    // sixteen column pairs.
+    let cases = [
+        (128usize, 128usize, 3usize),
+        (256, 256, 2),
+        (256, 128, 1),
+        (64, 256, 3),
+        (128, 16, 4),
+        (16, 64, 5),
+        (32, 32, 7),
+    ];
+    for &(nx, ny, n) in &cases {
+        let size = nx * ny;
+        let rows = complex(n * size, (nx * 3 + ny + n) as u64, 10.0);
+        let p = SpectrumParams {
+            nx: nx as u32,
+            ny: ny as u32,
+            n_windows: n as u32,
+            _pad: 0,
+        };
+        let tw = fft::twiddles(ny);
+        let params = buffers::uniform(&ctx, "params", &p);
+        let input = buffers::storage_init(&ctx, "spectra", &rows);
+        let twiddles = buffers::storage_init(&ctx, "twiddles", &tw);
+        let planes = n.div_ceil(2);
+        let packed = buffers::storage(&ctx, "packed", (planes * size * 8) as u64);
+        pipeline
+            .run_once(
+                &ctx,
+                &[&params, &input, &packed, &twiddles],
+                column_spectrum::workgroups(&p),
+            )
+            .unwrap();
+        let gpu: Vec<Complex32> = buffers::download(&ctx, &packed, planes * size).unwrap();
+        let mut twin = vec![Complex32::new(0.0, 0.0); planes * size];
+        column_spectrum::run(&p, &rows, &tw, &mut twin);
+        // The three passes it replaces: columns, cross spectrum, inverse columns.
+        let mut spectra = rows.clone();
+        fft::fft_lines(
+            &mut spectra,
+            &fft::FftParams::columns(nx, ny, n, false),
+            &tw,
+        );
+        let mut chain = twin.clone();
+        cross_spectrum::run(&p, &spectra, &mut chain);
+        fft::fft_lines(
+            &mut chain,
+            &fft::FftParams::columns(nx, ny, planes, true),
+            &tw,
+        );
+        let scale = twin.iter().map(|c| c.norm()).fold(0.0, f32::max);
+        let err = gpu_common::max_diff(&gpu, &twin);
+        println!("column spectrum {nx}×{ny}×{n}: max |gpu − twin| = {err:.2e} of {scale:.1}");
+        assert!(err <= 1e-6 * scale, "{nx}×{ny}×{n}: {err} of {scale}");
+        assert_eq!(gpu_common::max_diff(&chain, &twin), 0.0, "{nx}×{ny}×{n}");
     }
 }
 

@@ -43,6 +43,15 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
             ],
         ),
         (
+            "column_spectrum",
+            vec![
+                (0, size_of::<cross_spectrum::SpectrumParams>()),
+                (1, c32),
+                (2, c32),
+                (3, c32),
+            ],
+        ),
+        (
             "peak_fit",
             vec![
                 (0, size_of::<peak_fit::PeakParams>()),
@@ -331,7 +340,6 @@ fn shader_constants_equal_their_twins() {
                 ("MODE_CDF", enhance_clahe::MODE_CDF as f64),
             ],
         ),
-        ("fft", vec![("GROUP_VALUES", fft::GROUP_VALUES as f64)]),
         (
             "correlate_fused",
             vec![
@@ -367,6 +375,13 @@ fn shader_constants_equal_their_twins() {
         ),
         ("enhance", vec![("THREADS", enhance_minmax::THREADS as f64)]),
         ("invocation", vec![]),
+        (
+            "fft",
+            vec![
+                ("GROUP_VALUES", fft::GROUP_VALUES as f64),
+                ("FFT_THREADS", fft::THREADS as f64),
+            ],
+        ),
         ("window", vec![]),
         (
             "peak",
