@@ -104,7 +104,7 @@ impl GpuEngine {
         self
     }
 
-    /// Forces the fused kernel or the chain of five (for tests and benchmarks).
+    /// Forces the fused kernel or the unfused chain (for tests and benchmarks).
     pub fn with_kernels(mut self, kernels: KernelChoice) -> Self {
         self.kernels = kernels;
         self

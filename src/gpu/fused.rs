@@ -23,7 +23,7 @@ pub enum KernelChoice {
     Auto,
     /// Always the fused kernel (an error where it cannot run).
     Fused,
-    /// Always the chain of five kernels.
+    /// Always the unfused chain of kernels.
     Unfused,
 }
 
