@@ -272,10 +272,13 @@ mod tests {
             let fused = correlation(&grid, &plan, Kernels::Fused, false);
             let per_vector = kernel_bytes(&fused) as f64 / grid.len() as f64;
             assert!(per_vector <= 2.0 * windows as f64, "s={s}: {per_vector} B");
-            // The chain writes and reads every plane several times over.
+            // The chain writes and reads every plane several times over: the extraction writes
+            // it (1 plane per window, here the size of its two windows), the rows' FFT reads
+            // and writes it (2), column_spectrum reads it and writes half a packed plane (1.5),
+            // the rows' inverse reads and writes that (1), the peak fit reads it (1).
             let unfused = correlation(&grid, &plan, Kernels::Unfused, false);
             let chain = kernel_bytes(&unfused) as f64 / grid.len() as f64;
-            assert!(chain > 8.0 * windows as f64, "s={s}: {chain} B");
+            assert!(chain >= 6.5 * windows as f64, "s={s}: {chain} B");
             // Both upload the same bands and read back the same results.
             assert_eq!(fused[0], unfused[0]);
             assert_eq!(fused.last(), unfused.last());
