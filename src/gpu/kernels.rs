@@ -62,6 +62,7 @@ kernels! {
     EnhanceClahe => "enhance_clahe" after "invocation" "enhance",
     Deform => "deform" after "invocation",
     BsplinePrefilter => "bspline_prefilter" after "invocation",
+    MedianTest => "median_test" after "invocation",
 }
 
 /// A compiled kernel.

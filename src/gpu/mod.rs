@@ -13,6 +13,7 @@
 //! - [`prefilter`]: [`GpuPrefilter`], the B-spline coefficients those deformations sample.
 //! - [`enhance`]: [`GpuEnhancer`], the whole pre-processing chain band by band, equal to
 //!   [`crate::enhance::apply`]; `enhance_steps` holds each step's sweeps of kernels.
+//! - [`median`]: [`GpuMedianTest`], the iterated normalised median test of a vector field.
 //! - `resident`: the pre-processed frames left on the device for their pair's correlation.
 //!
 //! Every kernel has a Rust twin of the same file stem in [`crate::kernels_cpu`].
@@ -27,6 +28,7 @@ mod enhance_steps;
 pub mod fft;
 pub mod fused;
 pub mod kernels;
+pub mod median;
 pub mod prefilter;
 mod resident;
 
@@ -36,4 +38,5 @@ pub use deform::GpuDeformer;
 pub use engine::GpuEngine;
 pub use enhance::GpuEnhancer;
 pub use fused::KernelChoice;
+pub use median::GpuMedianTest;
 pub use prefilter::GpuPrefilter;

@@ -19,6 +19,7 @@ pub mod enhance_wiener;
 pub mod extract_windows;
 pub mod fft;
 pub mod lane_sums;
+pub mod median_test;
 pub mod peak_fit;
 
 pub use num_complex::Complex32;

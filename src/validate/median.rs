@@ -12,6 +12,7 @@
 //! field's noise stays below the floor and the test is the literature's.
 
 use crate::field::{Status, VectorField};
+use crate::kernels_cpu::median_test::{self as twin, MedianParams, MIN_NEIGHBOURS};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -26,18 +27,30 @@ pub enum MedianCombine {
     Norm,
 }
 
-/// A median of one or two values says nothing about an outlier: with fewer valid neighbours
-/// than this (at an edge, beside rejected vectors) the neighbourhood grows by one ring, up to
-/// `MAX_GROWTH` rings, and a vector still short of neighbours is left untested.
-const MIN_NEIGHBOURS: usize = 3;
-const MAX_GROWTH: usize = 2;
-
 #[derive(Clone, Copy)]
 pub(super) struct MedianTest {
     pub radius: usize,
     pub epsilon: f64,
     pub threshold: f64,
     pub combine: MedianCombine,
+}
+
+impl MedianTest {
+    /// The kernel's parameters for a field of `nx` × `ny` vectors.
+    pub(super) fn params(&self, nx: usize, ny: usize) -> MedianParams {
+        MedianParams {
+            nx: nx as u32,
+            ny: ny as u32,
+            radius: self.radius as u32,
+            combine: match self.combine {
+                MedianCombine::Either => twin::COMBINE_EITHER,
+                MedianCombine::Norm => twin::COMBINE_NORM,
+            },
+            epsilon: self.epsilon as f32,
+            threshold: self.threshold as f32,
+            ..MedianParams::default()
+        }
+    }
 }
 
 /// [`apply`] with ε raised to the field's [`noise_level`]; returns (vectors rejected, passes
@@ -167,74 +180,21 @@ pub fn scatter_level(field: &VectorField) -> f64 {
 /// would otherwise be rejected with them. Once the outliers are gone, the next pass tests it
 /// against clean neighbours.
 fn one_pass(field: &VectorField, test: &MedianTest) -> Vec<usize> {
-    let (nx, ny) = (field.grid.nx, field.grid.ny);
-    let r = test.radius;
+    let p = test.params(field.grid.nx, field.grid.ny);
+    let status: Vec<u32> = field
+        .status
+        .iter()
+        .map(|&s| if s == Status::Valid { twin::VALID } else { 0 })
+        .collect();
     // In parallel: between the passes of a multi-pass run this is the largest serial step.
     let score: Vec<f64> = (0..field.len())
         .into_par_iter()
         .with_min_len(64)
-        .map(|k| score(field, test, k))
+        .map(|k| twin::score(&p, &field.u, &field.v, &status, k))
         .collect();
-    let fails = |k: usize| score[k] > test.threshold;
     (0..field.len())
-        .filter(|&k| fails(k))
-        .filter(|&k| {
-            let (ix, iy) = (k % nx, k / nx);
-            (iy.saturating_sub(r)..(iy + r + 1).min(ny)).all(|jy| {
-                (ix.saturating_sub(r)..(ix + r + 1).min(nx)).all(|jx| {
-                    let j = jy * nx + jx;
-                    !fails(j) || score[j] <= score[k]
-                })
-            })
-        })
+        .filter(|&k| twin::rejects(&p, |j| score[j], k))
         .collect()
-}
-
-/// The normalised residual of vector `k` combined over u and v; NaN (never failing) for
-/// vectors that are not valid or have too few valid neighbours.
-fn score(field: &VectorField, test: &MedianTest, k: usize) -> f64 {
-    if field.status[k] != Status::Valid {
-        return f64::NAN;
-    }
-    let (nx, ny) = (field.grid.nx, field.grid.ny);
-    let (ix, iy) = (k % nx, k / nx);
-    let mut nu = Vec::new();
-    let mut nv = Vec::new();
-    for r in test.radius..=test.radius + MAX_GROWTH {
-        nu.clear();
-        nv.clear();
-        for jy in iy.saturating_sub(r)..(iy + r + 1).min(ny) {
-            for jx in ix.saturating_sub(r)..(ix + r + 1).min(nx) {
-                let j = jy * nx + jx;
-                if j != k && field.status[j] == Status::Valid {
-                    nu.push(f64::from(field.u[j]));
-                    nv.push(f64::from(field.v[j]));
-                }
-            }
-        }
-        if nu.len() >= MIN_NEIGHBOURS {
-            break;
-        }
-    }
-    if nu.len() < MIN_NEIGHBOURS {
-        return f64::NAN;
-    }
-    let mut scratch = Vec::with_capacity(nu.len());
-    let ru = residual(f64::from(field.u[k]), &mut nu, &mut scratch, test.epsilon);
-    let rv = residual(f64::from(field.v[k]), &mut nv, &mut scratch, test.epsilon);
-    match test.combine {
-        MedianCombine::Either => ru.max(rv),
-        MedianCombine::Norm => ru.hypot(rv),
-    }
-}
-
-/// |x − median| / (median absolute deviation of the neighbours + ε).
-fn residual(x: f64, neighbours: &mut [f64], scratch: &mut Vec<f64>, epsilon: f64) -> f64 {
-    let med = median_in_place(neighbours);
-    scratch.clear();
-    scratch.extend(neighbours.iter().map(|n| (n - med).abs()));
-    let spread = median_in_place(scratch);
-    (x - med).abs() / (spread + epsilon)
 }
 
 /// Counts up to which [`median_in_place`] sorts instead of selecting.
@@ -371,7 +331,7 @@ mod tests {
         // Neighbours 1,2,3,4,5,6,7,8: median 4.5, deviations 3.5,2.5,1.5,0.5,0.5,1.5,2.5,3.5
         // → median deviation 2.0; x = 10 gives 5.5 / 2.1.
         let mut n: Vec<f64> = (1..=8).map(f64::from).collect();
-        let r = residual(10.0, &mut n, &mut Vec::new(), 0.1);
+        let r = twin::residual(10.0, &mut n, &mut Vec::new(), 0.1);
         assert!((r - 5.5 / 2.1).abs() < 1e-12);
     }
 

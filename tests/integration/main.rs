@@ -35,6 +35,8 @@ mod gpu_fused;
 #[cfg(feature = "gpu")]
 mod gpu_kernels;
 #[cfg(feature = "gpu")]
+mod gpu_median;
+#[cfg(feature = "gpu")]
 mod gpu_multipass;
 #[cfg(feature = "gpu")]
 mod gpu_prefilter;

@@ -10,7 +10,7 @@ use tecpiv::gpu::kernels::Kernel;
 use tecpiv::kernels_cpu::{
     bspline_prefilter, correlate_fused, cross_spectrum, deform, enhance_affine, enhance_blur,
     enhance_clahe, enhance_histogram, enhance_minmax, enhance_moments, enhance_pointwise,
-    enhance_wiener, extract_windows, fft, peak_fit,
+    enhance_wiener, extract_windows, fft, median_test, peak_fit,
 };
 
 /// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
@@ -146,6 +146,17 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (4, 4),
                 (5, 4),
                 (6, 4),
+            ],
+        ),
+        (
+            "median_test",
+            vec![
+                (0, size_of::<median_test::MedianParams>()),
+                (1, 4),
+                (2, 4),
+                (3, 4),
+                (4, 4),
+                (5, 4),
             ],
         ),
     ])
