@@ -33,100 +33,63 @@ const MAX_GROWTH: u32 = 2u;
 const MAX_NEIGHBOURS: u32 = 120u;
 const THREADS: u32 = 64u;
 
-var<private> nu: array<f32, 120>;
-var<private> nv: array<f32, 120>;
-var<private> scratch: array<f32, 120>;
+var<private> nu: array<f32, MAX_NEIGHBOURS>;
+var<private> nv: array<f32, MAX_NEIGHBOURS>;
+var<private> scratch: array<f32, MAX_NEIGHBOURS>;
 
-// Each sorts the first n values of its array by insertion and returns their median (the mean
-// of the two middle ones for an even count).
-fn sort_nu(n: u32) -> f32 {
+// Sorts the first n values of `values` by insertion and returns their median (the mean of the
+// two middle ones for an even count).
+fn sorted_median(values: ptr<private, array<f32, MAX_NEIGHBOURS>>, n: u32) -> f32 {
     for (var i = 1u; i < n; i++) {
-        let x = nu[i];
+        let x = (*values)[i];
         var j = i;
-        while (j > 0u && nu[j - 1u] > x) {
-            nu[j] = nu[j - 1u];
+        while (j > 0u && (*values)[j - 1u] > x) {
+            (*values)[j] = (*values)[j - 1u];
             j--;
         }
-        nu[j] = x;
+        (*values)[j] = x;
     }
     let mid = n / 2u;
     if (n % 2u == 1u) {
-        return nu[mid];
+        return (*values)[mid];
     }
-    return 0.5 * (nu[mid - 1u] + nu[mid]);
+    return 0.5 * ((*values)[mid - 1u] + (*values)[mid]);
 }
 
-fn sort_nv(n: u32) -> f32 {
-    for (var i = 1u; i < n; i++) {
-        let x = nv[i];
-        var j = i;
-        while (j > 0u && nv[j - 1u] > x) {
-            nv[j] = nv[j - 1u];
-            j--;
-        }
-        nv[j] = x;
+// |x − median| / (median absolute deviation + ε) of the first n values of `neighbours`.
+fn residual(x: f32, neighbours: ptr<private, array<f32, MAX_NEIGHBOURS>>, n: u32) -> f32 {
+    let med = sorted_median(neighbours, n);
+    for (var i = 0u; i < n; i++) {
+        scratch[i] = abs((*neighbours)[i] - med);
     }
-    let mid = n / 2u;
-    if (n % 2u == 1u) {
-        return nv[mid];
-    }
-    return 0.5 * (nv[mid - 1u] + nv[mid]);
-}
-
-fn sort_scratch(n: u32) -> f32 {
-    for (var i = 1u; i < n; i++) {
-        let x = scratch[i];
-        var j = i;
-        while (j > 0u && scratch[j - 1u] > x) {
-            scratch[j] = scratch[j - 1u];
-            j--;
-        }
-        scratch[j] = x;
-    }
-    let mid = n / 2u;
-    if (n % 2u == 1u) {
-        return scratch[mid];
-    }
-    return 0.5 * (scratch[mid - 1u] + scratch[mid]);
-}
-
-// |x − median| / (median absolute deviation + ε) of the n neighbours in nu (component 0) or
-// nv (component 1).
-fn residual(x: f32, component: u32, n: u32) -> f32 {
-    var med: f32;
-    if (component == 0u) {
-        med = sort_nu(n);
-        for (var i = 0u; i < n; i++) {
-            scratch[i] = abs(nu[i] - med);
-        }
-    } else {
-        med = sort_nv(n);
-        for (var i = 0u; i < n; i++) {
-            scratch[i] = abs(nv[i] - med);
-        }
-    }
-    let spread = sort_scratch(n);
+    let spread = sorted_median(&scratch, n);
     return abs(x - med) / (spread + params.epsilon);
+}
+
+// The block of vectors within r of vector k, clipped to the grid: (x0, y0, x1, y1), the ends
+// exclusive.
+fn block(k: u32, r: u32) -> vec4<u32> {
+    let ix = k % params.nx;
+    let iy = k / params.nx;
+    return vec4<u32>(
+        select(0u, ix - r, ix >= r),
+        select(0u, iy - r, iy >= r),
+        min(ix + r + 1u, params.nx),
+        min(iy + r + 1u, params.ny),
+    );
 }
 
 fn score_of(k: u32) -> f32 {
     if (status[k] != VALID) {
         return UNTESTED;
     }
-    let nx = params.nx;
-    let ny = params.ny;
-    let ix = k % nx;
-    let iy = k / nx;
     var n = 0u;
     for (var r = params.radius; r <= params.radius + MAX_GROWTH; r++) {
         n = 0u;
-        let y0 = select(0u, iy - r, iy >= r);
-        let x0 = select(0u, ix - r, ix >= r);
-        let y1 = min(iy + r + 1u, ny);
-        let x1 = min(ix + r + 1u, nx);
-        for (var jy = y0; jy < y1; jy++) {
-            for (var jx = x0; jx < x1; jx++) {
-                let j = jy * nx + jx;
+        let b = block(k, r);
+        for (var jy = b.y; jy < b.w; jy++) {
+            for (var jx = b.x; jx < b.z; jx++) {
+                let j = jy * params.nx + jx;
                 if (j != k && status[j] == VALID && n < MAX_NEIGHBOURS) {
                     nu[n] = u[j];
                     nv[n] = v[j];
@@ -141,8 +104,8 @@ fn score_of(k: u32) -> f32 {
     if (n < MIN_NEIGHBOURS) {
         return UNTESTED;
     }
-    let ru = residual(u[k], 0u, n);
-    let rv = residual(v[k], 1u, n);
+    let ru = residual(u[k], &nu, n);
+    let rv = residual(v[k], &nv, n);
     if (params.combine == COMBINE_NORM) {
         return sqrt(ru * ru + rv * rv);
     }
@@ -154,18 +117,10 @@ fn rejects(k: u32) -> bool {
     if (!(s > params.threshold)) {
         return false;
     }
-    let nx = params.nx;
-    let ny = params.ny;
-    let r = params.radius;
-    let ix = k % nx;
-    let iy = k / nx;
-    let y0 = select(0u, iy - r, iy >= r);
-    let x0 = select(0u, ix - r, ix >= r);
-    let y1 = min(iy + r + 1u, ny);
-    let x1 = min(ix + r + 1u, nx);
-    for (var jy = y0; jy < y1; jy++) {
-        for (var jx = x0; jx < x1; jx++) {
-            let sj = score[jy * nx + jx];
+    let b = block(k, params.radius);
+    for (var jy = b.y; jy < b.w; jy++) {
+        for (var jx = b.x; jx < b.z; jx++) {
+            let sj = score[jy * params.nx + jx];
             if (sj > params.threshold && sj > s) {
                 return false;
             }

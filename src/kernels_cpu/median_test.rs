@@ -133,9 +133,9 @@ pub fn run(
             *s = score(p, u, v, status, k) as f32;
         }
     } else {
-        for k in 0..n {
+        for (k, s) in status.iter_mut().enumerate().take(n) {
             if rejects(p, |j| f64::from(scores[j]), k) {
-                status[k] = REJECTED;
+                *s = REJECTED;
                 counts[p.iteration as usize] += 1;
             }
         }

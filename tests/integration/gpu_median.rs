@@ -137,12 +137,15 @@ fn median_kernel_matches_its_twin_and_the_cpu_validation() {
             // Every pass: exactly the CPU validation's statuses and counts.
             let mut all = status.clone();
             let counts = gpu.passes(p, &base.u, &base.v, &mut all, 10).unwrap();
-            for k in 0..base.len() {
-                let want = cpu.status[k] == Status::Median;
-                assert_eq!(all[k] == REJECTED, want, "vector {k}");
+            for (k, (&gpu_status, &cpu_status)) in all.iter().zip(&cpu.status).enumerate() {
                 assert_eq!(
-                    all[k] == VALID,
-                    cpu.status[k] == Status::Valid,
+                    gpu_status == REJECTED,
+                    cpu_status == Status::Median,
+                    "vector {k}"
+                );
+                assert_eq!(
+                    gpu_status == VALID,
+                    cpu_status == Status::Valid,
                     "vector {k}"
                 );
             }

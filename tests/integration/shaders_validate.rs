@@ -344,6 +344,19 @@ fn shader_constants_equal_their_twins() {
         ),
         ("fft", vec![("GROUP_VALUES", fft::GROUP_VALUES as f64)]),
         (
+            "median_test",
+            vec![
+                ("VALID", median_test::VALID as f64),
+                ("REJECTED", median_test::REJECTED as f64),
+                ("UNTESTED", median_test::UNTESTED as f64),
+                ("COMBINE_NORM", median_test::COMBINE_NORM as f64),
+                ("MIN_NEIGHBOURS", median_test::MIN_NEIGHBOURS as f64),
+                ("MAX_GROWTH", median_test::MAX_GROWTH as f64),
+                ("MAX_NEIGHBOURS", median_test::MAX_NEIGHBOURS as f64),
+                ("THREADS", median_test::THREADS as f64),
+            ],
+        ),
+        (
             "correlate_fused",
             vec![
                 ("MAX_PLANE_VALUES", correlate_fused::MAX_PLANE_VALUES as f64),
