@@ -10,7 +10,7 @@ use tecpiv::gpu::kernels::Kernel;
 use tecpiv::kernels_cpu::{
     bspline_prefilter, correlate_fused, cross_spectrum, deform, enhance_affine, enhance_blur,
     enhance_clahe, enhance_histogram, enhance_minmax, enhance_moments, enhance_pointwise,
-    enhance_wiener, extract_windows, fft, peak_fit,
+    enhance_wiener, extract_windows, fft, median_test, peak_fit,
 };
 
 /// Size of the type at (binding) of each shader: the whole struct for uniforms, the element
@@ -155,6 +155,17 @@ fn expected_layouts() -> BTreeMap<&'static str, Vec<(u32, usize)>> {
                 (4, 4),
                 (5, 4),
                 (6, 4),
+            ],
+        ),
+        (
+            "median_test",
+            vec![
+                (0, size_of::<median_test::MedianParams>()),
+                (1, 4),
+                (2, 4),
+                (3, 4),
+                (4, 4),
+                (5, 4),
             ],
         ),
     ])
@@ -338,6 +349,19 @@ fn shader_constants_equal_their_twins() {
                 ("BINS", enhance_clahe::BINS as f64),
                 ("MODE_HISTOGRAM", enhance_clahe::MODE_HISTOGRAM as f64),
                 ("MODE_CDF", enhance_clahe::MODE_CDF as f64),
+            ],
+        ),
+        (
+            "median_test",
+            vec![
+                ("VALID", median_test::VALID as f64),
+                ("REJECTED", median_test::REJECTED as f64),
+                ("UNTESTED", median_test::UNTESTED as f64),
+                ("COMBINE_NORM", median_test::COMBINE_NORM as f64),
+                ("MIN_NEIGHBOURS", median_test::MIN_NEIGHBOURS as f64),
+                ("MAX_GROWTH", median_test::MAX_GROWTH as f64),
+                ("MAX_NEIGHBOURS", median_test::MAX_NEIGHBOURS as f64),
+                ("THREADS", median_test::THREADS as f64),
             ],
         ),
         (
