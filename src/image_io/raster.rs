@@ -130,25 +130,35 @@ fn decode_jpeg_luma(path: &Path, bytes: &[u8], layout: &JpegLayout) -> Result<Op
         ));
     }
     let mut y = vec![0u8; len];
-    let pieces = 4 * rayon::current_num_threads();
-    match restart_bands(bytes, layout, w, h, pieces) {
-        Some(bands) => {
-            let mut rest = &mut y[..];
-            let mut outs = Vec::with_capacity(bands.len());
-            for (rows, _) in &bands {
-                let (out, tail) = rest.split_at_mut(rows * w);
-                outs.push(out);
-                rest = tail;
+    let bands = restart_bands(bytes, layout, w, h, 4 * rayon::current_num_threads());
+    // The grey plane's pages are mapped on another thread while the entropy decoding (serial
+    // without restart markers) holds this one.
+    let (decoded, mut grey) = rayon::join(
+        || match bands {
+            Some(bands) => {
+                let mut rest = &mut y[..];
+                let mut outs = Vec::with_capacity(bands.len());
+                for (rows, _) in &bands {
+                    let (out, tail) = rest.split_at_mut(rows * w);
+                    outs.push(out);
+                    rest = tail;
+                }
+                bands
+                    .par_iter()
+                    .zip(outs)
+                    .try_for_each(|((_, band), out)| luma_decoder(band).decode_into(out))
             }
-            bands
-                .par_iter()
-                .zip(outs)
-                .try_for_each(|((_, band), out)| luma_decoder(band).decode_into(out))
-        }
-        None => decoder.decode_into(&mut y),
-    }
-    .map_err(|e| jpeg_error(path, e))?;
-    Image::from_vec(w, h, luma::interleaved_to_grey(&y, 1, false, Grey::Luma)).map(Some)
+            None => decoder.decode_into(&mut y),
+        },
+        || {
+            let mut plane = Vec::with_capacity(len);
+            plane.resize(len, 0.0f32);
+            plane
+        },
+    );
+    decoded.map_err(|e| jpeg_error(path, e))?;
+    luma::interleaved_into_grey(&y, 1, false, Grey::Luma, &mut grey);
+    Image::from_vec(w, h, grey).map(Some)
 }
 
 /// A baseline JPEG's single scan cut at restart markers that fall on MCU-row boundaries into
@@ -317,17 +327,17 @@ fn check_jpeg_complete(path: &Path, bytes: &[u8]) -> Result<JpegLayout> {
                     layout.scans.push((segment, i));
                     // Entropy-coded data: runs until a marker other than stuffed 0xFF00 or RSTn.
                     loop {
-                        match bytes.get(i..i + 2) {
+                        i += memchr::memchr(0xFF, &bytes[i..]).ok_or_else(truncated)?;
+                        match bytes.get(i + 1) {
                             None => return Err(truncated()),
-                            Some([0xFF, 0x00]) => i += 2,
-                            Some([0xFF, 0xD0..=0xD7]) => {
+                            Some(0x00) => i += 2,
+                            Some(0xD0..=0xD7) => {
                                 if first_scan {
                                     layout.restarts.push(i);
                                 }
                                 i += 2;
                             }
-                            Some([0xFF, _]) => break,
-                            Some(_) => i += 1,
+                            Some(_) => break,
                         }
                     }
                     if first_scan {
