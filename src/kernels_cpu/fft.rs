@@ -171,16 +171,27 @@ fn radix4(
 
 /// One pass over all lines of `data`, as the kernel does it (one line at a time here).
 pub fn fft_lines(data: &mut [Complex32], p: &FftParams, twiddles: &[Complex32]) {
-    let n = p.n as usize;
+    for_each_line(data, p, |a, b| {
+        transform_line(a, b, twiddles, p.inverse != 0)
+    });
+}
+
+/// Gathers each line of `data` into a buffer, runs `transform` on it (with a second buffer of
+/// the same length; the result in the first) and scatters it back.
+fn for_each_line(
+    data: &mut [Complex32],
+    p: &FftParams,
+    mut transform: impl FnMut(&mut Vec<Complex32>, &mut Vec<Complex32>),
+) {
     let stride = p.elem_stride as usize;
-    let mut a = vec![Complex32::new(0.0, 0.0); n];
+    let mut a = vec![Complex32::new(0.0, 0.0); p.n as usize];
     let mut b = a.clone();
     for g in 0..p.lines as usize {
         let base = p.line_base(g);
         for (pos, v) in a.iter_mut().enumerate() {
             *v = data[base + pos * stride];
         }
-        transform_line(&mut a, &mut b, twiddles, p.inverse != 0);
+        transform(&mut a, &mut b);
         for (pos, v) in a.iter().enumerate() {
             data[base + pos * stride] = *v;
         }
@@ -190,16 +201,8 @@ pub fn fft_lines(data: &mut [Complex32], p: &FftParams, twiddles: &[Complex32]) 
 /// The radix-2 Stockham pass of `shaders/correlate_fused.wgsl` (one stage per bit, the same
 /// twiddle table), line by line: the twin of that kernel's transforms.
 pub fn radix2_lines(data: &mut [Complex32], p: &FftParams, twiddles: &[Complex32]) {
-    let n = p.n as usize;
-    let half = n / 2;
-    let stride = p.elem_stride as usize;
-    let mut a = vec![Complex32::new(0.0, 0.0); n];
-    let mut b = a.clone();
-    for g in 0..p.lines as usize {
-        let base = p.line_base(g);
-        for (pos, v) in a.iter_mut().enumerate() {
-            *v = data[base + pos * stride];
-        }
+    let half = p.n as usize / 2;
+    for_each_line(data, p, |a, b| {
         for st in 0..p.log2n {
             let ns = 1usize << st;
             for j in 0..half {
@@ -211,12 +214,9 @@ pub fn radix2_lines(data: &mut [Complex32], p: &FftParams, twiddles: &[Complex32
                 b[d] = v0 + v1;
                 b[d + ns] = v0 - v1;
             }
-            std::mem::swap(&mut a, &mut b);
+            std::mem::swap(a, b);
         }
-        for (pos, v) in a.iter().enumerate() {
-            data[base + pos * stride] = *v;
-        }
-    }
+    });
 }
 
 /// Direct 2-D DFT of one `nx × ny` window in f64 (rows, then columns, each a sum over all

@@ -146,24 +146,33 @@ fn gpu_equals_cpu_for_non_square_windows() {
     let Some(ctx) = gpu_common::context("gpu_equals_cpu_for_non_square_windows") else {
         return;
     };
-    let gpu = engine(&ctx);
     let flow = Flow::Uniform { u: 2.35, v: -1.2 };
     let (a, b) = pair(230, 150, &flow, 0, 5);
-    for (wx, wy) in [(64, 32), (16, 64)] {
+    gpu_equals_cpu_for_windows(&engine(&ctx), (&a, &b), &flow, &[(64, 32), (16, 64)], 0.15);
+}
+
+/// GPU = CPU within 1e-3 px at every window size of `windows` (steps of half a window), and
+/// both within `rms_bound` of the uniform `flow`.
+fn gpu_equals_cpu_for_windows(
+    gpu: &GpuEngine,
+    (a, b): (&Image, &Image),
+    flow: &Flow,
+    windows: &[(usize, usize)],
+    rms_bound: f64,
+) {
+    for &(wx, wy) in windows {
         let spec = GridSpec::new((wx, wy), (wx / 2, wy / 2));
         let grid = Grid::new(&spec, a.width, a.height).unwrap();
         let settings = CorrelationSettings::default();
-        let g = gpu.correlate(&a, &b, &grid, &settings).unwrap();
-        let c = CpuEngine::new()
-            .correlate(&a, &b, &grid, &settings)
-            .unwrap();
+        let g = gpu.correlate(a, b, &grid, &settings).unwrap();
+        let c = CpuEngine::new().correlate(a, b, &grid, &settings).unwrap();
         let worst = assert_same(&g, &c, 1e-3, &format!("{wx}×{wy}"));
-        let rms = rms_error(&g, &flow);
+        let rms = rms_error(&g, flow);
         println!(
             "{wx}×{wy} windows: {} vectors, max |gpu − cpu| = {worst:.2e}, rms {rms:.3} px",
             g.len()
         );
-        assert!(rms < 0.15, "{rms}");
+        assert!(rms < rms_bound, "{wx}×{wy}: {rms}");
     }
 }
 
@@ -172,26 +181,11 @@ fn gpu_equals_cpu_for_large_non_square_windows() {
     let Some(ctx) = gpu_common::context("gpu_equals_cpu_for_large_non_square_windows") else {
         return;
     };
-    let gpu = engine(&ctx);
     let flow = Flow::Uniform { u: 3.35, v: -2.2 };
     let (a, b) = pair(520, 520, &flow, 0, 6);
     // Planes beyond the fused kernel: the unfused chain, an odd log2 on one axis.
-    for (wx, wy) in [(128, 64), (64, 256), (256, 128)] {
-        let spec = GridSpec::new((wx, wy), (wx / 2, wy / 2));
-        let grid = Grid::new(&spec, a.width, a.height).unwrap();
-        let settings = CorrelationSettings::default();
-        let g = gpu.correlate(&a, &b, &grid, &settings).unwrap();
-        let c = CpuEngine::new()
-            .correlate(&a, &b, &grid, &settings)
-            .unwrap();
-        let worst = assert_same(&g, &c, 1e-3, &format!("{wx}×{wy}"));
-        let rms = rms_error(&g, &flow);
-        println!(
-            "{wx}×{wy} windows: {} vectors, max |gpu − cpu| = {worst:.2e}, rms {rms:.3} px",
-            g.len()
-        );
-        assert!(rms < 0.1, "{rms}");
-    }
+    let windows = [(128, 64), (64, 256), (256, 128)];
+    gpu_equals_cpu_for_windows(&engine(&ctx), (&a, &b), &flow, &windows, 0.1);
 }
 
 #[test]
