@@ -77,7 +77,8 @@ const GROUP: usize = 8;
 
 /// The whole dispatch: every line of `data` along `p.axis` filtered in place (columns as
 /// strips of contiguous columns in parallel, rows in groups gathered column by column into the
-/// same layout, so that both share [`prefilter_strip`]).
+/// same layout, so that both share [`poles`]). The copies into that layout apply the gain: the
+/// same product per sample as the kernel's own gain step, one pass over the lines fewer.
 pub fn run(p: &PrefilterParams, data: &mut [f32]) {
     let (w, h) = (p.width as usize, p.height as usize);
     assert_eq!(data.len(), w * h, "prefilter buffer of the wrong size");
@@ -86,9 +87,9 @@ pub fn run(p: &PrefilterParams, data: &mut [f32]) {
     }
     if p.axis == AXIS_ROWS {
         let frame = data.to_vec();
-        rows_from_strips(p, &[frame], data, false);
+        rows_from_strips(p, &[frame], data);
     } else {
-        for (s, strip) in column_strips(p, data, false).iter().enumerate() {
+        for (s, strip) in column_strips(p, data).iter().enumerate() {
             let x0 = s * STRIP;
             let sw = strip.len() / h;
             for (row, src) in data.chunks_exact_mut(w).zip(strip.chunks_exact(sw)) {
@@ -100,7 +101,7 @@ pub fn run(p: &PrefilterParams, data: &mut [f32]) {
 
 /// Cubic B-spline coefficients of an image, so that B-spline sampling interpolates the pixels
 /// exactly: [`run`] along the columns, then the rows (the rows read the column pass's strips
-/// directly, and both passes apply the gain as they copy, one pass over the lines fewer).
+/// directly).
 pub fn bspline_coefficients(image: &[f32], width: usize, height: usize) -> Vec<f32> {
     coefficients(image, width, height, 3)
 }
@@ -118,22 +119,17 @@ fn coefficients(image: &[f32], width: usize, height: usize, degree: u32) -> Vec<
     let strips = column_strips(
         &PrefilterParams::new(width, height, AXIS_COLUMNS, degree),
         image,
-        true,
     );
     let rows = PrefilterParams::new(width, height, AXIS_ROWS, degree);
-    rows_from_strips(&rows, &strips, &mut c, true);
+    rows_from_strips(&rows, &strips, &mut c);
     c
 }
 
 /// The column pass, strip by strip in parallel, into strip-major buffers (height × strip
-/// width); with `gain_in_copy` the gain is applied while copying ([`gain_in_copy`]).
-fn column_strips(p: &PrefilterParams, image: &[f32], gain_in_copy: bool) -> Vec<Vec<f32>> {
+/// width), times the gain.
+fn column_strips(p: &PrefilterParams, image: &[f32]) -> Vec<Vec<f32>> {
     let (width, height) = (p.width as usize, p.height as usize);
-    let gain = if gain_in_copy {
-        copy_gain(p, height)
-    } else {
-        None
-    };
+    let gain = copy_gain(p, height);
     (0..width.div_ceil(STRIP))
         .into_par_iter()
         .map(|s| {
@@ -141,43 +137,30 @@ fn column_strips(p: &PrefilterParams, image: &[f32], gain_in_copy: bool) -> Vec<
             let lanes = x1 - x0;
             let mut buf = Vec::with_capacity(lanes * height);
             for row in image.chunks_exact(width) {
-                match gain {
-                    Some(g) => buf.extend(row[x0..x1].iter().map(|&v| v * g)),
-                    None => buf.extend_from_slice(&row[x0..x1]),
-                }
+                buf.extend(row[x0..x1].iter().map(|&v| v * gain));
             }
-            filter_strip(&mut buf, lanes, p, gain.is_some());
+            poles(&mut buf, lanes, p);
             buf
         })
         .collect()
 }
 
-/// The gain a copy into lines of length `n` applies for the filter: none for lines too short to
-/// be filtered, which keep their values. Multiplying while copying gives the same products as
-/// [`prefilter_strip`]'s own pass.
-fn copy_gain(p: &PrefilterParams, n: usize) -> Option<f32> {
-    (n >= 2).then_some(p.gain)
-}
-
-/// [`prefilter_strip`], or its poles alone where the copy applied the gain.
-fn filter_strip(buf: &mut [f32], lanes: usize, p: &PrefilterParams, gained: bool) {
-    if gained {
-        poles(buf, lanes, p);
+/// The gain a copy into lines of length `n` applies for the filter: 1 for lines too short to
+/// be filtered, which keep their values (as in the kernel).
+fn copy_gain(p: &PrefilterParams, n: usize) -> f32 {
+    if n >= 2 {
+        p.gain
     } else {
-        prefilter_strip(buf, lanes, p);
+        1.0
     }
 }
 
 /// The row pass of the frame held as column strips `strips` (consecutive, the first `STRIP`
-/// columns wide unless there is one), a group of rows at a time: gather (transposed, with
-/// `gain_in_copy` times the gain), filter, scatter into `out`.
-fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32], gain_in_copy: bool) {
+/// columns wide unless there is one), a group of rows at a time: gather (transposed, times
+/// the gain), filter, scatter into `out`.
+fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32]) {
     let (width, height) = (p.width as usize, p.height as usize);
-    let gain = if gain_in_copy {
-        copy_gain(p, width)
-    } else {
-        None
-    };
+    let gain = copy_gain(p, width);
     out.par_chunks_mut(width * GROUP)
         .enumerate()
         .for_each_init(Vec::new, |buf, (g, rows)| {
@@ -188,17 +171,12 @@ fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32], g
                 let sw = strip.len() / height;
                 for r in 0..lanes {
                     let src = &strip[(g * GROUP + r) * sw..][..sw];
-                    let dst = |k: usize| (s * STRIP + k) * lanes + r;
-                    match gain {
-                        Some(gain) => src
-                            .iter()
-                            .enumerate()
-                            .for_each(|(k, &v)| buf[dst(k)] = v * gain),
-                        None => src.iter().enumerate().for_each(|(k, &v)| buf[dst(k)] = v),
+                    for (k, &v) in src.iter().enumerate() {
+                        buf[(s * STRIP + k) * lanes + r] = v * gain;
                     }
                 }
             }
-            filter_strip(buf, lanes, p, gain.is_some());
+            poles(buf, lanes, p);
             for (r, row) in rows.chunks_exact_mut(width).enumerate() {
                 for (x, o) in row.iter_mut().enumerate() {
                     *o = buf[x * lanes + r];
@@ -207,20 +185,9 @@ fn rows_from_strips(p: &PrefilterParams, strips: &[Vec<f32>], out: &mut [f32], g
         });
 }
 
-/// The prefilter along the slow axis of `buf` (lines of `lanes` independent signals, signal
-/// position k at `buf[k·lanes..(k+1)·lanes]`): one invocation's work for each lane, in the
-/// kernel's order.
-fn prefilter_strip(buf: &mut [f32], lanes: usize, p: &PrefilterParams) {
-    if buf.len() / lanes < 2 {
-        return;
-    }
-    for v in buf.iter_mut() {
-        *v *= p.gain;
-    }
-    poles(buf, lanes, p);
-}
-
-/// Per pole, the causal and anticausal passes of [`prefilter_strip`] (after its gain).
+/// The prefilter after its gain along the slow axis of `buf` (lines of `lanes` independent
+/// signals, signal position k at `buf[k·lanes..(k+1)·lanes]`): per pole, the causal and
+/// anticausal passes of one invocation for each lane, in the kernel's order.
 fn poles(buf: &mut [f32], lanes: usize, p: &PrefilterParams) {
     let n = buf.len() / lanes;
     if n < 2 {
